@@ -1,0 +1,1 @@
+"""Garment simulation: procedural tops, Warp cloth solver, RGB-D camera, coverage, primitives."""

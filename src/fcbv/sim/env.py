@@ -1,0 +1,205 @@
+"""The garment-smoothing environment: reset to a crumpled garment, step bimanual actions.
+
+``GarmentEnv`` simulates B environments in one batched :class:`~fcbv.sim.cloth.ClothSim`:
+
+>>> env = GarmentEnv(SimConfig(), device="cpu")
+>>> obs = env.reset(garment_id=460, seed=0)                      # one environment
+>>> obs, reward, coverage, info = env.step(Action("fling", (60, 50), (130, 50)))
+>>> obs_list = env.reset(garment_id=[0, 1, 2], seed=[0, 0, 0])   # three, batched
+
+An action is ``(primitive, p1, p2)`` with ``p1, p2`` continuous pixel coordinates ``(u, v)`` of
+the observation image; pixels ray-cast back to the garment (grasps) or the table (PickPlace's
+place point) in 3D.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Sequence, Union
+
+import numpy as np
+
+from fcbv.sim import primitives as prim
+from fcbv.sim.batch import GarmentBatch
+from fcbv.sim.camera import Camera, CameraConfig, Observation
+from fcbv.sim.cloth import ClothConfig, ClothSim
+from fcbv.sim.coverage import CoverageConfig, coverage, reward
+from fcbv.sim.crumple import CrumpleConfig, crumple
+from fcbv.sim.garments import Garment, GarmentConfig, GarmentRegistry
+from fcbv.sim.primitives import Primitive, PrimitiveConfig
+
+
+@dataclass
+class SimConfig:
+    """Everything the environment needs; ``configs/sim/default.yaml`` holds the same numbers."""
+
+    garments: GarmentConfig = field(default_factory=GarmentConfig)
+    cloth: ClothConfig = field(default_factory=ClothConfig)
+    camera: CameraConfig = field(default_factory=CameraConfig)
+    coverage: CoverageConfig = field(default_factory=CoverageConfig)
+    primitives: PrimitiveConfig = field(default_factory=PrimitiveConfig)
+    crumple: CrumpleConfig = field(default_factory=CrumpleConfig)
+
+
+@dataclass(frozen=True)
+class Action:
+    """A bimanual action ``(primitive, p1, p2)``; pixels are continuous ``(u, v)``."""
+
+    primitive: Primitive | str
+    p1: tuple[float, float] = (0.0, 0.0)
+    p2: tuple[float, float] = (0.0, 0.0)
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "primitive", Primitive.parse(self.primitive))
+        for name in ("p1", "p2"):
+            value = np.asarray(getattr(self, name), dtype=np.float64)
+            if value.shape != (2,):
+                raise ValueError(f"Action.{name} must be a pixel (u, v), got {getattr(self, name)!r}")
+            object.__setattr__(self, name, (float(value[0]), float(value[1])))
+
+    def to_dict(self) -> dict:
+        return {"primitive": self.primitive.value, "p1": list(self.p1), "p2": list(self.p2)}
+
+
+GarmentSpec = Union[int, Garment]
+
+
+class GarmentEnv:
+    """Batched garment-smoothing environment on one Warp device.
+
+    Args:
+        config: Simulator, camera, coverage, primitive and crumpling parameters.
+        device: ``"cpu"`` or ``"cuda:0"``.
+        registry: Garment registry (default: built from ``config.garments``).
+    """
+
+    def __init__(self, config: SimConfig | None = None, device: str = "cpu", registry: GarmentRegistry | None = None) -> None:
+        self.config = config or SimConfig()
+        self.device = device
+        self.registry = registry or GarmentRegistry(self.config.garments)
+        self.camera = Camera(self.config.camera, device=device)
+        self.sim: ClothSim | None = None
+        self.batch: GarmentBatch | None = None
+        self._rng: list[np.random.Generator] = []
+        self.coverage: np.ndarray = np.zeros(0)
+        self.done: np.ndarray = np.zeros(0, dtype=bool)
+        self.steps: np.ndarray = np.zeros(0, dtype=np.int64)
+        self.seeds: list[int] = []
+
+    @property
+    def num_envs(self) -> int:
+        return 0 if self.batch is None else self.batch.num_envs
+
+    # ------------------------------------------------------------------ reset
+    def reset(
+        self,
+        garment_id: GarmentSpec | Sequence[GarmentSpec],
+        seed: int | Sequence[int] = 0,
+        crumpled: bool = True,
+    ) -> Observation | list[Observation]:
+        """Start new episodes: one per garment (an id of the registry or a :class:`Garment`).
+
+        Each environment starts from a reproducible crumpled state drawn from its ``seed``
+        (``crumpled=False``: the flat rest state). Returns one observation for a scalar
+        ``garment_id``, else a list.
+        """
+        single = not isinstance(garment_id, (list, tuple, np.ndarray))
+        specs = [garment_id] if single else list(garment_id)
+        seeds = [seed] * len(specs) if isinstance(seed, (int, np.integer)) else list(seed)
+        if len(seeds) != len(specs):
+            raise ValueError(f"got {len(specs)} garments but {len(seeds)} seeds")
+        garments = [s if isinstance(s, Garment) else self.registry[int(s)] for s in specs]
+        batch = GarmentBatch.from_garments(garments)
+        if self.sim is None or not _same_garments(self.batch, batch):
+            self.batch = batch
+            self.sim = ClothSim(batch, self.config.cloth, device=self.device)
+        self.sim.reset()
+        self.seeds = [int(s) for s in seeds]
+        self._rng = [np.random.default_rng([int(s), 1]) for s in seeds]
+        if crumpled:
+            crumple(self.sim, [np.random.default_rng([int(s), 0]) for s in seeds], self.config.crumple, self.config.primitives)
+        self.coverage = self.current_coverage()
+        self.done = np.zeros(self.num_envs, dtype=bool)
+        self.steps = np.zeros(self.num_envs, dtype=np.int64)
+        observations = self.observe()
+        return observations[0] if single else observations
+
+    # ------------------------------------------------------------------- step
+    def step(self, action: Action | Sequence[Action]):
+        """Execute one action per environment.
+
+        Returns ``(observation, reward, coverage, info)`` for a single action, else lists of
+        observations and ``(B,)`` arrays of rewards and coverages plus one info dict per
+        environment. ``info`` holds the action, ``coverage_before``, ``grasped`` (particles held
+        per gripper; a grasp pixel off the garment holds none and the action does nothing),
+        ``done`` and ``steps``.
+        """
+        self._require_reset()
+        single = isinstance(action, Action)
+        actions = [action] if single else list(action)
+        if len(actions) != self.num_envs:
+            raise ValueError(f"need one action per environment ({self.num_envs}), got {len(actions)}")
+        actions = [a if isinstance(a, Action) else Action(**a) for a in actions]
+        pixels = np.array([[a.p1, a.p2] for a in actions], dtype=np.float64)
+        positions = self.sim.particle_q
+        grasp_points, grasp_hit = self.camera.raycast_pixels(self.batch, positions, pixels)
+        place_points = self.table_points(pixels[:, 1])
+        scripts = []
+        for env, a in enumerate(actions):
+            if a.primitive is Primitive.DONE or self.done[env]:
+                scripts.append(None)
+                continue
+            ctx = prim.ScriptContext(self.sim, env)
+            p1, p2 = grasp_points[env, 0], grasp_points[env, 1]
+            if a.primitive is Primitive.PICK_PLACE:
+                p2 = place_points[env]
+            scripts.append(prim.SCRIPTS[a.primitive](ctx, p1, p2, self.config.primitives))
+        before = self.coverage.copy()
+        result = prim.execute(self.sim, scripts, self.config.primitives)
+        after = self.current_coverage()
+        rewards = reward(before, after, self.config.coverage.reward_alpha)
+        acted = np.array([s is not None for s in scripts])
+        self.steps = self.steps + acted
+        self.done = self.done | np.array([a.primitive is Primitive.DONE for a in actions])
+        self.coverage = after
+        observations = self.observe()
+        infos = [
+            {
+                "action": a.to_dict(),
+                "coverage_before": float(before[b]),
+                "grasped": result["grasped"][b].tolist(),
+                "grasp_hit": grasp_hit[b].tolist(),
+                "done": bool(self.done[b]),
+                "steps": int(self.steps[b]),
+                "garment": self.batch.garments[b].name,
+                "seed": self.seeds[b],
+            }
+            for b, a in enumerate(actions)
+        ]
+        if single:
+            return observations[0], float(rewards[0]), float(after[0]), infos[0]
+        return observations, rewards, after, infos
+
+    # ------------------------------------------------------------- readouts
+    def observe(self) -> list[Observation]:
+        self._require_reset()
+        return self.camera.observe(self.batch, self.sim.particle_q, self._rng)
+
+    def current_coverage(self) -> np.ndarray:
+        self._require_reset()
+        return coverage(self.batch, self.sim.particle_q, self.config.coverage, device=self.device)
+
+    def table_points(self, pixels: np.ndarray) -> np.ndarray:
+        """Points of the table plane under pixels ``(B, 2)`` -> ``(B, 3)`` (PickPlace targets)."""
+        self.camera.validate_pixels(np.asarray(pixels, np.float64)[:, None, :])
+        origins, directions = self.camera.pixel_rays(pixels)
+        t = -origins[:, 2] / directions[:, 2]
+        return (origins + directions * t[:, None]).astype(np.float32)
+
+    def _require_reset(self) -> None:
+        if self.sim is None:
+            raise RuntimeError("call GarmentEnv.reset(...) before stepping or observing")
+
+
+def _same_garments(a: GarmentBatch | None, b: GarmentBatch) -> bool:
+    return a is not None and len(a.garments) == len(b.garments) and all(x is y for x, y in zip(a.garments, b.garments))

@@ -1,0 +1,331 @@
+"""Bimanual action primitives (Fling, Drag, PickPlace, Done) as gripper scripts.
+
+A primitive is a Python generator of gripper commands (:class:`Grasp`, :class:`Move`,
+:class:`Release`, :class:`Wait`). :func:`execute` runs one script per environment in lock-step on
+a batched :class:`~fcbv.sim.cloth.ClothSim`, so B environments may execute different primitives
+in the same frames. Scripts may read the simulator state between commands (adaptive primitives:
+the fling measures how the garment hangs before it flings).
+
+World frame: metres, z up, the workspace centre at the origin; "forward" (away from the robot)
+is -y, so a garment flung forward lands with its grasped edge towards +y (the top of the image).
+"""
+
+from __future__ import annotations
+
+import enum
+from dataclasses import dataclass, field
+from typing import Callable, Generator, Iterable, Sequence, Union
+
+import numpy as np
+
+from fcbv.sim.cloth import GRIPPERS_PER_ENV, ClothSim
+
+
+class Primitive(str, enum.Enum):
+    """The paper's action set M = {Fling, Drag, PickPlace, Done}."""
+
+    FLING = "fling"
+    DRAG = "drag"
+    PICK_PLACE = "pick_place"
+    DONE = "done"
+
+    @classmethod
+    def parse(cls, value: "Primitive | str | int") -> "Primitive":
+        if isinstance(value, Primitive):
+            return value
+        if isinstance(value, (int, np.integer)) and 0 <= int(value) < len(cls):
+            return list(cls)[int(value)]
+        if isinstance(value, str):
+            key = value.strip().lower().replace("-", "_").replace("&", "_")
+            aliases = {"pickplace": "pick_place", "pick_and_place": "pick_place"}
+            key = aliases.get(key, key)
+            for member in cls:
+                if member.value == key:
+                    return member
+        valid = ", ".join(m.value for m in cls)
+        raise ValueError(f"unknown primitive {value!r}; expected one of: {valid} (or an index 0-{len(cls) - 1})")
+
+
+@dataclass
+class FlingConfig:
+    """FlingBot-style fling (Ha & Song 2021), as Cloth Funnels executes it."""
+
+    lift_height: float = 0.75  # m; our choice: most tops (0.5-0.85 m) hang clear of the table
+    lift_speed: float = 1.0  # m/s; our choice, a UR5-like arm speed
+    min_width: float = 0.15  # m; our choice: grippers never closer (collision margin)
+    max_width: float = 0.9  # m; our choice: reach of two arms side by side
+    stretch_ratio: float = 0.9  # our choice: separation = this x rest distance of the grasp points
+    stretch_speed: float = 0.5  # m/s; our choice
+    forward_distance: float = 0.35  # m; our choice, FlingBot's fling stroke
+    fling_speed: float = 1.6  # m/s; our choice, FlingBot's fast stroke
+    lay_height: float = 0.03  # m; our choice: release height above the table
+    lay_speed: float = 1.0  # m/s; our choice: pull back and down while the garment floats
+    max_back_distance: float = 0.5  # m; our choice: bound on the pull-back
+
+
+@dataclass
+class DragConfig:
+    """Two-arm drag across the table away from the garment's centre (SpeedFolding's drag)."""
+
+    height: float = 0.03  # m; our choice: the grasped edge slides just above the table
+    distance: float = 0.2  # m; our choice
+    speed: float = 0.3  # m/s; our choice
+
+
+@dataclass
+class PickPlaceConfig:
+    """Single-arm pick and place: pick p1, carry above, place at the table point under p2."""
+
+    height: float = 0.15  # m; our choice: carry height
+    place_height: float = 0.02  # m; our choice: release height above the table
+    speed: float = 0.5  # m/s; our choice
+
+
+@dataclass
+class PrimitiveConfig:
+    grasp_radius: float = 0.025  # m; our choice: a two-finger gripper pinches about this much cloth
+    grasp_depth: float = 0.02  # m; our choice: it pinches the layers within this depth of the surface point
+    approach_speed: float = 1.0  # m/s; our choice: free moves between commands
+    settle_time: float = 1.0  # s; our choice: simulated after the script before the next observation
+    settle_speed: float = 0.02  # m/s; our choice: settling ends early once every particle is slower
+    settle_check_interval: float = 0.25  # s; our choice: how often settling checks speeds
+    fling: FlingConfig = field(default_factory=FlingConfig)
+    drag: DragConfig = field(default_factory=DragConfig)
+    pick_place: PickPlaceConfig = field(default_factory=PickPlaceConfig)
+
+
+# ----------------------------------------------------------------- commands
+@dataclass(frozen=True)
+class Grasp:
+    points: np.ndarray  # (2, 3) grasp points
+    active: tuple[bool, bool]
+
+
+@dataclass(frozen=True)
+class Move:
+    targets: np.ndarray  # (2, 3) gripper targets, reached in a straight line
+    speed: float  # m/s of the faster gripper
+
+
+@dataclass(frozen=True)
+class Release:
+    which: tuple[bool, bool] = (True, True)
+
+
+@dataclass(frozen=True)
+class Wait:
+    seconds: float
+
+
+Command = Union[Grasp, Move, Release, Wait]
+Script = Generator[Command, None, None]
+
+
+class ScriptContext:
+    """What a running script may read about its environment."""
+
+    def __init__(self, sim: ClothSim, env: int) -> None:
+        self.sim, self.env = sim, env
+
+    def positions(self) -> np.ndarray:
+        return self.sim.positions()[self.sim.batch.env_slice(self.env)]
+
+    def grippers(self) -> np.ndarray:
+        return self.sim.gripper_positions[self.env]
+
+    def held(self) -> np.ndarray:
+        """Particles held per gripper, ``(2,)``."""
+        return self.sim.held_counts()[self.env]
+
+    def held_indices(self, arm: int) -> np.ndarray:
+        sl = self.sim.batch.env_slice(self.env)
+        return np.nonzero(self.sim._grasp_gripper_host[sl] == self.env * GRIPPERS_PER_ENV + arm)[0]
+
+    def rest_positions(self) -> np.ndarray:
+        return self.sim.batch.rest_positions[self.sim.batch.env_slice(self.env)]
+
+
+# ------------------------------------------------------------------ scripts
+def fling_script(ctx: ScriptContext, p1: np.ndarray, p2: np.ndarray, cfg: PrimitiveConfig) -> Script:
+    """Grasp two points, lift, stretch, fling forward, pull back while laying down, release."""
+    f = cfg.fling
+    yield Grasp(np.stack([p1, p2]), (True, True))
+    if np.any(ctx.held() == 0):
+        yield Release()
+        return
+    left_first = p1[0] <= p2[0]  # keep the arms uncrossed: the left gripper goes to -x
+    side = np.array([-1.0, 1.0]) if left_first else np.array([1.0, -1.0])
+    width = float(np.clip(np.linalg.norm((p1 - p2)[:2]), f.min_width, f.max_width))
+    yield Move(_pair(side, width, 0.0, f.lift_height), f.lift_speed)
+    rest = ctx.rest_positions()
+    grasp_rest = [rest[ctx.held_indices(a)].mean(axis=0) for a in range(GRIPPERS_PER_ENV)]
+    width = float(np.clip(f.stretch_ratio * np.linalg.norm(grasp_rest[0] - grasp_rest[1]), f.min_width, f.max_width))
+    yield Move(_pair(side, width, 0.0, f.lift_height), f.stretch_speed)
+    hang = float(f.lift_height - ctx.positions()[:, 2].min())
+    yield Move(_pair(side, width, -f.forward_distance, f.lift_height), f.fling_speed)
+    # the garment lands forward of the grippers' final line: centre it on the workspace
+    back = float(np.clip(0.5 * hang, 0.0, f.max_back_distance))
+    yield Move(_pair(side, width, back, f.lay_height), f.lay_speed)
+    yield Release()
+
+
+def drag_script(
+    ctx: ScriptContext, p1: np.ndarray, p2: np.ndarray, cfg: PrimitiveConfig
+) -> Script:
+    """Grasp two points and drag them across the table away from the garment's centre."""
+    d = cfg.drag
+    yield Grasp(np.stack([p1, p2]), (True, True))
+    if np.any(ctx.held() == 0):
+        yield Release()
+        return
+    centre = ctx.positions().mean(axis=0)
+    direction = 0.5 * (p1 + p2) - centre
+    direction[2] = 0.0
+    norm = np.linalg.norm(direction)
+    direction = direction / norm if norm > 1e-6 else np.array([0.0, 1.0, 0.0])
+    grip = ctx.grippers().copy()
+    grip[:, 2] = d.height
+    yield Move(grip, cfg.approach_speed)
+    yield Move(grip + d.distance * direction, d.speed)
+    yield Release()
+
+
+def pick_place_script(
+    ctx: ScriptContext, p1: np.ndarray, p2: np.ndarray, cfg: PrimitiveConfig
+) -> Script:
+    """Pick ``p1`` with one gripper, carry it at a height and place it over ``p2``."""
+    c = cfg.pick_place
+    yield Grasp(np.stack([p1, p1]), (True, False))
+    if ctx.held()[0] == 0:
+        yield Release()
+        return
+    grip = ctx.grippers().copy()
+    grip[0, 2] = c.height
+    yield Move(grip, c.speed)
+    grip[0, :2] = p2[:2]
+    yield Move(grip, c.speed)
+    grip[0, 2] = c.place_height
+    yield Move(grip, c.speed)
+    yield Release()
+
+
+def _pair(side: np.ndarray, width: float, y: float, z: float) -> np.ndarray:
+    """Gripper targets ``(2, 3)`` side by side along x, centred at x = 0."""
+    return np.array([[s * 0.5 * width, y, z] for s in side], dtype=np.float32)
+
+
+# ---------------------------------------------------------------- executor
+def execute(
+    sim: ClothSim,
+    scripts: Sequence[Iterable[Command] | None],
+    cfg: PrimitiveConfig,
+    settle: bool = True,
+    on_frame: Callable[[ClothSim], None] | None = None,
+) -> dict[str, np.ndarray]:
+    """Run one script per environment in lock-step, then let the cloth settle.
+
+    Args:
+        sim: The batched simulator.
+        scripts: One command iterable per environment (``None``: the environment idles).
+        cfg: Primitive parameters (speeds, settling).
+        settle: Simulate up to ``cfg.settle_time`` after the scripts, stopping early once
+            every particle is slower than ``cfg.settle_speed``.
+        on_frame: Called after every frame (rendering a video, say).
+
+    Returns:
+        ``{"grasped": (B, 2) particles held at each grasp, "frames": (B,) frames the script ran}``.
+    """
+    if len(scripts) != sim.num_envs:
+        raise ValueError(f"need one script per environment ({sim.num_envs}), got {len(scripts)}")
+    B = sim.num_envs
+    iters = [iter(s) if s is not None else None for s in scripts]
+    current: list[Command | None] = [None] * B
+    wait_left = np.zeros(B)
+    grasped = np.zeros((B, GRIPPERS_PER_ENV), dtype=np.int64)
+    frames = np.zeros(B, dtype=np.int64)
+    dt = sim.config.frame_dt
+
+    def advance(env: int) -> None:
+        current[env] = None
+        if iters[env] is not None:
+            current[env] = next(iters[env], None)
+            if current[env] is None:
+                iters[env] = None
+
+    for env in range(B):
+        advance(env)
+    while any(c is not None for c in current):
+        # instantaneous commands first, so a grasp and the move after it share a frame
+        progressed = True
+        while progressed:
+            progressed = False
+            grasp_points = np.zeros((B, GRIPPERS_PER_ENV, 3), dtype=np.float32)
+            grasp_active = np.zeros((B, GRIPPERS_PER_ENV), dtype=bool)
+            release = np.zeros((B, GRIPPERS_PER_ENV), dtype=bool)
+            for env, cmd in enumerate(current):
+                if isinstance(cmd, Grasp):
+                    grasp_points[env], grasp_active[env] = cmd.points, cmd.active
+                elif isinstance(cmd, Release):
+                    release[env] = cmd.which
+            if grasp_active.any():
+                counts = sim.grasp(grasp_points, grasp_active, cfg.grasp_radius, cfg.grasp_depth)
+                grasped = np.where(grasp_active, counts, grasped)
+            if release.any():
+                sim.release(release)
+            for env, cmd in enumerate(current):
+                if isinstance(cmd, (Grasp, Release)):
+                    advance(env)
+                    progressed = True
+                elif isinstance(cmd, Wait) and wait_left[env] <= 0:
+                    wait_left[env] = cmd.seconds
+        if not any(c is not None for c in current):
+            break
+        grippers = sim.gripper_positions
+        targets = grippers.copy()
+        for env, cmd in enumerate(current):
+            if isinstance(cmd, Move):
+                step = cmd.targets - grippers[env]
+                dist = float(np.linalg.norm(step, axis=1).max())
+                reach = cmd.speed * dt
+                targets[env] = cmd.targets if dist <= reach else grippers[env] + step * (reach / dist)
+        sim.step(targets)
+        if on_frame is not None:
+            on_frame(sim)
+        for env, cmd in enumerate(current):
+            if cmd is None:
+                continue
+            frames[env] += 1
+            if isinstance(cmd, Move) and np.allclose(targets[env], cmd.targets, atol=1e-6):
+                advance(env)
+            elif isinstance(cmd, Wait):
+                wait_left[env] -= dt
+                if wait_left[env] <= 1e-9:
+                    wait_left[env] = 0.0
+                    advance(env)
+    sim.check()
+    if settle:
+        settle_cloth(sim, cfg, on_frame)
+    return {"grasped": grasped, "frames": frames}
+
+
+def settle_cloth(sim: ClothSim, cfg: PrimitiveConfig, on_frame: Callable[[ClothSim], None] | None = None) -> float:
+    """Simulate until every particle is slower than ``cfg.settle_speed`` or ``cfg.settle_time``
+    has passed; returns the simulated seconds."""
+    fps = sim.config.fps
+    check_every = max(1, round(cfg.settle_check_interval * fps))
+    total = max(1, round(cfg.settle_time * fps))
+    for frame in range(1, total + 1):
+        sim.step()
+        if on_frame is not None:
+            on_frame(sim)
+        if frame % check_every == 0 and np.linalg.norm(sim.velocities(), axis=1).max() < cfg.settle_speed:
+            break
+    sim.check()
+    return frame / fps
+
+
+SCRIPTS = {
+    Primitive.FLING: fling_script,
+    Primitive.DRAG: drag_script,
+    Primitive.PICK_PLACE: pick_place_script,
+}
