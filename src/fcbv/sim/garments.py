@@ -651,7 +651,9 @@ def _within(xy: np.ndarray, point: np.ndarray, radius: float) -> np.ndarray:
     return np.flatnonzero(np.linalg.norm(xy - point, axis=1) <= radius).astype(np.int64)
 
 
-def _generated_labels(boundary: _Boundary, layers: _TwoLayers, config: GarmentConfig) -> dict[str, np.ndarray]:
+def _generated_labels(
+    boundary: _Boundary, layers: _TwoLayers, config: GarmentConfig
+) -> dict[str, np.ndarray]:
     xy = layers.vertices[:, :2]
     radius = config.landmark_radius_ratio * config.edge_length
 
@@ -697,6 +699,8 @@ def generate_garment(
     config = config or GarmentConfig()
     if split is None:
         split = split_of_id(garment_id, config) if garment_id is not None else "train"
+    if split not in _SPLITS:
+        raise GarmentError(f"a generated garment's split is one of {_SPLITS}, got {split!r}")
     boundary = _resample_outline(_outline_pieces(style, params), config.edge_length)
     fault = _outline_fault(boundary, config)
     if fault:
@@ -912,9 +916,13 @@ def _read_mesh(path: Path) -> tuple[np.ndarray, np.ndarray]:
         raise GarmentError(f"{path}: faces are not triangles (shape {faces.shape})")
     bad = np.flatnonzero(~np.isfinite(vertices).all(axis=1))
     if len(bad):
-        raise GarmentError(f"{path}: {len(bad)} vertex/vertices have NaN or infinite coordinates (first {bad[0]})")
+        raise GarmentError(
+            f"{path}: {len(bad)} vertex/vertices have NaN or infinite coordinates (first {bad[0]})"
+        )
     if faces.min() < 0 or faces.max() >= len(vertices):
-        raise GarmentError(f"{path}: face indices span {faces.min()}..{faces.max()}, {len(vertices)} vertices")
+        raise GarmentError(
+            f"{path}: face indices span {faces.min()}..{faces.max()}, {len(vertices)} vertices"
+        )
     return vertices, faces
 
 
@@ -924,7 +932,9 @@ def _merge_close_vertices(vertices: np.ndarray, tolerance: float) -> np.ndarray:
     New vertices keep the order of their first occurrence.
     """
     n = len(vertices)
-    pairs = cKDTree(vertices).query_pairs(tolerance, output_type="ndarray") if tolerance > 0 else np.zeros((0, 2), int)
+    pairs = np.zeros((0, 2), dtype=np.int64)
+    if tolerance > 0:
+        pairs = cKDTree(vertices).query_pairs(tolerance, output_type="ndarray")
     graph = coo_matrix((np.ones(len(pairs)), (pairs[:, 0], pairs[:, 1])), shape=(n, n))
     count, component = connected_components(graph, directed=False)
     first = np.full(count, n, dtype=np.int64)
@@ -1088,13 +1098,17 @@ def _derived_labels(flat: np.ndarray, faces: np.ndarray, config: GarmentConfig) 
     return labels
 
 
-def _user_labels(labels: Mapping[str, Sequence[int]], old_to_new: np.ndarray, path: Path) -> dict[str, np.ndarray]:
+def _user_labels(
+    labels: Mapping[str, Sequence[int]], old_to_new: np.ndarray, path: Path
+) -> dict[str, np.ndarray]:
     """User labels index the file's vertices (as trimesh reads them); map them through the clean-up."""
     mapped = {}
     for label, idx in labels.items():
         idx = np.asarray(idx, dtype=np.int64).reshape(-1)
         if len(idx) and (idx.min() < 0 or idx.max() >= len(old_to_new)):
-            raise GarmentError(f"{path}: label {label!r} indexes outside the file's 0..{len(old_to_new) - 1} vertices")
+            raise GarmentError(
+                f"{path}: label {label!r} indexes outside the file's 0..{len(old_to_new) - 1} vertices"
+            )
         new = old_to_new[idx]
         mapped[label] = np.unique(new[new >= 0])
     return mapped

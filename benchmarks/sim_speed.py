@@ -1,0 +1,92 @@
+"""Wall seconds per Fling for B garments simulated in one batched model.
+
+    python benchmarks/sim_speed.py --device cpu --batch 1 8
+    python benchmarks/sim_speed.py --device cuda:0 --batch 1 8 64
+
+Each batch size: B training garments are crumpled (not timed), then every environment executes
+one Fling grasping its shoulders (timed: the primitive and the settling that follows, not the
+observation). A first untimed Fling compiles kernels and records the CUDA graph. Prints one JSON
+line per batch size; ``--out`` also writes them to a file.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import time
+
+import numpy as np
+
+
+def fling_scripts(env, prim):
+    scripts = []
+    q = env.sim.positions()
+    for b, garment in enumerate(env.batch.garments):
+        sl = env.batch.env_slice(b)
+        left = q[sl][garment.labels["left_shoulder"]].mean(axis=0)
+        right = q[sl][garment.labels["right_shoulder"]].mean(axis=0)
+        pixels = env.camera.project(np.stack([left, right]))
+        points, _ = env.camera.raycast_pixels(env.batch, env.sim.particle_q, pixels[None].astype(np.float64))
+        ctx = prim.ScriptContext(env.sim, b)
+        scripts.append(prim.fling_script(ctx, points[0, 0], points[0, 1], env.config.primitives))
+    return scripts
+
+
+def time_fling(env, prim, batch: int, seed: int) -> dict:
+    import warp as wp
+
+    ids = list(range(batch))
+    env.reset(ids, seed=[seed + i for i in ids])
+    prim.execute(env.sim, fling_scripts(env, prim), env.config.primitives)  # warm-up: compile, capture
+    env.reset(ids, seed=[seed + i for i in ids])
+    scripts = fling_scripts(env, prim)
+    wp.synchronize()
+    start = time.perf_counter()
+    sim_start = env.sim.time
+    prim.execute(env.sim, scripts, env.config.primitives)
+    wp.synchronize()
+    wall = time.perf_counter() - start
+    return {
+        "batch": batch,
+        "particles": env.batch.num_particles,
+        "wall_s_per_fling": round(wall, 3),
+        "wall_s_per_garment": round(wall / batch, 4),
+        "simulated_s": round(env.sim.time - sim_start, 3),
+        "wall_per_simulated_s": round(wall / max(env.sim.time - sim_start, 1e-9), 3),
+    }
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--device", default="cpu")
+    parser.add_argument("--batch", type=int, nargs="+", default=[1, 8])
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--no-graph", action="store_true", help="step without CUDA graphs")
+    parser.add_argument("--out", default=None, help="also append the JSON lines to this file")
+    args = parser.parse_args()
+
+    import warp as wp
+
+    from fcbv.sim import primitives as prim
+    from fcbv.sim.env import GarmentEnv, SimConfig
+
+    wp.config.quiet = True
+    config = SimConfig()
+    config.cloth.use_cuda_graph = not args.no_graph
+    device = wp.get_device(args.device)
+    machine = device.name if device.is_cuda else f"{platform.processor() or platform.machine()} x{os.cpu_count()} cores"
+    for batch in args.batch:
+        env = GarmentEnv(config, device=args.device)
+        row = {"device": args.device, "machine": machine, "cuda_graph": bool(device.is_cuda and not args.no_graph)}
+        row.update(time_fling(env, prim, batch, args.seed))
+        line = json.dumps(row)
+        print(line, flush=True)
+        if args.out:
+            with open(args.out, "a") as f:
+                f.write(line + "\n")
+
+
+if __name__ == "__main__":
+    main()
