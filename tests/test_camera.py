@@ -46,8 +46,8 @@ def test_intrinsics_and_axes(camera: Camera) -> None:
     np.testing.assert_allclose(uv[0], [size / 2, size / 2])
     assert uv[1, 0] > size / 2 and uv[1, 1] == pytest.approx(size / 2)  # +x -> right
     assert uv[2, 1] < size / 2 and uv[2, 0] == pytest.approx(size / 2)  # +y -> top row
-    # the view covers the ~1.6 m table square the config promises
-    assert 2 * camera.table_half_extent == pytest.approx(1.6, abs=0.01)
+    # the view covers the 1.92 m table square (1 cm per pixel) the config promises
+    assert 2 * camera.table_half_extent == pytest.approx(1.92, abs=0.01)
 
 
 def test_project_unproject_round_trip(camera: Camera) -> None:

@@ -50,9 +50,10 @@ class CameraConfig:
     image_size: int = 192
     # our choice: high enough to keep perspective mild (a 1 cm fold moves a point < 0.5 px)
     height: float = 2.0
-    # our choice: vertical (= horizontal) field of view covering 2 * 2.0 * tan(21.8 deg) = 1.60 m of
-    # table, room for a flat long-sleeve top with spread sleeves (~1.3 m wide)
-    fov_deg: float = 43.6
+    # our choice: vertical (= horizontal) field of view covering 2 * 2.0 * tan(25.64 deg) = 1.92 m of
+    # table, i.e. 1 cm per pixel: the widest flat top of the registry (a long sleeve, 1.71 m
+    # sleeve to sleeve) fits with margin
+    fov_deg: float = 51.28
     # paper: N = 10,000 points per observation
     num_points: int = 10_000
     # our choice: rounds of re-sampling rays that slipped past a silhouette edge before the

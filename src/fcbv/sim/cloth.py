@@ -16,6 +16,7 @@ import warp as wp
 
 from fcbv.sim import kernels
 from fcbv.sim.batch import GarmentBatch
+from fcbv.sim.kernels import FREE, FROZEN
 
 log = logging.getLogger(__name__)
 
@@ -40,6 +41,7 @@ class ClothConfig:
     bend_compliance: float = 2.0e-3  # m/N on the opposite-vertex distance; our choice, a soft drape
     relaxation: float = 1.5  # our choice: over-relaxation of the Jacobi average
     velocity_damping: float = 0.5  # 1/s, our choice: velocity decays as exp(-damping t)
+    air_drag: float = 0.35  # kg/m^3 = rho_air * C_d / 2 per layer; our choice: 1.2 * 1.2 / 2, halved for two stacked layers
     max_speed: float = 8.0  # m/s; our choice, clamps particle speed (FleX's maxSpeed)
     contact_distance_ratio: float = 0.8  # self-contact distance / mean edge length; > 1/sqrt(3) so no particle slips through a triangle; equals GarmentConfig.layer_gap_ratio
     self_friction: float = 0.5  # our choice: cloth-on-cloth friction coefficient
@@ -199,13 +201,14 @@ class ClothSim:
         self._delta_count = wp.zeros(P, dtype=float, device=dev)
         self._inv_mass = wp.array(topo.inv_mass, dtype=float, device=dev)
         self._particle_env = wp.array(batch.vertex_env, dtype=wp.int32, device=dev)
+        self._faces = wp.array(batch.faces, dtype=wp.vec3i, device=dev)
         self._pairs = wp.array(topo.pairs, dtype=wp.vec2i, device=dev)
         self._rest_length = wp.array(topo.rest_length, dtype=float, device=dev)
         self._compliance = wp.array(topo.compliance, dtype=float, device=dev)
         self._ring_start = wp.array(topo.ring_start, dtype=wp.int32, device=dev)
         self._ring_neighbors = wp.array(topo.ring_neighbors, dtype=wp.int32, device=dev)
         self._contact_distance = wp.array(topo.contact_distance, dtype=float, device=dev)
-        self._grasp_gripper_host = np.full(P, -1, dtype=np.int32)
+        self._grasp_gripper_host = np.full(P, FREE, dtype=np.int32)
         self._grasp_gripper = wp.array(self._grasp_gripper_host, dtype=wp.int32, device=dev)
         self._grasp_offset = wp.zeros(P, dtype=wp.vec3, device=dev)
         self._gripper_host = np.zeros((num_grippers, 3), dtype=np.float32)
@@ -248,7 +251,7 @@ class ClothSim:
         self.particle_q.assign(q)
         self.particle_q_prev.assign(q)
         self.particle_v.zero_()
-        self._grasp_gripper_host[:] = -1
+        self._grasp_gripper_host[:] = FREE
         self._grasp_gripper.assign(self._grasp_gripper_host)
         self._tether_anchor_host[:] = -1
         self._tether_anchor.assign(self._tether_anchor_host)
@@ -257,10 +260,12 @@ class ClothSim:
 
     def positions(self) -> np.ndarray:
         """Particle positions of all environments, ``(P, 3)`` float32 (a host copy)."""
-        return self.particle_q.numpy()
+        # on a CPU device wp.array.numpy() shares the simulator's memory: copy, as documented
+        return self.particle_q.numpy().copy()
 
     def velocities(self) -> np.ndarray:
-        return self.particle_v.numpy()
+        """Particle velocities, ``(P, 3)`` float32 (a host copy)."""
+        return self.particle_v.numpy().copy()
 
     def kinetic_energy(self) -> np.ndarray:
         """Kinetic energy per environment in joules, ``(B,)``."""
@@ -285,7 +290,9 @@ class ClothSim:
         held = self._grasp_gripper_host[self._grasp_gripper_host >= 0]
         return np.bincount(held, minlength=self.num_envs * GRIPPERS_PER_ENV).reshape(self.num_envs, -1)
 
-    def grasp(self, points: np.ndarray, active: np.ndarray, radius: float, depth: float | None = None) -> np.ndarray:
+    def grasp(
+        self, points: np.ndarray, active: np.ndarray, radius: float, patch_ratio: float | None = None
+    ) -> np.ndarray:
         """Close grippers on the particles within ``radius`` of 3D points.
 
         Args:
@@ -293,9 +300,10 @@ class ClothSim:
             active: Which grippers close, ``(B, 2)`` bool. Particles already held stay with
                 their gripper.
             radius: Grasp radius in metres.
-            depth: If given, only particles at most this far below the grasp point are taken:
-                a gripper closing on the top of a pile pinches the top layers, not the folds
-                lying under them.
+            patch_ratio: If given, only particles within ``patch_ratio * radius`` along the
+                cloth (geodesic rest distance) of the particle nearest the grasp point are
+                taken: a gripper closing on a pile pinches one patch of cloth, not every fold
+                that happens to lie within its radius (which would tear the garment apart).
 
         Returns:
             Particles grasped per gripper, ``(B, 2)``; 0 where nothing lies within the radius.
@@ -310,11 +318,13 @@ class ClothSim:
         counts = np.zeros((self.num_envs, GRIPPERS_PER_ENV), dtype=np.int64)
         for env, arm in zip(*np.nonzero(active)):
             sl = self.batch.env_slice(env)
-            free = self._grasp_gripper_host[sl] < 0
-            near = np.linalg.norm(q[sl] - points[env, arm], axis=1) <= radius
-            if depth is not None:
-                near &= q[sl, 2] >= points[env, arm, 2] - depth
-            chosen = np.nonzero(free & near)[0] + sl.start
+            free = self._grasp_gripper_host[sl] == FREE
+            distance = np.linalg.norm(q[sl] - points[env, arm], axis=1)
+            near = free & (distance <= radius)
+            if patch_ratio is not None and near.any():
+                seed = int(np.argmin(np.where(near, distance, np.inf)))
+                near &= self._geodesic_from(env, np.array([seed]), patch_ratio * radius) <= patch_ratio * radius
+            chosen = np.nonzero(near)[0] + sl.start
             gripper = env * GRIPPERS_PER_ENV + arm
             self._grasp_gripper_host[chosen] = gripper
             offsets[chosen] = q[chosen] - points[env, arm]
@@ -342,6 +352,12 @@ class ClothSim:
             self._edge_graphs[env] = csr_matrix((r, (p[:, 0], p[:, 1])), shape=(n, n))
         return self._edge_graphs[env]
 
+    def _geodesic_from(self, env: int, sources: np.ndarray, limit: float = np.inf) -> np.ndarray:
+        """Rest distance along the mesh edges from the nearest of ``sources`` (local indices)."""
+        from scipy.sparse.csgraph import dijkstra
+
+        return dijkstra(self._edge_graph(env), directed=False, indices=sources, min_only=True, limit=limit)
+
     def _attach_tethers(self, env: int, arm: int, held: np.ndarray) -> None:
         from scipy.sparse.csgraph import dijkstra
 
@@ -363,11 +379,36 @@ class ClothSim:
             which = np.ones((self.num_envs, GRIPPERS_PER_ENV), dtype=bool)
         which = np.asarray(which, dtype=bool).reshape(self.num_envs, GRIPPERS_PER_ENV)
         ids = np.nonzero(which.reshape(-1))[0]
-        self._grasp_gripper_host[np.isin(self._grasp_gripper_host, ids)] = -1
+        self._grasp_gripper_host[np.isin(self._grasp_gripper_host, ids)] = FREE
         self._grasp_gripper.assign(self._grasp_gripper_host)
         for env, arm in zip(*np.nonzero(which)):
             self._tether_anchor_host[self.batch.env_slice(env), arm] = -1
         self._tether_anchor.assign(self._tether_anchor_host)
+
+    def freeze(self, envs: np.ndarray) -> None:
+        """Stop environments ``envs`` ``(B,)`` bool where they are: their particles keep their
+        positions, have zero velocity and take no part in any constraint until :meth:`unfreeze`.
+        Grippers of a frozen environment let go."""
+        envs = np.asarray(envs, dtype=bool).reshape(self.num_envs)
+        if not envs.any():
+            return
+        self.release(np.repeat(envs[:, None], GRIPPERS_PER_ENV, axis=1))
+        self._grasp_gripper_host[envs[self.batch.vertex_env]] = FROZEN
+        self._grasp_gripper.assign(self._grasp_gripper_host)
+        velocities = self.particle_v.numpy().copy()
+        velocities[envs[self.batch.vertex_env]] = 0.0
+        self.particle_v.assign(velocities)
+
+    def unfreeze(self) -> None:
+        """Let every frozen environment move again (from rest)."""
+        self._grasp_gripper_host[self._grasp_gripper_host == FROZEN] = FREE
+        self._grasp_gripper.assign(self._grasp_gripper_host)
+
+    @property
+    def frozen(self) -> np.ndarray:
+        """Which environments are frozen, ``(B,)`` bool."""
+        first = self.batch.vertex_start[:-1]
+        return self._grasp_gripper_host[first] == FROZEN
 
     # ------------------------------------------------------------- stepping
     def step(self, gripper_targets: np.ndarray | None = None) -> None:
@@ -416,6 +457,14 @@ class ClothSim:
         decay = float(np.exp(-cfg.velocity_damping * dt))
         gravity = wp.vec3(0.0, 0.0, cfg.gravity)
         for s in range(cfg.substeps):
+            if cfg.air_drag > 0.0:
+                wp.launch(
+                    kernels.apply_air_drag,
+                    dim=len(self.batch.faces),
+                    inputs=[self.particle_q, self._inv_mass, self._grasp_gripper, self._faces, cfg.air_drag, dt],
+                    outputs=[self.particle_v],
+                    device=dev,
+                )
             wp.launch(
                 kernels.predict_positions,
                 dim=P,

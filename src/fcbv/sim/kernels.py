@@ -3,7 +3,10 @@
 Every kernel runs on all environments of a :class:`~fcbv.sim.batch.GarmentBatch` at once; the
 particle axis ``P`` spans all environments, ``G = 2 B`` grippers (two per environment).
 A particle held by a gripper has ``grasp_gripper[i] >= 0`` and is moved kinematically: the
-solver treats it as infinitely heavy (zero inverse mass) while it is held.
+solver treats it as infinitely heavy (zero inverse mass) while it is held. A particle of a
+*frozen* environment (``grasp_gripper[i] == FROZEN``, an environment whose action is over while
+others still run) does not move at all, so an environment's result never depends on how long
+the other environments of its batch take.
 """
 
 from __future__ import annotations
@@ -11,9 +14,15 @@ from __future__ import annotations
 import warp as wp
 
 
+#: ``grasp_gripper`` value of a particle whose environment is frozen.
+FROZEN = wp.constant(-2)
+#: ``grasp_gripper`` value of a free particle.
+FREE = wp.constant(-1)
+
+
 @wp.func
 def effective_inv_mass(inv_mass: wp.array(dtype=float), grasp_gripper: wp.array(dtype=wp.int32), i: int):
-    if grasp_gripper[i] >= 0:
+    if grasp_gripper[i] != FREE:
         return 0.0
     return inv_mass[i]
 
@@ -49,13 +58,51 @@ def predict_positions(
         target = gripper_start[g] + (gripper_end[g] - gripper_start[g]) * gripper_alpha
         particle_q[i] = target + grasp_offset[i]
         return
-    if inv_mass[i] == 0.0:
+    if g == FROZEN or inv_mass[i] == 0.0:
         return
     v = (particle_v[i] + gravity * dt) * velocity_decay
     speed = wp.length(v)
     if speed > max_speed:
         v = v * (max_speed / speed)
     particle_q[i] = x + v * dt
+
+
+@wp.kernel
+def apply_air_drag(
+    # input
+    particle_q: wp.array(dtype=wp.vec3),
+    inv_mass: wp.array(dtype=float),
+    grasp_gripper: wp.array(dtype=wp.int32),
+    faces: wp.array(dtype=wp.vec3i),
+    drag: float,
+    dt: float,
+    # output
+    particle_v: wp.array(dtype=wp.vec3),
+):
+    """Quadratic air drag on each triangle's normal velocity, F = -drag A (v.n)|v.n| n, a third
+    to each corner; the kick is capped so it never reverses the normal velocity.
+
+    Shapes: particle arrays ``(P,)``; ``faces`` ``(F,)``. It makes a flat sheet fall slower than
+    a crumpled one, which is what lets a flung garment glide down flat.
+    """
+    f = wp.tid()
+    tri = faces[f]
+    a = particle_q[tri[0]]
+    b = particle_q[tri[1]]
+    c = particle_q[tri[2]]
+    cross = wp.cross(b - a, c - a)
+    twice_area = wp.length(cross)
+    if twice_area < 1.0e-12:
+        return
+    n = cross / twice_area
+    v = (particle_v[tri[0]] + particle_v[tri[1]] + particle_v[tri[2]]) / 3.0
+    vn = wp.dot(v, n)
+    for k in range(3):
+        i = tri[k]
+        w = effective_inv_mass(inv_mass, grasp_gripper, i)
+        if w > 0.0:
+            fraction = wp.min(drag * 0.5 * twice_area * wp.abs(vn) * w * dt / 3.0, 1.0 / 3.0)
+            wp.atomic_add(particle_v, i, n * (-vn * fraction))
 
 
 @wp.kernel

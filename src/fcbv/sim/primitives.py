@@ -84,7 +84,7 @@ class PickPlaceConfig:
 @dataclass
 class PrimitiveConfig:
     grasp_radius: float = 0.025  # m; our choice: a two-finger gripper pinches about this much cloth
-    grasp_depth: float = 0.02  # m; our choice: it pinches the layers within this depth of the surface point
+    grasp_patch_ratio: float = 2.0  # our choice: it pinches one patch of cloth, up to this x radius along the cloth
     approach_speed: float = 1.0  # m/s; our choice: free moves between commands
     settle_time: float = 1.0  # s; our choice: simulated after the script before the next observation
     settle_speed: float = 0.02  # m/s; our choice: settling ends early once every particle is slower
@@ -222,106 +222,132 @@ def execute(
     settle: bool = True,
     on_frame: Callable[[ClothSim], None] | None = None,
 ) -> dict[str, np.ndarray]:
-    """Run one script per environment in lock-step, then let the cloth settle.
+    """Run one script per environment in lock-step, let each garment settle, then freeze it.
+
+    An environment whose script ends settles for up to ``cfg.settle_time`` (stopping early once
+    all its particles are slower than ``cfg.settle_speed``, checked every
+    ``cfg.settle_check_interval``) and is then frozen until every environment is done, so its
+    result does not depend on the other environments of the batch. Environments without a
+    script (``None``) are frozen from the start: nothing of theirs moves.
 
     Args:
         sim: The batched simulator.
-        scripts: One command iterable per environment (``None``: the environment idles).
-        cfg: Primitive parameters (speeds, settling).
-        settle: Simulate up to ``cfg.settle_time`` after the scripts, stopping early once
-            every particle is slower than ``cfg.settle_speed``.
+        scripts: One command iterable per environment.
+        cfg: Primitive parameters (grasping, speeds, settling).
+        settle: Settle after the script (else freeze right away).
         on_frame: Called after every frame (rendering a video, say).
 
     Returns:
-        ``{"grasped": (B, 2) particles held at each grasp, "frames": (B,) frames the script ran}``.
+        ``{"grasped": (B, 2) particles held at each arm's last grasp, "frames": (B,) frames each
+        environment moved (script and settling)}``.
     """
     if len(scripts) != sim.num_envs:
         raise ValueError(f"need one script per environment ({sim.num_envs}), got {len(scripts)}")
     B = sim.num_envs
     iters = [iter(s) if s is not None else None for s in scripts]
     current: list[Command | None] = [None] * B
+    settling = np.zeros(B, dtype=bool)
     wait_left = np.zeros(B)
     grasped = np.zeros((B, GRIPPERS_PER_ENV), dtype=np.int64)
     frames = np.zeros(B, dtype=np.int64)
+    settle_frames = np.zeros(B, dtype=np.int64)
+    fps = sim.config.fps
     dt = sim.config.frame_dt
+    settle_total = max(1, round(cfg.settle_time * fps)) if settle else 0
+    check_every = max(1, round(cfg.settle_check_interval * fps))
+    to_freeze = np.zeros(B, dtype=bool)
 
     def advance(env: int) -> None:
-        current[env] = None
-        if iters[env] is not None:
-            current[env] = next(iters[env], None)
-            if current[env] is None:
-                iters[env] = None
+        current[env] = next(iters[env], None) if iters[env] is not None else None
+        if current[env] is None:
+            iters[env] = None
+            if settle_total > 0:
+                settling[env] = True
+            else:
+                to_freeze[env] = True
 
     for env in range(B):
-        advance(env)
-    while any(c is not None for c in current):
-        # instantaneous commands first, so a grasp and the move after it share a frame
-        progressed = True
-        while progressed:
-            progressed = False
-            grasp_points = np.zeros((B, GRIPPERS_PER_ENV, 3), dtype=np.float32)
-            grasp_active = np.zeros((B, GRIPPERS_PER_ENV), dtype=bool)
-            release = np.zeros((B, GRIPPERS_PER_ENV), dtype=bool)
-            for env, cmd in enumerate(current):
-                if isinstance(cmd, Grasp):
-                    grasp_points[env], grasp_active[env] = cmd.points, cmd.active
-                elif isinstance(cmd, Release):
-                    release[env] = cmd.which
-            if grasp_active.any():
-                counts = sim.grasp(grasp_points, grasp_active, cfg.grasp_radius, cfg.grasp_depth)
-                grasped = np.where(grasp_active, counts, grasped)
-            if release.any():
-                sim.release(release)
-            for env, cmd in enumerate(current):
-                if isinstance(cmd, (Grasp, Release)):
+        if iters[env] is None:
+            to_freeze[env] = True
+        else:
+            advance(env)
+    sim.freeze(to_freeze)
+    to_freeze[:] = False
+    try:
+        while not sim.frozen.all():
+            _run_instant_commands(sim, current, advance, wait_left, grasped, cfg)
+            sim.freeze(to_freeze)
+            to_freeze[:] = False
+            if sim.frozen.all():
+                break
+            sim.step(_frame_targets(sim, current, dt))
+            if on_frame is not None:
+                on_frame(sim)
+            active = ~sim.frozen
+            frames += active
+            for env in np.nonzero(active & ~settling)[0]:
+                cmd = current[env]
+                if isinstance(cmd, Move) and np.allclose(sim.gripper_positions[env], cmd.targets, atol=1e-6):
                     advance(env)
-                    progressed = True
-                elif isinstance(cmd, Wait) and wait_left[env] <= 0:
-                    wait_left[env] = cmd.seconds
-        if not any(c is not None for c in current):
-            break
-        grippers = sim.gripper_positions
-        targets = grippers.copy()
-        for env, cmd in enumerate(current):
-            if isinstance(cmd, Move):
-                step = cmd.targets - grippers[env]
-                dist = float(np.linalg.norm(step, axis=1).max())
-                reach = cmd.speed * dt
-                targets[env] = cmd.targets if dist <= reach else grippers[env] + step * (reach / dist)
-        sim.step(targets)
-        if on_frame is not None:
-            on_frame(sim)
-        for env, cmd in enumerate(current):
-            if cmd is None:
-                continue
-            frames[env] += 1
-            if isinstance(cmd, Move) and np.allclose(targets[env], cmd.targets, atol=1e-6):
-                advance(env)
-            elif isinstance(cmd, Wait):
-                wait_left[env] -= dt
-                if wait_left[env] <= 1e-9:
-                    wait_left[env] = 0.0
-                    advance(env)
-    sim.check()
-    if settle:
-        settle_cloth(sim, cfg, on_frame)
+                elif isinstance(cmd, Wait):
+                    wait_left[env] -= dt
+                    if wait_left[env] <= 1e-9:
+                        wait_left[env] = 0.0
+                        advance(env)
+            settle_frames += active & settling
+            due = active & settling & ((settle_frames % check_every == 0) | (settle_frames >= settle_total))
+            if due.any():
+                speed = np.linalg.norm(sim.velocities(), axis=1)
+                env_speed = np.zeros(B)
+                np.maximum.at(env_speed, sim.batch.vertex_env, speed)
+                to_freeze |= due & ((env_speed < cfg.settle_speed) | (settle_frames >= settle_total))
+            sim.freeze(to_freeze)
+            to_freeze[:] = False
+        sim.check()
+    finally:
+        sim.unfreeze()
     return {"grasped": grasped, "frames": frames}
 
 
-def settle_cloth(sim: ClothSim, cfg: PrimitiveConfig, on_frame: Callable[[ClothSim], None] | None = None) -> float:
-    """Simulate until every particle is slower than ``cfg.settle_speed`` or ``cfg.settle_time``
-    has passed; returns the simulated seconds."""
-    fps = sim.config.fps
-    check_every = max(1, round(cfg.settle_check_interval * fps))
-    total = max(1, round(cfg.settle_time * fps))
-    for frame in range(1, total + 1):
-        sim.step()
-        if on_frame is not None:
-            on_frame(sim)
-        if frame % check_every == 0 and np.linalg.norm(sim.velocities(), axis=1).max() < cfg.settle_speed:
+def _run_instant_commands(sim, current, advance, wait_left, grasped, cfg: PrimitiveConfig) -> None:
+    """Execute every pending Grasp and Release (batched over environments) until each
+    environment waits on a Move or Wait, so a grasp and the move after it share a frame."""
+    B = sim.num_envs
+    while True:
+        grasp_points = np.zeros((B, GRIPPERS_PER_ENV, 3), dtype=np.float32)
+        grasp_active = np.zeros((B, GRIPPERS_PER_ENV), dtype=bool)
+        release = np.zeros((B, GRIPPERS_PER_ENV), dtype=bool)
+        for env, cmd in enumerate(current):
+            if isinstance(cmd, Grasp):
+                grasp_points[env], grasp_active[env] = cmd.points, cmd.active
+            elif isinstance(cmd, Release):
+                release[env] = cmd.which
+        if not (grasp_active.any() or release.any()):
             break
-    sim.check()
-    return frame / fps
+        if grasp_active.any():
+            counts = sim.grasp(grasp_points, grasp_active, cfg.grasp_radius, cfg.grasp_patch_ratio)
+            grasped[:] = np.where(grasp_active, counts, grasped)
+        if release.any():
+            sim.release(release)
+        for env, cmd in enumerate(current):
+            if isinstance(cmd, (Grasp, Release)):
+                advance(env)
+    for env, cmd in enumerate(current):
+        if isinstance(cmd, Wait) and wait_left[env] <= 0:
+            wait_left[env] = cmd.seconds
+
+
+def _frame_targets(sim: ClothSim, current: Sequence[Command | None], dt: float) -> np.ndarray:
+    """Gripper targets ``(B, 2, 3)`` of the next frame: each Move advances at its speed."""
+    grippers = sim.gripper_positions
+    targets = grippers.copy()
+    for env, cmd in enumerate(current):
+        if isinstance(cmd, Move):
+            step = cmd.targets - grippers[env]
+            dist = float(np.linalg.norm(step, axis=1).max())
+            reach = cmd.speed * dt
+            targets[env] = cmd.targets if dist <= reach else grippers[env] + step * (reach / dist)
+    return targets
 
 
 SCRIPTS = {

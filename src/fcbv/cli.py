@@ -1,0 +1,330 @@
+"""The ``fcbv`` command line.
+
+``main()`` is a dispatcher: LightningCLI subcommands (``fit``, ``validate``, ``test``,
+``predict``; added with the models) are routed before jsonargparse sees the arguments; every
+other subcommand is an entry of :data:`SUBCOMMANDS` (a space in its name makes a group:
+``"sim show"`` is ``fcbv sim show``) with a function that adds its arguments to its own
+jsonargparse parser and a handler that gets the instantiated namespace.
+
+Simulator settings: ``--config FILE`` loads a :class:`~fcbv.sim.env.SimConfig` YAML whose
+top-level keys are its sections (``garments``, ``cloth``, ``camera``, ``coverage``,
+``primitives``, ``crumple``; ``configs/sim/default.yaml`` lists every field), and dotted flags
+override single fields, later flags winning: ``--sim.cloth.substeps 8``.
+
+Exit codes: 0 success, 1 the simulation itself failed, 2 bad input (arguments, config, garment
+id, mesh file, output folder), with one ``fcbv: error: ...`` line on stderr and no traceback.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+import time
+from argparse import ArgumentError
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Callable, Sequence
+
+from jsonargparse import ArgumentParser, Namespace
+
+#: Subcommands that LightningCLI will own (models, training, evaluation come in later sessions).
+LIGHTNING_SUBCOMMANDS = ("fit", "validate", "test", "predict")
+
+#: The demo's default simulator config, looked up in the working directory, then the checkout.
+DEMO_CONFIG = "configs/sim/demo.yaml"
+
+ACTIONS = ("fling", "pick_place", "drag", "done", "scripted")
+
+
+class UsageError(Exception):
+    """Bad user input; the message names the fault and ``main`` exits with code 2."""
+
+
+@dataclass(frozen=True)
+class Subcommand:
+    help: str
+    add_arguments: Callable[[ArgumentParser], None]
+    run: Callable[[Namespace], int]
+
+
+# ----------------------------------------------------------------------------- arguments
+def _add_sim_arguments(parser: ArgumentParser) -> None:
+    from fcbv.sim.env import SimConfig
+
+    parser.add_class_arguments(SimConfig, "sim", help="Simulator settings (--config FILE loads them from YAML)")
+    parser.add_argument("--device", type=str, default="cpu", help="Warp device: cpu or cuda:0")
+
+
+def _add_garment_arguments(parser: ArgumentParser, default: int) -> None:
+    parser.add_argument("--garment", type=int, default=default, help="Registry id 0-498 (450-498 are unseen)")
+    parser.add_argument("--mesh", type=str | None, default=None, help="A garment mesh file (.obj/.ply) instead of --garment")
+    parser.add_argument("--up_axis", type=str | None, default=None, help="The mesh's hem-to-collar axis (y for CLOTH3D)")
+    parser.add_argument("--seed", type=int, default=0, help="Crumpling seed")
+
+
+def _demo_arguments(parser: ArgumentParser) -> None:
+    _add_garment_arguments(parser, default=460)
+    parser.add_argument("--max_actions", type=int, default=8, help="Action budget (the paper evaluates with 8)")
+    parser.add_argument("--out", type=str, default="outputs/demo", help="Folder for strip.png, demo.gif, summary.json")
+    _add_sim_arguments(parser)
+
+
+def _show_arguments(parser: ArgumentParser) -> None:
+    _add_garment_arguments(parser, default=460)
+    parser.add_argument("--out", type=str, default="sim_show.png", help="PNG file to write")
+    parser.add_argument(
+        "--action", type=str, default="fling",
+        help=f"One of {', '.join(ACTIONS)}; pixels are the scripted policy's choice for that primitive",
+    )
+    _add_sim_arguments(parser)
+
+
+# ------------------------------------------------------------------------------ helpers
+def _check_device(device: str) -> None:
+    import warp as wp
+
+    try:
+        wp.get_device(device)
+    except Exception as error:  # warp raises RuntimeError / ValueError for unknown devices
+        raise UsageError(f"--device {device!r} is not available ({error})") from None
+
+
+def _garment(cfg: Namespace, sim_config):
+    """A registry id or a loaded mesh, validated before any simulation."""
+    from fcbv.sim.garments import load_garment, split_of_id
+
+    if cfg.mesh is not None:
+        return load_garment(cfg.mesh, sim_config.garments, up_axis=cfg.up_axis)
+    split_of_id(cfg.garment, sim_config.garments)  # raises GarmentError naming the valid range
+    return cfg.garment
+
+
+def _describe(env, spec) -> str:
+    g = env.registry[spec] if isinstance(spec, int) else spec
+    return f"{g.name} ({g.split}, {g.style}, {g.num_vertices} vertices)"
+
+
+def _scripted_action(primitive: str, obs, policy_config=None):
+    from fcbv.sim.env import Action
+    from fcbv.sim.scripted import ScriptedPolicy, ScriptedPolicyConfig, fling_pixels, pick_place_pixels
+
+    c = policy_config or ScriptedPolicyConfig()
+    if primitive == "scripted":
+        return ScriptedPolicy(c).act(obs)
+    if primitive == "done":
+        return Action("done")
+    if primitive == "pick_place":
+        return Action("pick_place", *pick_place_pixels(obs.mask, c.inset_px, c.place_distance_px, 0.0, c.sector_deg))
+    return Action(primitive, *fling_pixels(obs.mask, c.inset_px, c.min_grasp_separation_px))
+
+
+# ----------------------------------------------------------------------------- handlers
+def run_demo(cfg: Namespace) -> int:
+    from rich.console import Console
+    from rich.table import Table
+
+    from fcbv.sim import show
+    from fcbv.sim.env import GarmentEnv
+    from fcbv.sim.scripted import ScriptedPolicy
+
+    if cfg.max_actions < 0:
+        raise UsageError(f"--max_actions must be >= 0, got {cfg.max_actions}")
+    out = show.check_writable(cfg.out)
+    _check_device(cfg.device)
+    sim_config = cfg.sim
+    spec = _garment(cfg, sim_config)
+    console = Console(soft_wrap=True)
+    start = time.perf_counter()
+    env = GarmentEnv(sim_config, device=cfg.device)
+    console.print(f"[bold]fcbv demo[/]: garment {_describe(env, spec)}, seed {cfg.seed}, device {cfg.device}")
+    with console.status("building the cloth model, compiling kernels (first run) and crumpling ..."):
+        obs = env.reset(spec, seed=cfg.seed)
+    coverage = float(env.coverage[0])
+    policy = ScriptedPolicy()
+    table = Table(title="scripted smoothing", show_lines=False)
+    for column in ("step", "action", "coverage", "reward", "sim s"):
+        table.add_column(column, justify="right")
+    table.add_row("0", "crumpled", f"{coverage:.3f}", "", f"{time.perf_counter() - start:.1f}")
+    console.print(f"step 0  crumpled     coverage {coverage:.3f}")
+    frames, records = [], [{"step": 0, "action": None, "coverage": coverage}]
+    for step in range(1, cfg.max_actions + 1):
+        action = policy.act(obs)
+        label = action.primitive.value
+        frames.append(show.caption(obs.rgb, f"{step - 1}: cov {coverage:.2f} -> {label}", action))
+        if label == "done":
+            table.add_row(str(step), "done", f"{coverage:.3f}", "", "")
+            console.print(f"step {step}  done")
+            records.append({"step": step, "action": action.to_dict(), "coverage": coverage})
+            break
+        tick = time.perf_counter()
+        with console.status(f"step {step}: {label} ..."):
+            obs, reward, coverage, info = env.step(action)
+        seconds = time.perf_counter() - tick
+        table.add_row(str(step), label, f"{coverage:.3f}", f"{reward:.3f}", f"{seconds:.1f}")
+        console.print(f"step {step}  {label:<11s} coverage {coverage:.3f}  reward {reward:.3f}  ({seconds:.1f} s)")
+        records.append({"step": step, "action": action.to_dict(), "coverage": coverage, "reward": reward,
+                        "grasped": info["grasped"]})
+    frames.append(show.caption(obs.rgb, f"final: cov {coverage:.2f}"))
+    strip_path = show.save_image(show.strip(frames), out / "strip.png")
+    gif_path = show.save_gif(frames, out / "demo.gif")
+    summary = {"garment": env.batch.garments[0].name, "seed": cfg.seed, "steps": records,
+               "final_coverage": coverage, "wall_seconds": time.perf_counter() - start}
+    show.atomic_write(out / "summary.json", lambda f: f.write(json.dumps(summary, indent=2).encode()))
+    console.print(table)
+    console.print(f"wrote {strip_path}, {gif_path} and {out / 'summary.json'} "
+                  f"in {time.perf_counter() - start:.1f} s")
+    return 0
+
+
+def run_sim_show(cfg: Namespace) -> int:
+    from fcbv.sim import show
+    from fcbv.sim.env import GarmentEnv
+
+    if cfg.action not in ACTIONS:
+        raise UsageError(f"--action {cfg.action!r} is not one of {', '.join(ACTIONS)}")
+    out = Path(cfg.out)
+    show.check_writable(out.parent if str(out.parent) else Path("."))
+    _check_device(cfg.device)
+    spec = _garment(cfg, cfg.sim)
+    env = GarmentEnv(cfg.sim, device=cfg.device)
+    flat = env.reset(spec, seed=cfg.seed, crumpled=False)
+    flat_cov = float(env.coverage[0])
+    crumpled = env.reset(spec, seed=cfg.seed)
+    crumpled_cov = float(env.coverage[0])
+    action = _scripted_action(cfg.action, crumpled)
+    after, _, after_cov, _ = env.step(action)
+    frames = [
+        show.caption(flat.rgb, f"flat  cov {flat_cov:.2f}"),
+        show.caption(crumpled.rgb, f"crumpled  cov {crumpled_cov:.2f}", action),
+        show.caption(after.rgb, f"after {action.primitive.value}  cov {after_cov:.2f}"),
+    ]
+    path = show.save_image(show.strip(frames), out)
+    print(f"{env.batch.garments[0].name}: flat {flat_cov:.3f}, crumpled {crumpled_cov:.3f}, "
+          f"after {action.primitive.value} {after_cov:.3f} -> {path}")
+    return 0
+
+
+SUBCOMMANDS: dict[str, Subcommand] = {
+    "demo": Subcommand("Crumple an unseen garment and smooth it with the scripted policy", _demo_arguments, run_demo),
+    "sim show": Subcommand("Render flat, crumpled and after-one-action images side by side", _show_arguments, run_sim_show),
+}
+
+
+# ---------------------------------------------------------------------------- dispatcher
+def build_parser(name: str) -> ArgumentParser:
+    """The jsonargparse parser of subcommand ``name`` (a key of :data:`SUBCOMMANDS`).
+
+    Each subcommand gets its own parser rather than one parser with nested jsonargparse
+    subcommands: jsonargparse 4.54 turns an unknown key inside a nested subcommand's config file
+    into a bare ``KeyError: 'sim'`` instead of naming the key.
+    """
+    sub = SUBCOMMANDS[name]
+    parser = ArgumentParser(
+        prog=f"fcbv {name}",
+        description=sub.help + ". --config FILE loads a SimConfig YAML (same as --sim FILE); dotted "
+        "flags such as --sim.cloth.substeps 8 override single fields, later flags winning.",
+        exit_on_error=False,
+    )
+    sub.add_arguments(parser)
+    return parser
+
+
+def _split_command(args: list[str]) -> tuple[str | None, list[str]]:
+    """The longest leading words of ``args`` that name a subcommand, and the rest."""
+    for n in range(min(len(args), max(len(k.split()) for k in SUBCOMMANDS)), 0, -1):
+        name = " ".join(args[:n])
+        if name in SUBCOMMANDS:
+            return name, args[n:]
+    return None, args
+
+
+def usage(prefix: str = "") -> str:
+    names = [n for n in SUBCOMMANDS if n.startswith(prefix)]
+    width = max(len(n) for n in names)
+    lines = [f"usage: fcbv {prefix + ' ' if prefix else ''}SUBCOMMAND [options]   (fcbv SUBCOMMAND --help for its options)",
+             "", "subcommands:"]
+    lines += [f"  {n:<{width}}  {SUBCOMMANDS[n].help}" for n in names]
+    if not prefix:
+        lines.append(f"  {'/'.join(LIGHTNING_SUBCOMMANDS)}  LightningCLI training and evaluation (coming with the models)")
+    return "\n".join(lines)
+
+
+def _rewrite_config_flags(name: str, args: list[str]) -> list[str]:
+    """``--config FILE`` is an alias of ``--sim FILE`` (the SimConfig group's config loader); the
+    demo gets ``--sim configs/sim/demo.yaml`` first unless a config is given."""
+    out = []
+    for arg in args:
+        if arg == "--config":
+            out.append("--sim")
+        elif arg.startswith("--config="):
+            out.append("--sim=" + arg.split("=", 1)[1])
+        else:
+            out.append(arg)
+    if name == "demo" and not any(a == "--sim" or a.startswith("--sim=") for a in out):
+        from fcbv.config import find_config
+
+        found = find_config(DEMO_CONFIG)
+        if found is None:
+            print(f"fcbv: warning: {DEMO_CONFIG} not found; using the full-resolution SimConfig defaults "
+                  "(slow on CPU)", file=sys.stderr)
+        else:
+            out[0:0] = ["--sim", str(found)]
+    return out
+
+
+def _one_line(message: str) -> str:
+    return " ".join(part.strip() for part in str(message).splitlines() if part.strip())
+
+
+def _lightning_main(args: list[str]) -> int:
+    print(f"fcbv: error: '{args[0]}' (LightningCLI) is not available yet: the models and training "
+          "arrive in a later release", file=sys.stderr)
+    return 2
+
+
+def main(args: Sequence[str] | None = None) -> int:
+    """Run the ``fcbv`` command line with ``args`` (default ``sys.argv[1:]``); returns the exit code."""
+    args = list(sys.argv[1:] if args is None else args)
+    if args and args[0] in LIGHTNING_SUBCOMMANDS:
+        return _lightning_main(args)
+    from fcbv.sim.cloth import SimulationError
+    from fcbv.sim.garments import GarmentError
+
+    import warp as wp
+
+    # the CLI reports progress itself; Warp's per-module "load ... (compiled)" lines are noise here
+    wp.config.log_level = getattr(wp, "LOG_WARNING", 30)
+    if not args or args[0] in ("-h", "--help"):
+        print(usage())
+        return 0 if args else 2
+    name, rest = _split_command(args)
+    if name is None:
+        group = [n for n in SUBCOMMANDS if n.split()[0] == args[0]]
+        if group and (len(args) == 1 or args[1] in ("-h", "--help")):
+            print(usage(args[0]))
+            return 0 if len(args) > 1 else 2
+        print(f"fcbv: error: unknown subcommand {' '.join(args[:2] if group else args[:1])!r}; "
+              f"expected one of: {', '.join(list(SUBCOMMANDS) + list(LIGHTNING_SUBCOMMANDS))}", file=sys.stderr)
+        return 2
+    subcommand = SUBCOMMANDS[name]
+    parser = build_parser(name)
+    try:
+        cfg = parser.parse_args(_rewrite_config_flags(name, rest))
+        instantiate = getattr(parser, "instantiate", None) or parser.instantiate_classes
+        sub_cfg = instantiate(cfg)
+    except SystemExit as exit_:  # --help (0), or an argparse error that still exits (2)
+        return exit_.code if isinstance(exit_.code, int) else 0 if exit_.code is None else 2
+    except (ArgumentError, ValueError, TypeError) as error:  # unknown key, wrong type, bad value
+        print(f"fcbv: error: {_one_line(error)}", file=sys.stderr)
+        return 2
+    try:
+        return subcommand.run(sub_cfg)
+    except SimulationError as error:
+        print(f"fcbv: simulation failed: {_one_line(error)}", file=sys.stderr)
+        return 1
+    except (UsageError, GarmentError, OSError) as error:
+        print(f"fcbv: error: {_one_line(error)}", file=sys.stderr)
+        return 2
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,118 @@
+"""Config helpers: dataclass <-> plain dict / YAML, and locating the shipped ``configs/`` files.
+
+``configs/sim/default.yaml`` is :func:`dataclass_yaml` of ``SimConfig()``: regenerate it with
+
+    python -c "from fcbv.config import write_default_sim_yaml; write_default_sim_yaml()"
+
+(``tests/test_cli.py`` fails when the file and the dataclass defaults disagree).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import inspect
+import re
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+#: Repository root when fcbv runs from a source checkout (editable install).
+REPO_ROOT = Path(__file__).resolve().parents[2]
+
+
+def plain(value: Any) -> Any:
+    """Dataclasses -> dicts, tuples -> lists, numpy scalars -> Python: what YAML holds."""
+    if dataclasses.is_dataclass(value) and not isinstance(value, type):
+        return {f.name: plain(getattr(value, f.name)) for f in dataclasses.fields(value)}
+    if isinstance(value, (list, tuple)):
+        return [plain(v) for v in value]
+    if isinstance(value, dict):
+        return {k: plain(v) for k, v in value.items()}
+    if hasattr(value, "item") and not isinstance(value, (str, bytes)):
+        return value.item()
+    return value
+
+
+def _field_comments(cls: type) -> dict[str, str]:
+    """Field name -> its comment in the class source (the trailing ``# ...``, else the comment
+    lines right above the field)."""
+    try:
+        lines = inspect.getsource(cls).splitlines()
+    except (OSError, TypeError):
+        return {}
+    comments: dict[str, str] = {}
+    above: list[str] = []
+    pattern = re.compile(r"^\s{4}(\w+)\s*:[^#]*?(?:#\s*(.*))?$")
+    last: str | None = None
+    for line in lines[1:]:
+        stripped = line.strip()
+        if stripped.startswith("#   ") and last in comments:  # continuation of the last field's comment
+            comments[last] += " " + stripped[1:].strip()
+            continue
+        if stripped.startswith("#"):
+            above.append(stripped.lstrip("#").strip())
+            last = None
+            continue
+        match = pattern.match(line)
+        last = None
+        if match and not stripped.startswith(("def ", "@")):
+            text = match.group(2) or " ".join(above)
+            if text:
+                comments[match.group(1)] = text
+                last = match.group(1)
+        if stripped and not line.startswith(" " * 8):
+            above = []
+    return comments
+
+
+def _flow(value: Any) -> str:
+    return yaml.safe_dump(value, default_flow_style=True, width=10_000, sort_keys=False).strip().removesuffix("...").strip()
+
+
+def dataclass_yaml(config: Any, indent: int = 0) -> str:
+    """``config`` (a dataclass instance) as commented YAML: one line per field, nested
+    dataclasses as sections, each field carrying its comment from the source."""
+    comments = _field_comments(type(config))
+    pad = "  " * indent
+    out: list[str] = []
+    for f in dataclasses.fields(config):
+        value = getattr(config, f.name)
+        note = comments.get(f.name)
+        if dataclasses.is_dataclass(value):
+            if note:
+                out.append(f"{pad}# {note}")
+            out.append(f"{pad}{f.name}:")
+            out.append(dataclass_yaml(value, indent + 1).rstrip("\n"))
+            continue
+        line = f"{pad}{f.name}: {_flow(plain(value))}"
+        out.append(f"{line}  # {note}" if note else line)
+    return "\n".join(out) + "\n"
+
+
+def default_sim_yaml() -> str:
+    from fcbv.sim.env import SimConfig
+
+    header = (
+        "# Every SimConfig field with its default (generated from the dataclasses; do not edit by hand:\n"
+        "#   python -c \"from fcbv.config import write_default_sim_yaml; write_default_sim_yaml()\").\n"
+        "# Use it as a template: fcbv demo --config my.yaml, or override one field with\n"
+        "#   --sim.cloth.substeps 8\n"
+    )
+    return header + dataclass_yaml(SimConfig())
+
+
+def write_default_sim_yaml(path: str | Path = REPO_ROOT / "configs" / "sim" / "default.yaml") -> Path:
+    path = Path(path)
+    path.write_text(default_sim_yaml())
+    return path
+
+
+def find_config(relative: str | Path) -> Path | None:
+    """``relative`` (e.g. ``configs/sim/demo.yaml``) in the working directory, else in the source
+    checkout fcbv was installed from; ``None`` if neither has it."""
+    for base in (Path.cwd(), REPO_ROOT):
+        candidate = base / relative
+        if candidate.is_file():
+            return candidate
+    return None

@@ -1,0 +1,46 @@
+"""Shared coarse garments and configs for the simulator and environment tests.
+
+Coarse garments (5 cm edges, 300-500 vertices instead of 2-3k) keep the physics tests fast on
+a couple of CPU cores; numbers that depend on resolution say so where they are asserted.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import warp as wp
+
+from fcbv.sim.camera import CameraConfig
+from fcbv.sim.env import SimConfig
+from fcbv.sim.garments import GarmentConfig, GarmentRegistry
+from fcbv.sim.primitives import PrimitiveConfig
+
+wp.config.quiet = True
+
+COARSE_EDGE = 0.05  # m; a few hundred vertices per top
+COARSE_GARMENTS = GarmentConfig(edge_length=COARSE_EDGE)
+#: A 2.5 cm grasp radius can miss every vertex of a 5 cm mesh; 4 cm (0.8 edge) always finds one.
+COARSE_PRIMITIVES = PrimitiveConfig(grasp_radius=0.04)
+
+
+def coarse_sim_config(**overrides) -> SimConfig:
+    kwargs = dict(garments=COARSE_GARMENTS, camera=CameraConfig(num_points=2000), primitives=COARSE_PRIMITIVES)
+    kwargs.update(overrides)
+    return SimConfig(**kwargs)
+
+
+@pytest.fixture(scope="session")
+def coarse_registry() -> GarmentRegistry:
+    return GarmentRegistry(COARSE_GARMENTS)
+
+
+@pytest.fixture(scope="session")
+def coarse_config() -> SimConfig:
+    return coarse_sim_config()
+
+
+def corner_vertex(garment, label: str) -> int:
+    """The vertex of a hem/shoulder label farthest from the garment centre (the corner itself)."""
+    idx = garment.labels[label]
+    xy = garment.vertices[idx, :2]
+    return int(idx[np.argmax(np.linalg.norm(xy - garment.vertices[:, :2].mean(axis=0), axis=1))])

@@ -1,0 +1,151 @@
+"""The ``fcbv`` command line: sim show, input errors, help, config files, the scripted policy."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+from PIL import Image
+
+from fcbv.cli import main
+from fcbv.config import REPO_ROOT, default_sim_yaml, plain
+from fcbv.sim.env import SimConfig
+from fcbv.sim.primitives import Primitive
+from fcbv.sim.scripted import ScriptedPolicy, fling_pixels, pick_place_pixels
+
+DEFAULT_YAML = REPO_ROOT / "configs" / "sim" / "default.yaml"
+DEMO_YAML = REPO_ROOT / "configs" / "sim" / "demo.yaml"
+
+#: Small and fast: the demo's coarse garment, a 64 px camera, a short crumple and settle.
+FAST = [
+    "--config", str(DEMO_YAML),
+    "--sim.camera.image_size", "64",
+    "--sim.camera.num_points", "300",
+    "--sim.crumple.drops", "[1, 1]",
+    "--sim.crumple.twist_probability", "0.0",
+    "--sim.primitives.settle_time", "0.3",
+]
+
+
+def test_sim_show_writes_three_panels(tmp_path: Path, capsys) -> None:
+    out = tmp_path / "show.png"
+    assert main(["sim", "show", "--garment", "460", "--seed", "0", "--out", str(out), *FAST]) == 0
+    with Image.open(out) as image:
+        assert image.format == "PNG"
+        assert image.size == (3 * 64, 64)
+    assert "after fling" in capsys.readouterr().out
+    assert not [p for p in tmp_path.iterdir() if p.name != "show.png"]  # no temp files left
+
+
+@pytest.mark.parametrize(
+    "argv, fault",
+    [
+        (["sim", "show", "--garment", "499"], "garment id 499 is out of range"),
+        (["sim", "show", "--garment", "-1"], "garment id -1 is out of range"),
+        (["sim", "show", "--mesh", "/nonexistent/top.obj"], "no such garment file"),
+        (["demo", "--garment", "1000"], "valid ids are 0..498"),
+        (["sim", "show", "--action", "twirl"], "--action 'twirl'"),
+        (["sim", "show", "--sim.cloth.substepz", "3"], "sim.cloth.substepz"),
+        (["sim", "show", "--sim.cloth.substeps", "many"], "sim.cloth.substeps"),
+        (["sim", "show", "--sim.cloth.substeps", "0"], "substeps"),
+        (["sim", "show", "--device", "tpu:7"], "--device 'tpu:7'"),
+    ],
+)
+def test_bad_input_exits_2_with_one_clear_line(argv, fault, tmp_path: Path, capsys) -> None:
+    assert main([*argv, "--out", str(tmp_path / "x.png")] if argv[0] == "sim" else [*argv, "--out", str(tmp_path)]) == 2
+    err = capsys.readouterr().err
+    assert fault in err
+    assert "Traceback" not in err
+    assert len([line for line in err.splitlines() if line.startswith("fcbv: error")]) == 1
+
+
+def test_unwritable_output_folder(tmp_path: Path, capsys) -> None:
+    blocker = tmp_path / "file.txt"
+    blocker.write_text("not a folder")
+    assert main(["demo", "--out", str(blocker / "demo")]) == 2
+    err = capsys.readouterr().err
+    assert "not writable" in err and "file.txt" in err
+
+
+@pytest.mark.parametrize(
+    "text, key", [("cloth:\n  substepz: 3\n", "substepz"), ("camera:\n  image_size: big\n", "image_size")]
+)
+def test_bad_config_file_names_the_key(text: str, key: str, tmp_path: Path, capsys) -> None:
+    path = tmp_path / "bad.yaml"
+    path.write_text(text)
+    assert main(["sim", "show", "--config", str(path), "--out", str(tmp_path / "x.png")]) == 2
+    err = capsys.readouterr().err
+    assert key in err and "Traceback" not in err
+
+
+@pytest.mark.parametrize("argv", [["--help"], ["sim", "--help"], ["demo", "--help"], ["sim", "show", "--help"]])
+def test_help(argv, capsys) -> None:
+    assert main(argv) == 0
+    out = capsys.readouterr().out
+    assert out.startswith("usage: fcbv")
+    assert ("--sim.cloth.substeps" in out) == (argv[-2:] != ["sim", "--help"] and argv != ["--help"])
+
+
+def test_unknown_subcommand(capsys) -> None:
+    assert main(["sim", "bake"]) == 2
+    assert "unknown subcommand 'sim bake'" in capsys.readouterr().err
+
+
+def test_lightning_subcommands_are_routed_first(capsys) -> None:
+    assert main(["fit", "--config", "whatever.yaml"]) == 2
+    assert "LightningCLI" in capsys.readouterr().err
+
+
+def test_default_yaml_equals_dataclass_defaults() -> None:
+    """configs/sim/default.yaml is the SimConfig defaults: one source of truth, no drift."""
+    assert yaml.safe_load(DEFAULT_YAML.read_text()) == plain(SimConfig())
+    assert DEFAULT_YAML.read_text() == default_sim_yaml(), "regenerate: see fcbv/config.py"
+
+
+def test_config_yaml_round_trip_through_the_parser() -> None:
+    from fcbv.cli import build_parser
+
+    parser = build_parser("sim show")
+    assert parser.instantiate(parser.parse_args(["--sim", str(DEFAULT_YAML)])).sim == SimConfig()
+    demo = yaml.safe_load(DEMO_YAML.read_text())
+    sim = parser.instantiate(parser.parse_args(["--sim", str(DEMO_YAML), "--sim.cloth.substeps", "8"])).sim
+    assert sim.garments.edge_length == demo["garments"]["edge_length"]
+    assert sim.camera.num_points == demo["camera"]["num_points"]
+    assert sim.cloth.substeps == 8 and sim.cloth.fps == SimConfig().cloth.fps
+
+
+def _blob(height: int = 64, width: int = 64) -> np.ndarray:
+    """An elongated ellipse mask along the image diagonal."""
+    v, u = np.mgrid[0:height, 0:width] + 0.5
+    a, b = (u - 32) + (v - 32), (u - 32) - (v - 32)
+    return (a / 40) ** 2 + (b / 12) ** 2 <= 1.0
+
+
+def test_scripted_policy_pixels_hit_the_mask() -> None:
+    mask = _blob()
+    p1, p2 = fling_pixels(mask, inset=3.0, min_separation=10.0)
+    for p in (p1, p2):
+        assert mask[int(p[1]), int(p[0])]
+    assert np.linalg.norm(p1 - p2) > 40  # the ends of the long axis
+    pick, place = pick_place_pixels(mask, inset=3.0, distance=12.0)
+    assert mask[int(pick[1]), int(pick[0])]
+    centroid = np.argwhere(mask)[:, ::-1].mean(axis=0) + 0.5
+    assert np.linalg.norm(place - centroid) > np.linalg.norm(pick - centroid)
+
+
+class _Obs:
+    def __init__(self, mask: np.ndarray) -> None:
+        self.mask = mask
+
+
+def test_scripted_policy_flings_then_places_then_stops() -> None:
+    policy = ScriptedPolicy()
+    small, large = _blob(), np.ones((64, 64), dtype=bool)
+    large[:4] = False
+    assert policy.act(_Obs(small)).primitive is Primitive.FLING
+    assert policy.act(_Obs(large)).primitive is Primitive.PICK_PLACE  # grew: no more flinging
+    assert policy.act(_Obs(small)).primitive is Primitive.FLING  # fell below 85 % of the best
+    kinds = [policy.act(_Obs(large)).primitive for _ in range(4)]
+    assert Primitive.DONE in kinds

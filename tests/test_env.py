@@ -1,0 +1,134 @@
+"""GarmentEnv: coverage of flat and crumpled starts, reproducibility, primitives, bad input."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from conftest import coarse_sim_config, corner_vertex
+from fcbv.sim.camera import CameraConfig
+from fcbv.sim.env import Action, GarmentEnv, SimConfig
+
+TRAIN_IDS = [0, 1, 2, 5, 7, 14, 21, 28, 35, 42, 49, 56, 63, 70, 77, 84, 91, 98, 105, 112]
+
+
+@pytest.fixture(scope="module")
+def env(coarse_config) -> GarmentEnv:
+    return GarmentEnv(coarse_config)
+
+
+@pytest.fixture(scope="module")
+def fine_env() -> GarmentEnv:
+    """Default 2 cm mesh: the coarse 5 cm mesh is too stiff against folding to keep a fold or
+    a crumple (its folds spring back flat), so tests that need folds pay for this one."""
+    return GarmentEnv(SimConfig(camera=CameraConfig(num_points=2000)))
+
+
+def pixel_of(env: GarmentEnv, point: np.ndarray) -> tuple[float, float]:
+    return tuple(env.camera.project(point[None])[0].tolist())
+
+
+def vertex_pixel(env: GarmentEnv, env_index: int, vertex: int) -> tuple[float, float]:
+    q = env.sim.positions()[env.batch.env_slice(env_index)]
+    return pixel_of(env, q[vertex])
+
+
+def test_flat_garment_has_full_coverage(env) -> None:
+    env.reset([0, 2, 450], seed=0, crumpled=False)
+    assert np.all(env.coverage >= 0.95)
+
+
+@pytest.mark.slow
+def test_crumpled_coverage_is_well_below_80_percent(fine_env) -> None:
+    # default resolution (fine_env): the same crumple leaves the coarse mesh at ~0.9 coverage
+    env = fine_env
+    env.reset(TRAIN_IDS, seed=list(range(20)))
+    c = env.coverage
+    assert 0.3 <= c.mean() <= 0.65, c
+    assert c.std() > 0.02  # seeds give different starts
+
+
+def test_reset_is_reproducible(env) -> None:
+    obs = env.reset([0, 0, 0], seed=[3, 3, 4])
+    q = env.batch.split(env.sim.positions())
+    assert np.array_equal(q[0], q[1])
+    # the camera casts each environment at its own offset: float32 round-off only
+    np.testing.assert_allclose(obs[0].points, obs[1].points, atol=1e-5)
+    assert np.abs(q[0] - q[2]).max() > 0.01
+    obs_again = env.reset([0, 0, 0], seed=[3, 3, 4])
+    assert np.array_equal(env.batch.split(env.sim.positions())[0], q[0])
+    assert np.array_equal(obs_again[0].points, obs[0].points)
+    assert np.array_equal(obs_again[0].rgb, obs[0].rgb)
+
+
+def test_pick_place_corner_onto_centre_folds(fine_env) -> None:
+    env = fine_env
+    env.reset(0, crumpled=False)
+    garment = env.batch.garments[0]
+    corner = vertex_pixel(env, 0, corner_vertex(garment, "left_hem"))
+    centre = pixel_of(env, env.sim.positions().mean(axis=0))
+    before = float(env.coverage[0])
+    _, reward, after, info = env.step(Action("pick_place", corner, centre))
+    assert info["grasped"][0] >= 1
+    assert after < before - 0.05
+    assert reward == 0.0
+
+
+def test_drag_moves_garment_along_drag_direction(env) -> None:
+    env.reset(0, crumpled=False)
+    garment = env.batch.garments[0]
+    q0 = env.sim.positions()
+    left, right = corner_vertex(garment, "left_hem"), corner_vertex(garment, "right_hem")
+    direction = 0.5 * (q0[left] + q0[right]) - q0.mean(axis=0)
+    direction[2] = 0.0
+    direction /= np.linalg.norm(direction)
+    _, _, after, info = env.step(Action("drag", vertex_pixel(env, 0, left), vertex_pixel(env, 0, right)))
+    assert min(info["grasped"]) >= 1
+    shift = env.sim.positions().mean(axis=0) - q0.mean(axis=0)
+    drag = env.config.primitives.drag.distance
+    assert shift @ direction > 0.5 * drag  # the garment follows the drag (0.2 m)
+    assert abs(shift @ np.cross([0.0, 0.0, 1.0], direction)) < 0.3 * drag
+    assert after > 0.85  # dragging a flat garment by its hem keeps it spread
+
+
+@pytest.mark.slow
+def test_fling_raises_coverage_from_crumpled_states(fine_env) -> None:
+    env = fine_env
+    ids, seeds = [0, 2, 5, 7], [0, 1, 2, 3]
+    env.reset(ids, seed=seeds)
+    before = env.coverage.copy()
+    q = env.sim.positions()
+    actions = []
+    for b in range(len(ids)):
+        sl, garment = env.batch.env_slice(b), env.batch.garments[b]
+        # the highest vertex of each shoulder label: the one a camera would see on top
+        picks = [garment.labels[n][np.argmax(q[sl][garment.labels[n], 2])] for n in ("left_shoulder", "right_shoulder")]
+        actions.append(Action("fling", vertex_pixel(env, b, picks[0]), vertex_pixel(env, b, picks[1])))
+    _, rewards, after, _ = env.step(actions)
+    assert after.mean() > before.mean() + 0.1, (before, after)
+    assert np.all(np.isfinite(env.sim.positions()))
+
+
+def test_done_does_nothing(env) -> None:
+    env.reset([0, 2], seed=[1, 2])
+    q = env.sim.positions()
+    obs, rewards, cov, infos = env.step([Action("done"), Action("done")])
+    assert np.array_equal(env.sim.positions(), q)
+    assert np.all(rewards == 0.0)
+    assert all(i["done"] for i in infos) and env.done.all()
+    # a done environment ignores later actions
+    env.step([Action("drag", (96, 96), (100, 96)), Action("done")])
+    assert np.array_equal(env.sim.positions(), q)
+
+
+def test_bad_input_is_rejected_clearly(env, coarse_config) -> None:
+    with pytest.raises(RuntimeError, match="reset"):
+        GarmentEnv(coarse_config).step(Action("fling", (10, 10), (20, 20)))
+    with pytest.raises(ValueError) as info:
+        Action("jump", (10, 10), (20, 20))
+    assert "jump" in str(info.value) and "fling" in str(info.value) and "pick_place" in str(info.value)
+    env.reset([0, 2], seed=0, crumpled=False)
+    with pytest.raises(ValueError, match=r"500"):
+        env.step([Action("fling", (500, 10), (20, 20)), Action("done")])
+    with pytest.raises(ValueError, match="one action per environment"):
+        env.step([Action("done")])
