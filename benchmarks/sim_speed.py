@@ -21,17 +21,18 @@ import numpy as np
 
 
 def fling_scripts(env, prim):
-    scripts = []
+    """A Fling by the two shoulders of every environment's garment."""
     q = env.sim.positions()
+    pixels = np.zeros((env.num_envs, 2, 2))
     for b, garment in enumerate(env.batch.garments):
         sl = env.batch.env_slice(b)
-        left = q[sl][garment.labels["left_shoulder"]].mean(axis=0)
-        right = q[sl][garment.labels["right_shoulder"]].mean(axis=0)
-        pixels = env.camera.project(np.stack([left, right]))
-        points, _ = env.camera.raycast_pixels(env.batch, env.sim.particle_q, pixels[None].astype(np.float64))
-        ctx = prim.ScriptContext(env.sim, b)
-        scripts.append(prim.fling_script(ctx, points[0, 0], points[0, 1], env.config.primitives))
-    return scripts
+        shoulders = [q[sl][garment.labels[name]].mean(axis=0) for name in ("left_shoulder", "right_shoulder")]
+        pixels[b] = env.camera.project(np.stack(shoulders))
+    points, _ = env.camera.raycast_pixels(env.batch, env.sim.particle_q, pixels)
+    return [
+        prim.fling_script(prim.ScriptContext(env.sim, b), points[b, 0], points[b, 1], env.config.primitives)
+        for b in range(env.num_envs)
+    ]
 
 
 def time_fling(env, prim, batch: int, seed: int) -> dict:

@@ -64,7 +64,8 @@ cloth:
   gravity: -9.81  # m/s^2 along z
   areal_density: 0.2  # kg/m^2 per layer; our choice, a cotton jersey t-shirt
   stretch_compliance: 1.0e-08  # m/N; our choice, near-inextensible like FleX's stretch stiffness 1
-  bend_compliance: 0.002  # m/N on the opposite-vertex distance; our choice, a soft drape
+  bend_compliance: 0.5  # m/N on the opposite-vertex distance at bend_reference_edge; our choice, floppy jersey
+  bend_reference_edge: 0.02  # m; compliance scales with (mean edge / this)^2 so folds behave alike at any resolution
   relaxation: 1.5  # our choice: over-relaxation of the Jacobi average
   velocity_damping: 0.5  # 1/s, our choice: velocity decays as exp(-damping t)
   air_drag: 0.35  # kg/m^3 = rho_air * C_d / 2 per layer; our choice: 1.2 * 1.2 / 2, halved for two stacked layers

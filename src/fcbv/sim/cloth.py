@@ -38,7 +38,8 @@ class ClothConfig:
     gravity: float = -9.81  # m/s^2 along z
     areal_density: float = 0.2  # kg/m^2 per layer; our choice, a cotton jersey t-shirt
     stretch_compliance: float = 1.0e-8  # m/N; our choice, near-inextensible like FleX's stretch stiffness 1
-    bend_compliance: float = 2.0e-3  # m/N on the opposite-vertex distance; our choice, a soft drape
+    bend_compliance: float = 0.5  # m/N on the opposite-vertex distance at bend_reference_edge; our choice, floppy jersey
+    bend_reference_edge: float = 0.02  # m; compliance scales with (mean edge / this)^2 so folds behave alike at any resolution
     relaxation: float = 1.5  # our choice: over-relaxation of the Jacobi average
     velocity_damping: float = 0.5  # 1/s, our choice: velocity decays as exp(-damping t)
     air_drag: float = 0.35  # kg/m^3 = rho_air * C_d / 2 per layer; our choice: 1.2 * 1.2 / 2, halved for two stacked layers
@@ -144,9 +145,6 @@ def build_topology(batch: GarmentBatch, config: ClothConfig) -> ClothTopology:
     edges, bend = stretch_and_bend_pairs(batch.faces.astype(np.int64))
     pairs = np.concatenate([edges, bend])
     rest_length = np.linalg.norm(rest[pairs[:, 0]] - rest[pairs[:, 1]], axis=1)
-    compliance = np.concatenate(
-        [np.full(len(edges), config.stretch_compliance), np.full(len(bend), config.bend_compliance)]
-    )
     # the one-ring (edge neighbours) is excluded from self-collision: they are closer than the
     # contact distance by construction
     both = np.concatenate([edges, edges[:, ::-1]])
@@ -157,6 +155,15 @@ def build_topology(batch: GarmentBatch, config: ClothConfig) -> ClothTopology:
     edge_len = rest_length[: len(edges)]
     mean_edge = np.bincount(edge_env, weights=edge_len, minlength=batch.num_envs) / np.maximum(
         np.bincount(edge_env, minlength=batch.num_envs), 1
+    )
+    # a distance spring across a hinge stores ~ k (kappa h^2)^2 per hinge and there are ~ A / h^2
+    # hinges, so resolution-independent bending needs k ~ 1 / h^2, i.e. compliance ~ h^2
+    bend_scale = (mean_edge / config.bend_reference_edge) ** 2
+    compliance = np.concatenate(
+        [
+            np.full(len(edges), config.stretch_compliance),
+            config.bend_compliance * bend_scale[batch.vertex_env[bend[:, 0]]],
+        ]
     )
     return ClothTopology(
         pairs=pairs.astype(np.int32),
