@@ -5,8 +5,8 @@
 
 Each batch size: B training garments are crumpled (not timed), then every environment executes
 one Fling grasping its shoulders (timed: the primitive and the settling that follows, not the
-observation). A first untimed Fling compiles kernels and records the CUDA graph. Prints one JSON
-line per batch size; ``--out`` also writes them to a file.
+observation). The crumple compiles the kernels and records the CUDA graph, so the Fling is
+timed warm. Prints one JSON line per batch size; ``--out`` also writes them to a file.
 """
 
 from __future__ import annotations
@@ -39,9 +39,10 @@ def time_fling(env, prim, batch: int, seed: int) -> dict:
     import warp as wp
 
     ids = list(range(batch))
+    # the crumple inside reset runs every kernel of the fling: it compiles them and records the
+    # CUDA graph, so the timed fling below is warm
     env.reset(ids, seed=[seed + i for i in ids])
-    prim.execute(env.sim, fling_scripts(env, prim), env.config.primitives)  # warm-up: compile, capture
-    env.reset(ids, seed=[seed + i for i in ids])
+    coverage_before = env.current_coverage()
     scripts = fling_scripts(env, prim)
     wp.synchronize()
     start = time.perf_counter()
@@ -49,6 +50,7 @@ def time_fling(env, prim, batch: int, seed: int) -> dict:
     prim.execute(env.sim, scripts, env.config.primitives)
     wp.synchronize()
     wall = time.perf_counter() - start
+    coverage_after = env.current_coverage()
     return {
         "batch": batch,
         "particles": env.batch.num_particles,
@@ -56,6 +58,9 @@ def time_fling(env, prim, batch: int, seed: int) -> dict:
         "wall_s_per_garment": round(wall / batch, 4),
         "simulated_s": round(env.sim.time - sim_start, 3),
         "wall_per_simulated_s": round(wall / max(env.sim.time - sim_start, 1e-9), 3),
+        # a physics sanity check beside the speed: the fling must raise coverage on every device
+        "coverage_before": round(float(coverage_before.mean()), 3),
+        "coverage_after": round(float(coverage_after.mean()), 3),
     }
 
 

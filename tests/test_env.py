@@ -132,3 +132,44 @@ def test_bad_input_is_rejected_clearly(env, coarse_config) -> None:
         env.step([Action("fling", (500, 10), (20, 20)), Action("done")])
     with pytest.raises(ValueError, match="one action per environment"):
         env.step([Action("done")])
+
+
+def test_an_environment_does_not_depend_on_its_batch(env) -> None:
+    # each environment settles and is frozen on its own clock, so garment 0 with seed 3 ends in
+    # the same state alone and beside another garment whose actions take longer
+    env.reset([0], seed=[3])
+    alone_start = env.sim.positions()
+    drag = Action("drag", vertex_pixel(env, 0, corner_vertex(env.batch.garments[0], "left_hem")),
+                  vertex_pixel(env, 0, corner_vertex(env.batch.garments[0], "right_hem")))
+    env.step(drag)
+    alone_end = env.sim.positions()
+    env.reset([0, 5], seed=[3, 4])
+    np.testing.assert_array_equal(env.sim.positions()[env.batch.env_slice(0)], alone_start)
+    g5 = env.batch.garments[1]
+    fling = Action("fling", vertex_pixel(env, 1, corner_vertex(g5, "left_shoulder")),
+                   vertex_pixel(env, 1, corner_vertex(g5, "right_shoulder")))
+    env.step([drag, fling])
+    np.testing.assert_allclose(env.sim.positions()[env.batch.env_slice(0)], alone_end, atol=1e-6)
+
+
+def test_a_loaded_mesh_works_like_a_generated_garment(env, coarse_config, tmp_path) -> None:
+    """A user's mesh (here a generated top written as a CLOTH3D-like .obj: x lateral, y up, z
+    front-back, in centimetres) goes through
+    the loader, the simulator, the camera and coverage with its own flat reference area."""
+    from fcbv.sim.garments import load_garment
+    from fcbv.sim.scripted import ScriptedPolicy
+
+    source = env.registry[3]
+    mesh = source.to_trimesh()
+    mesh.vertices = mesh.vertices * 100.0  # our frame is CLOTH3D's (y hem -> collar); metres -> cm
+    path = tmp_path / "my_top.obj"
+    mesh.export(path)
+    garment = load_garment(path, coarse_config.garments, up_axis="y")
+    obs = env.reset(garment, seed=0, crumpled=False)
+    assert env.coverage[0] == pytest.approx(1.0, abs=0.05)
+    obs = env.reset(garment, seed=0)
+    assert env.coverage[0] < 0.9
+    assert obs.points.shape == (coarse_config.camera.num_points, 3)
+    _, reward, coverage, info = env.step(ScriptedPolicy().act(obs))
+    assert np.isfinite(coverage) and reward >= 0.0
+    assert info["garment"] == garment.name

@@ -243,111 +243,130 @@ def execute(
     """
     if len(scripts) != sim.num_envs:
         raise ValueError(f"need one script per environment ({sim.num_envs}), got {len(scripts)}")
-    B = sim.num_envs
-    iters = [iter(s) if s is not None else None for s in scripts]
-    current: list[Command | None] = [None] * B
-    settling = np.zeros(B, dtype=bool)
-    wait_left = np.zeros(B)
-    grasped = np.zeros((B, GRIPPERS_PER_ENV), dtype=np.int64)
-    frames = np.zeros(B, dtype=np.int64)
-    settle_frames = np.zeros(B, dtype=np.int64)
-    fps = sim.config.fps
-    dt = sim.config.frame_dt
-    settle_total = max(1, round(cfg.settle_time * fps)) if settle else 0
-    check_every = max(1, round(cfg.settle_check_interval * fps))
-    to_freeze = np.zeros(B, dtype=bool)
-
-    def advance(env: int) -> None:
-        current[env] = next(iters[env], None) if iters[env] is not None else None
-        if current[env] is None:
-            iters[env] = None
-            if settle_total > 0:
-                settling[env] = True
-            else:
-                to_freeze[env] = True
-
-    for env in range(B):
-        if iters[env] is None:
-            to_freeze[env] = True
-        else:
-            advance(env)
-    sim.freeze(to_freeze)
-    to_freeze[:] = False
+    runner = _LockStep(sim, scripts, cfg, settle)
     try:
         while not sim.frozen.all():
-            _run_instant_commands(sim, current, advance, wait_left, grasped, cfg)
-            sim.freeze(to_freeze)
-            to_freeze[:] = False
+            runner.run_instant_commands()
             if sim.frozen.all():
                 break
-            sim.step(_frame_targets(sim, current, dt))
+            sim.step(runner.frame_targets())
             if on_frame is not None:
                 on_frame(sim)
-            active = ~sim.frozen
-            frames += active
-            for env in np.nonzero(active & ~settling)[0]:
-                cmd = current[env]
-                if isinstance(cmd, Move) and np.allclose(sim.gripper_positions[env], cmd.targets, atol=1e-6):
-                    advance(env)
-                elif isinstance(cmd, Wait):
-                    wait_left[env] -= dt
-                    if wait_left[env] <= 1e-9:
-                        wait_left[env] = 0.0
-                        advance(env)
-            settle_frames += active & settling
-            due = active & settling & ((settle_frames % check_every == 0) | (settle_frames >= settle_total))
-            if due.any():
-                speed = np.linalg.norm(sim.velocities(), axis=1)
-                env_speed = np.zeros(B)
-                np.maximum.at(env_speed, sim.batch.vertex_env, speed)
-                to_freeze |= due & ((env_speed < cfg.settle_speed) | (settle_frames >= settle_total))
-            sim.freeze(to_freeze)
-            to_freeze[:] = False
+            runner.after_frame()
         sim.check()
     finally:
         sim.unfreeze()
-    return {"grasped": grasped, "frames": frames}
+    return {"grasped": runner.grasped, "frames": runner.frames}
 
 
-def _run_instant_commands(sim, current, advance, wait_left, grasped, cfg: PrimitiveConfig) -> None:
-    """Execute every pending Grasp and Release (batched over environments) until each
-    environment waits on a Move or Wait, so a grasp and the move after it share a frame."""
-    B = sim.num_envs
-    while True:
-        grasp_points = np.zeros((B, GRIPPERS_PER_ENV, 3), dtype=np.float32)
-        grasp_active = np.zeros((B, GRIPPERS_PER_ENV), dtype=bool)
-        release = np.zeros((B, GRIPPERS_PER_ENV), dtype=bool)
-        for env, cmd in enumerate(current):
-            if isinstance(cmd, Grasp):
-                grasp_points[env], grasp_active[env] = cmd.points, cmd.active
-            elif isinstance(cmd, Release):
-                release[env] = cmd.which
-        if not (grasp_active.any() or release.any()):
-            break
-        if grasp_active.any():
-            counts = sim.grasp(grasp_points, grasp_active, cfg.grasp_radius, cfg.grasp_patch_ratio)
-            grasped[:] = np.where(grasp_active, counts, grasped)
-        if release.any():
-            sim.release(release)
-        for env, cmd in enumerate(current):
-            if isinstance(cmd, (Grasp, Release)):
-                advance(env)
-    for env, cmd in enumerate(current):
-        if isinstance(cmd, Wait) and wait_left[env] <= 0:
-            wait_left[env] = cmd.seconds
+class _LockStep:
+    """Book-keeping of :func:`execute`, vectorised over environments: the per-frame host work
+    must stay small next to a batched GPU frame of well under a millisecond."""
 
+    NONE, MOVE, WAIT, INSTANT = 0, 1, 2, 3
 
-def _frame_targets(sim: ClothSim, current: Sequence[Command | None], dt: float) -> np.ndarray:
-    """Gripper targets ``(B, 2, 3)`` of the next frame: each Move advances at its speed."""
-    grippers = sim.gripper_positions
-    targets = grippers.copy()
-    for env, cmd in enumerate(current):
+    def __init__(self, sim: ClothSim, scripts, cfg: PrimitiveConfig, settle: bool) -> None:
+        B = sim.num_envs
+        self.sim, self.cfg = sim, cfg
+        self.iters = [iter(s) if s is not None else None for s in scripts]
+        self.current: list[Command | None] = [None] * B
+        self.kind = np.zeros(B, dtype=np.int8)
+        self.move_target = np.zeros((B, GRIPPERS_PER_ENV, 3), dtype=np.float32)
+        self.move_speed = np.zeros(B)
+        self.wait_left = np.zeros(B)
+        self.settling = np.zeros(B, dtype=bool)
+        self.settle_frames = np.zeros(B, dtype=np.int64)
+        self.grasped = np.zeros((B, GRIPPERS_PER_ENV), dtype=np.int64)
+        self.frames = np.zeros(B, dtype=np.int64)
+        fps = sim.config.fps
+        self.settle_total = max(1, round(cfg.settle_time * fps)) if settle else 0
+        self.check_every = max(1, round(cfg.settle_check_interval * fps))
+        self.to_freeze = np.array([it is None for it in self.iters])
+        for env in np.nonzero(~self.to_freeze)[0]:
+            self.advance(env)
+        self.freeze_due()
+
+    def advance(self, env: int) -> None:
+        cmd = next(self.iters[env], None) if self.iters[env] is not None else None
+        self.current[env] = cmd
         if isinstance(cmd, Move):
-            step = cmd.targets - grippers[env]
-            dist = float(np.linalg.norm(step, axis=1).max())
-            reach = cmd.speed * dt
-            targets[env] = cmd.targets if dist <= reach else grippers[env] + step * (reach / dist)
-    return targets
+            self.kind[env] = self.MOVE
+            self.move_target[env], self.move_speed[env] = cmd.targets, cmd.speed
+        elif isinstance(cmd, Wait):
+            self.kind[env] = self.WAIT
+            self.wait_left[env] = cmd.seconds
+        elif isinstance(cmd, (Grasp, Release)):
+            self.kind[env] = self.INSTANT
+        else:
+            self.kind[env] = self.NONE
+            self.iters[env] = None
+            if self.settle_total > 0:
+                self.settling[env] = True
+            else:
+                self.to_freeze[env] = True
+
+    def freeze_due(self) -> None:
+        if self.to_freeze.any():
+            self.sim.freeze(self.to_freeze)
+            self.to_freeze[:] = False
+
+    def run_instant_commands(self) -> None:
+        """Execute pending Grasps and Releases (batched over environments) until every
+        environment waits on a Move or Wait, so a grasp and the move after it share a frame."""
+        B = self.sim.num_envs
+        while True:
+            pending = np.nonzero(self.kind == self.INSTANT)[0]
+            if len(pending) == 0:
+                break
+            grasp_points = np.zeros((B, GRIPPERS_PER_ENV, 3), dtype=np.float32)
+            grasp_active = np.zeros((B, GRIPPERS_PER_ENV), dtype=bool)
+            release = np.zeros((B, GRIPPERS_PER_ENV), dtype=bool)
+            for env in pending:
+                cmd = self.current[env]
+                if isinstance(cmd, Grasp):
+                    grasp_points[env], grasp_active[env] = cmd.points, cmd.active
+                else:
+                    release[env] = cmd.which
+            if grasp_active.any():
+                counts = self.sim.grasp(grasp_points, grasp_active, self.cfg.grasp_radius, self.cfg.grasp_patch_ratio)
+                self.grasped = np.where(grasp_active, counts, self.grasped)
+            if release.any():
+                self.sim.release(release)
+            for env in pending:
+                self.advance(env)
+        self.freeze_due()
+
+    def frame_targets(self) -> np.ndarray:
+        """Gripper targets ``(B, 2, 3)`` of the next frame: each Move advances at its speed."""
+        grippers = self.sim.gripper_positions
+        moving = self.kind == self.MOVE
+        step = self.move_target - grippers
+        dist = np.linalg.norm(step, axis=2).max(axis=1)
+        reach = self.move_speed * self.sim.config.frame_dt
+        fraction = np.where(dist <= reach, 1.0, reach / np.maximum(dist, 1e-12))
+        return np.where(moving[:, None, None], grippers + step * fraction[:, None, None], grippers).astype(np.float32)
+
+    def after_frame(self) -> None:
+        dt = self.sim.config.frame_dt
+        active = ~self.sim.frozen
+        self.frames += active
+        scripted = active & ~self.settling
+        reached = np.abs(self.sim.gripper_positions - self.move_target).max(axis=(1, 2)) <= 1e-6
+        self.wait_left -= np.where(scripted & (self.kind == self.WAIT), dt, 0.0)
+        finished = scripted & (
+            ((self.kind == self.MOVE) & reached) | ((self.kind == self.WAIT) & (self.wait_left <= 1e-9))
+        )
+        for env in np.nonzero(finished)[0]:
+            self.advance(env)
+        settling = active & self.settling
+        self.settle_frames += settling
+        due = settling & ((self.settle_frames % self.check_every == 0) | (self.settle_frames >= self.settle_total))
+        if due.any():
+            speed = np.linalg.norm(self.sim.velocities(), axis=1)
+            env_speed = np.zeros(self.sim.num_envs)
+            np.maximum.at(env_speed, self.sim.batch.vertex_env, speed)
+            self.to_freeze |= due & ((env_speed < self.cfg.settle_speed) | (self.settle_frames >= self.settle_total))
+        self.freeze_due()
 
 
 SCRIPTS = {
