@@ -35,7 +35,7 @@ def fling_scripts(env, prim):
     ]
 
 
-def time_fling(env, prim, batch: int, seed: int) -> dict:
+def time_fling(env, prim, batch: int, seed: int, profile: bool = False) -> dict:
     import warp as wp
 
     ids = list(range(batch))
@@ -45,11 +45,22 @@ def time_fling(env, prim, batch: int, seed: int) -> dict:
     coverage_before = env.current_coverage()
     scripts = fling_scripts(env, prim)
     wp.synchronize()
+    profiler = None
+    if profile:
+        import cProfile
+
+        profiler = cProfile.Profile()
+        profiler.enable()
     start = time.perf_counter()
     sim_start = env.sim.time
     prim.execute(env.sim, scripts, env.config.primitives)
     wp.synchronize()
     wall = time.perf_counter() - start
+    if profiler is not None:
+        import pstats
+
+        profiler.disable()
+        pstats.Stats(profiler).sort_stats("tottime").print_stats(12)
     coverage_after = env.current_coverage()
     return {
         "batch": batch,
@@ -70,7 +81,9 @@ def main() -> None:
     parser.add_argument("--batch", type=int, nargs="+", default=[1, 8])
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--no-graph", action="store_true", help="step without CUDA graphs")
+    parser.add_argument("--profile", action="store_true", help="print where the host spends the timed fling")
     parser.add_argument("--out", default=None, help="also append the JSON lines to this file")
+    parser.add_argument("--cloth", nargs="*", default=[], metavar="FIELD=VALUE", help="ClothConfig overrides")
     args = parser.parse_args()
 
     import warp as wp
@@ -81,12 +94,17 @@ def main() -> None:
     wp.config.quiet = True
     config = SimConfig()
     config.cloth.use_cuda_graph = not args.no_graph
+    overrides = {}
+    for item in args.cloth:
+        field, value = item.split("=", 1)
+        overrides[field] = type(getattr(config.cloth, field))(value)
+        setattr(config.cloth, field, overrides[field])
     device = wp.get_device(args.device)
     machine = device.name if device.is_cuda else f"{platform.processor() or platform.machine()} x{os.cpu_count()} cores"
     for batch in args.batch:
         env = GarmentEnv(config, device=args.device)
-        row = {"device": args.device, "machine": machine, "cuda_graph": bool(device.is_cuda and not args.no_graph)}
-        row.update(time_fling(env, prim, batch, args.seed))
+        row = {"device": args.device, "machine": machine, "cuda_graph": bool(device.is_cuda and not args.no_graph), **overrides}
+        row.update(time_fling(env, prim, batch, args.seed, args.profile))
         line = json.dumps(row)
         print(line, flush=True)
         if args.out:

@@ -235,6 +235,7 @@ class ClothSim:
         self._tether_length = wp.array(self._tether_length_host, dtype=float, device=dev)
         self._edge_graphs: dict[int, object] = {}
         self._graph = None
+        self._frame_commands: list | None = None
         self.time = 0.0
         self.reset()
 
@@ -459,95 +460,83 @@ class ClothSim:
             return None
 
     def _simulate_frame(self) -> None:
+        if self._frame_commands is None:
+            self._frame_commands = self._record_frame()
+        for command in self._frame_commands:
+            command()
+
+    def _record_frame(self) -> list:
+        """The launches of one frame with their arguments bound once (``record_cmd``): replaying
+        them skips Warp's per-launch argument packing, the CPU analogue of a CUDA graph."""
         cfg, dev, P = self.config, self.device, self.batch.num_particles
         dt = cfg.substep_dt
         decay = float(np.exp(-cfg.velocity_damping * dt))
         gravity = wp.vec3(0.0, 0.0, cfg.gravity)
+        commands = []
+
+        def launch(kernel, dim, inputs, outputs):
+            command = wp.launch(kernel, dim=dim, inputs=inputs, outputs=outputs, device=dev, record_cmd=True)
+            commands.append(command.launch)
+
         for s in range(cfg.substeps):
             if cfg.air_drag > 0.0:
-                wp.launch(
-                    kernels.apply_air_drag,
-                    dim=len(self.batch.faces),
-                    inputs=[self.particle_q, self._inv_mass, self._grasp_gripper, self._faces, cfg.air_drag, dt],
-                    outputs=[self.particle_v],
-                    device=dev,
+                launch(
+                    kernels.apply_air_drag, len(self.batch.faces),
+                    [self.particle_q, self._inv_mass, self._grasp_gripper, self._faces, cfg.air_drag, dt],
+                    [self.particle_v],
                 )
-            wp.launch(
-                kernels.predict_positions,
-                dim=P,
-                inputs=[
+            launch(
+                kernels.predict_positions, P,
+                [
                     self.particle_v, self._inv_mass, self._grasp_gripper, self._grasp_offset,
                     self._gripper_start, self._gripper_end, (s + 1) / cfg.substeps, gravity,
                     decay, cfg.max_speed, dt,
                 ],
-                outputs=[self.particle_q, self.particle_q_prev],
-                device=dev,
+                [self.particle_q, self.particle_q_prev],
             )
             if s % cfg.contact_list_interval == 0:
-                self._grid.build(self.particle_q, self._grid_cell, groups=self._particle_env)
-                wp.launch(
-                    kernels.build_contact_lists,
-                    dim=P,
-                    inputs=[
+                commands.append(self._build_hash_grid)
+                launch(
+                    kernels.build_contact_lists, P,
+                    [
                         self._grid.id, self.particle_q, self._particle_env, self._search_radius,
                         self._ring_start, self._ring_neighbors,
                     ],
-                    outputs=[self._contact_list, self._contact_count],
-                    device=dev,
+                    [self._contact_list, self._contact_count],
                 )
             for _ in range(cfg.iterations):
-                wp.launch(
-                    kernels.solve_distance_constraints,
-                    dim=len(self.topology.pairs),
-                    inputs=[
+                launch(
+                    kernels.solve_distance_constraints, len(self.topology.pairs),
+                    [
                         self.particle_q, self._inv_mass, self._grasp_gripper, self._pairs,
                         self._rest_length, self._compliance, dt,
                     ],
-                    outputs=[self._delta, self._delta_count],
-                    device=dev,
+                    [self._delta, self._delta_count],
                 )
-                wp.launch(
-                    kernels.solve_self_collisions,
-                    dim=P,
-                    inputs=[
+                launch(
+                    kernels.solve_self_collisions, P,
+                    [
                         self.particle_q, self.particle_q_prev, self._inv_mass, self._grasp_gripper,
                         self._particle_env, self._contact_distance, self._contact_list,
                         self._contact_count, cfg.self_friction,
                     ],
-                    outputs=[self._delta, self._delta_count],
-                    device=dev,
+                    [self._delta, self._delta_count],
                 )
-                wp.launch(
-                    kernels.apply_position_deltas,
-                    dim=P,
-                    inputs=[self._delta, self._delta_count, cfg.relaxation],
-                    outputs=[self.particle_q],
-                    device=dev,
-                )
-                wp.launch(
-                    kernels.collide_table,
-                    dim=P,
-                    inputs=[
-                        self.particle_q_prev, self._inv_mass, self._grasp_gripper,
-                        cfg.table_thickness, cfg.table_static_friction, cfg.table_kinetic_friction,
+                launch(
+                    kernels.project_particles, P,
+                    [
+                        self._delta, self._delta_count, cfg.relaxation, self.particle_q_prev,
+                        self._inv_mass, self._grasp_gripper, cfg.table_thickness,
+                        cfg.table_static_friction, cfg.table_kinetic_friction,
+                        self._tether_anchor, self._tether_length,
                     ],
-                    outputs=[self.particle_q],
-                    device=dev,
+                    [self.particle_q],
                 )
-                wp.launch(
-                    kernels.enforce_tethers,
-                    dim=P,
-                    inputs=[self._tether_anchor, self._tether_length, self._inv_mass, self._grasp_gripper],
-                    outputs=[self.particle_q],
-                    device=dev,
-                )
-            wp.launch(
-                kernels.update_velocities,
-                dim=P,
-                inputs=[self.particle_q, self.particle_q_prev, 1.0 / dt],
-                outputs=[self.particle_v],
-                device=dev,
-            )
+            launch(kernels.update_velocities, P, [self.particle_q, self.particle_q_prev, 1.0 / dt], [self.particle_v])
+        return commands
+
+    def _build_hash_grid(self) -> None:
+        self._grid.build(self.particle_q, self._grid_cell, groups=self._particle_env)
 
     # ---------------------------------------------------------------- checks
     def broken_envs(self) -> np.ndarray:

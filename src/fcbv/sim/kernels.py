@@ -247,91 +247,84 @@ def solve_self_collisions(
         delta_count[i] = delta_count[i] + contacts
 
 
-@wp.kernel
-def enforce_tethers(
-    # input
+@wp.func
+def tether_limit(
+    x: wp.vec3,
+    i: int,
+    particle_q: wp.array(dtype=wp.vec3),
     tether_anchor: wp.array2d(dtype=wp.int32),
     tether_length: wp.array2d(dtype=float),
-    inv_mass: wp.array(dtype=float),
-    grasp_gripper: wp.array(dtype=wp.int32),
-    # output
-    particle_q: wp.array(dtype=wp.vec3),
 ):
     """Long-range attachments (Kim et al. 2012): a particle may be no farther from a held
     particle than their geodesic rest distance, which keeps a lifted garment from sagging.
-
-    Shapes: ``tether_anchor``, ``tether_length`` ``(P, 2)`` (one anchor per gripper, -1 for
-    none); particle arrays ``(P,)``. Anchors are held, hence kinematic: no race.
-    """
-    i = wp.tid()
-    if effective_inv_mass(inv_mass, grasp_gripper, i) == 0.0:
-        return
+    One anchor per gripper (-1 for none); anchors are held, hence not moved by this pass."""
     for arm in range(2):
         a = tether_anchor[i, arm]
         if a >= 0:
-            d = particle_q[i] - particle_q[a]
+            d = x - particle_q[a]
             dist = wp.length(d)
             limit = tether_length[i, arm]
             if dist > limit:
-                particle_q[i] = particle_q[a] + d * (limit / dist)
+                x = particle_q[a] + d * (limit / dist)
+    return x
+
+
+@wp.func
+def table_contact(
+    x: wp.vec3, prev: wp.vec3, table_height: float, static_friction: float, kinetic_friction: float
+):
+    """Project a particle out of the table plane z = ``table_height`` with Coulomb friction:
+    the friction cone acts on the substep's tangential displacement, scaled by the penetration
+    depth (Macklin et al. 2014, unified particle physics)."""
+    depth = table_height - x[2]
+    if depth <= 0.0:
+        return x
+    moved = x - prev
+    tangential = wp.vec3(moved[0], moved[1], 0.0)
+    t_len = wp.length(tangential)
+    kept = tangential
+    if t_len < static_friction * depth:
+        kept = wp.vec3(0.0, 0.0, 0.0)
+    elif t_len > 0.0:
+        kept = tangential * (1.0 - wp.min(kinetic_friction * depth / t_len, 1.0))
+    return wp.vec3(prev[0] + kept[0], prev[1] + kept[1], table_height)
 
 
 @wp.kernel
-def apply_position_deltas(
+def project_particles(
     # input
     delta: wp.array(dtype=wp.vec3),
     delta_count: wp.array(dtype=float),
     relaxation: float,
-    # output
-    particle_q: wp.array(dtype=wp.vec3),
-):
-    """Jacobi update: move each particle by the relaxed mean of its constraint corrections.
-
-    Shapes: all ``(P,)``. Resets the accumulators for the next iteration.
-    """
-    i = wp.tid()
-    n = delta_count[i]
-    if n > 0.0:
-        particle_q[i] = particle_q[i] + delta[i] * (relaxation / n)
-    delta[i] = wp.vec3(0.0, 0.0, 0.0)
-    delta_count[i] = 0.0
-
-
-@wp.kernel
-def collide_table(
-    # input
     particle_q_prev: wp.array(dtype=wp.vec3),
     inv_mass: wp.array(dtype=float),
     grasp_gripper: wp.array(dtype=wp.int32),
     table_height: float,
     static_friction: float,
     kinetic_friction: float,
+    tether_anchor: wp.array2d(dtype=wp.int32),
+    tether_length: wp.array2d(dtype=float),
     # output
     particle_q: wp.array(dtype=wp.vec3),
 ):
-    """Project particles out of the table plane z = ``table_height`` with Coulomb friction.
+    """End of an iteration, per particle: the relaxed Jacobi mean of its constraint corrections,
+    then the table contact, then the tethers; resets the accumulators.
 
-    Shapes: all ``(P,)``. The friction cone is applied to the substep's tangential
-    displacement, scaled by the penetration depth (Macklin et al. 2014, unified particles).
+    Shapes: particle arrays ``(P,)``; tether arrays ``(P, 2)``. Held and frozen particles are
+    left where they are.
     """
     i = wp.tid()
+    n = delta_count[i]
+    correction = delta[i]
+    delta[i] = wp.vec3(0.0, 0.0, 0.0)
+    delta_count[i] = 0.0
     if effective_inv_mass(inv_mass, grasp_gripper, i) == 0.0:
         return
     x = particle_q[i]
-    depth = table_height - x[2]
-    if depth <= 0.0:
-        return
-    moved = x - particle_q_prev[i]
-    tangential = wp.vec3(moved[0], moved[1], 0.0)
-    t_len = wp.length(tangential)
-    if t_len < static_friction * depth:
-        tangential_kept = wp.vec3(0.0, 0.0, 0.0)
-    elif t_len > 0.0:
-        tangential_kept = tangential * (1.0 - wp.min(kinetic_friction * depth / t_len, 1.0))
-    else:
-        tangential_kept = tangential
-    prev = particle_q_prev[i]
-    particle_q[i] = wp.vec3(prev[0] + tangential_kept[0], prev[1] + tangential_kept[1], table_height)
+    if n > 0.0:
+        x = x + correction * (relaxation / n)
+    x = table_contact(x, particle_q_prev[i], table_height, static_friction, kinetic_friction)
+    particle_q[i] = tether_limit(x, i, particle_q, tether_anchor, tether_length)
 
 
 @wp.kernel
