@@ -173,3 +173,14 @@ def test_a_loaded_mesh_works_like_a_generated_garment(env, coarse_config, tmp_pa
     _, reward, coverage, info = env.step(ScriptedPolicy().act(obs))
     assert np.isfinite(coverage) and reward >= 0.0
     assert info["garment"] == garment.name
+
+
+def test_a_grasp_off_the_garment_does_nothing(env) -> None:
+    env.reset([0], seed=[2])
+    q = env.sim.positions()
+    obs = env.observe()[0]
+    assert not obs.mask[:5, :5].any()  # the image corner shows the table
+    _, reward, coverage, info = env.step(Action("fling", (2.5, 2.5), (4.5, 2.5)))
+    assert info["grasped"] == [0, 0] and info["grasp_hit"] == [False, False]
+    assert reward == 0.0
+    np.testing.assert_array_equal(env.sim.positions(), q)  # nothing was held: nothing moved

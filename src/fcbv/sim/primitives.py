@@ -146,12 +146,20 @@ class ScriptContext:
 
 
 # ------------------------------------------------------------------ scripts
+def grasp_or_give_up(ctx: ScriptContext, points: np.ndarray, active: tuple[bool, bool]) -> Generator[Command, None, bool]:
+    """Close the active grippers; if one of them holds nothing, open both and report failure
+    (the script then ends: a missed grasp makes the action a no-op)."""
+    yield Grasp(points, active)
+    if np.any(ctx.held()[list(active)] == 0):
+        yield Release()
+        return False
+    return True
+
+
 def fling_script(ctx: ScriptContext, p1: np.ndarray, p2: np.ndarray, cfg: PrimitiveConfig) -> Script:
     """Grasp two points, lift, stretch, fling forward, pull back while laying down, release."""
     f = cfg.fling
-    yield Grasp(np.stack([p1, p2]), (True, True))
-    if np.any(ctx.held() == 0):
-        yield Release()
+    if not (yield from grasp_or_give_up(ctx, np.stack([p1, p2]), (True, True))):
         return
     left_first = p1[0] <= p2[0]  # keep the arms uncrossed: the left gripper goes to -x
     side = np.array([-1.0, 1.0]) if left_first else np.array([1.0, -1.0])
@@ -174,9 +182,7 @@ def drag_script(
 ) -> Script:
     """Grasp two points and drag them across the table away from the garment's centre."""
     d = cfg.drag
-    yield Grasp(np.stack([p1, p2]), (True, True))
-    if np.any(ctx.held() == 0):
-        yield Release()
+    if not (yield from grasp_or_give_up(ctx, np.stack([p1, p2]), (True, True))):
         return
     centre = ctx.positions().mean(axis=0)
     direction = 0.5 * (p1 + p2) - centre
@@ -195,9 +201,7 @@ def pick_place_script(
 ) -> Script:
     """Pick ``p1`` with one gripper, carry it at a height and place it over ``p2``."""
     c = cfg.pick_place
-    yield Grasp(np.stack([p1, p1]), (True, False))
-    if ctx.held()[0] == 0:
-        yield Release()
+    if not (yield from grasp_or_give_up(ctx, np.stack([p1, p1]), (True, False))):
         return
     grip = ctx.grippers().copy()
     grip[0, 2] = c.height
@@ -228,7 +232,8 @@ def execute(
     all its particles are slower than ``cfg.settle_speed``, checked every
     ``cfg.settle_check_interval``) and is then frozen until every environment is done, so its
     result does not depend on the other environments of the batch. Environments without a
-    script (``None``) are frozen from the start: nothing of theirs moves.
+    script (``None``), and scripts that never hold any cloth (a missed grasp), leave their
+    garment exactly as it was.
 
     Args:
         sim: The batched simulator.
@@ -277,6 +282,7 @@ class _LockStep:
         self.settling = np.zeros(B, dtype=bool)
         self.settle_frames = np.zeros(B, dtype=np.int64)
         self.grasped = np.zeros((B, GRIPPERS_PER_ENV), dtype=np.int64)
+        self.touched = np.zeros(B, dtype=bool)  # a gripper held cloth at some point
         self.frames = np.zeros(B, dtype=np.int64)
         fps = sim.config.fps
         self.settle_total = max(1, round(cfg.settle_time * fps)) if settle else 0
@@ -300,7 +306,8 @@ class _LockStep:
         else:
             self.kind[env] = self.NONE
             self.iters[env] = None
-            if self.settle_total > 0:
+            # a script that never held cloth moved nothing: the state stays exactly as it was
+            if self.settle_total > 0 and self.touched[env]:
                 self.settling[env] = True
             else:
                 self.to_freeze[env] = True
@@ -330,6 +337,7 @@ class _LockStep:
             if grasp_active.any():
                 counts = self.sim.grasp(grasp_points, grasp_active, self.cfg.grasp_radius, self.cfg.grasp_patch_ratio)
                 self.grasped = np.where(grasp_active, counts, self.grasped)
+                self.touched |= counts.sum(axis=1) > 0
             if release.any():
                 self.sim.release(release)
             for env in pending:
