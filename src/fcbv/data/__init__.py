@@ -1,0 +1,1 @@
+"""Data: the oracle annotator (collector, shards, deformation pools and the DataModule follow)."""

@@ -1,0 +1,77 @@
+"""The oracle annotator: decisions on hand-made states and its flat-pattern alignment."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from fcbv.data.oracle import Oracle, _rigid_fit_2d
+from fcbv.sim.env import GarmentEnv
+
+
+@pytest.fixture(scope="module")
+def env(coarse_config) -> GarmentEnv:
+    return GarmentEnv(coarse_config)
+
+
+def test_flat_garment_is_done(env) -> None:
+    env.reset([0, 3], seed=0, crumpled=False)
+    assert [a.primitive.value for a in Oracle(env).act()] == ["done", "done"]
+
+
+def test_crumpled_garment_is_flung_by_two_separated_visible_points(env) -> None:
+    obs = env.reset([0, 3, 5, 7], seed=[1, 2, 3, 4])
+    crumpled = env.coverage < Oracle(env).config.fling_below
+    assert crumpled.sum() >= 2, env.coverage
+    for b, action in enumerate(Oracle(env).act()):
+        if not crumpled[b]:
+            continue
+        assert action.primitive.value == "fling"
+        p1, p2 = np.array(action.p1), np.array(action.p2)
+        assert np.linalg.norm(p1 - p2) > 5.0  # pixels
+        for p in (p1, p2):
+            assert obs[b].mask[int(p[1]), int(p[0])], "a fling grasp must land on the garment"
+
+
+def test_a_folded_flap_is_picked_and_laid_back(env) -> None:
+    env.reset([0], seed=0, crumpled=False)
+    garment = env.batch.garments[0]
+    q = env.sim.rest_state()
+    # fold the left 30 % of the garment over onto the rest, like a closed book cover
+    x = q[:, 0]
+    hinge = x.min() + 0.3 * (x.max() - x.min())
+    flap = x < hinge
+    q[flap, 0] = 2 * hinge - x[flap]
+    q[flap, 2] = q[flap, 2].max() + 0.03 + (q[flap, 2] - q[flap, 2].min())
+    env.sim.reset(q)
+    env.coverage = env.current_coverage()
+    assert env.coverage[0] < 0.9
+    action = Oracle(env).act()[0]
+    assert action.primitive.value == "pick_place"
+    pick = env.camera.pixel_rays(np.array([action.p1]))[0][0]  # a point on the ray through p1
+    place_world = env.table_points(np.array([action.p2]))[0]
+    # the pick lies on the flap (right of the hinge now) and the place back where it came from
+    assert pick[0] > hinge - 0.02 and place_world[0] < hinge
+
+
+@pytest.mark.parametrize("mirrored", [False, True])
+def test_rigid_fit_recovers_a_rotation_or_reflection(mirrored: bool) -> None:
+    rng = np.random.default_rng(0)
+    source = rng.normal(size=(50, 2))
+    angle = 0.7
+    rotation = np.array([[np.cos(angle), -np.sin(angle)], [np.sin(angle), np.cos(angle)]])
+    if mirrored:
+        rotation = rotation @ np.diag([-1.0, 1.0])
+    target = source @ rotation.T + np.array([0.3, -0.2])
+    fit, shift = _rigid_fit_2d(source, target, mirrored)
+    np.testing.assert_allclose(fit, rotation, atol=1e-9)
+    np.testing.assert_allclose(shift, [0.3, -0.2], atol=1e-9)
+
+
+def test_alignment_of_a_flipped_garment_has_no_residual(env) -> None:
+    env.reset([0], seed=0, crumpled=False)
+    garment = env.batch.garments[0]
+    q = env.sim.rest_state().astype(np.float64)
+    q[:, 0] = -q[:, 0] + 0.1  # back side up, shifted
+    _, residual = Oracle(env).aligned_flat_positions(garment, q)
+    assert residual.max() < 1e-5
