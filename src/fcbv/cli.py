@@ -45,6 +45,7 @@ class Subcommand:
     help: str
     add_arguments: Callable[[ArgumentParser], None]
     run: Callable[[Namespace], int]
+    config_group: str = "sim"  # the dataclass group that --config FILE loads
 
 
 # ----------------------------------------------------------------------------- arguments
@@ -204,9 +205,47 @@ def run_sim_show(cfg: Namespace) -> int:
     return 0
 
 
+def _collect_arguments(parser: ArgumentParser) -> None:
+    from fcbv.data.collect import CollectConfig
+
+    parser.add_class_arguments(CollectConfig, "collect", help="Collection settings (--config FILE loads them from YAML)")
+
+
+def run_collect(cfg: Namespace) -> int:
+    from fcbv.data.collect import collect
+    from fcbv.data.shards import ShardError
+
+    config = cfg.collect
+    _check_device(config.device)
+    try:
+        writer = collect(config)
+    except (ShardError, ValueError) as error:
+        raise UsageError(str(error)) from None
+    print(f"{config.out}: {writer.count} transitions in {len(writer.shards)} shards")
+    return 0
+
+
+def _data_info_arguments(parser: ArgumentParser) -> None:
+    parser.add_argument("path", type=str, help="A dataset folder written by fcbv collect")
+
+
+def run_data_info(cfg: Namespace) -> int:
+    from fcbv.data.info import dataset_summary, format_summary
+    from fcbv.data.shards import ShardError
+
+    try:
+        summary = dataset_summary(cfg.path)
+    except ShardError as error:
+        raise UsageError(str(error)) from None
+    print(format_summary(summary))
+    return 0
+
+
 SUBCOMMANDS: dict[str, Subcommand] = {
     "demo": Subcommand("Crumple an unseen garment and smooth it with the scripted policy", _demo_arguments, run_demo),
     "sim show": Subcommand("Render flat, crumpled and after-one-action images side by side", _show_arguments, run_sim_show),
+    "collect": Subcommand("Run a policy in batched environments and record transitions as shards", _collect_arguments, run_collect, "collect"),
+    "data info": Subcommand("Counts per primitive and source, reward histogram, garments covered", _data_info_arguments, run_data_info),
 }
 
 
@@ -250,14 +289,16 @@ def usage(prefix: str = "") -> str:
 
 
 def _rewrite_config_flags(name: str, args: list[str]) -> list[str]:
-    """``--config FILE`` is an alias of ``--sim FILE`` (the SimConfig group's config loader); the
-    demo gets ``--sim configs/sim/demo.yaml`` first unless a config is given."""
+    """``--config FILE`` is an alias of ``--<group> FILE`` (the config loader of the subcommand's
+    dataclass group, ``--sim`` for most); the demo gets ``--sim configs/sim/demo.yaml`` first
+    unless a config is given."""
+    group = SUBCOMMANDS[name].config_group
     out = []
     for arg in args:
         if arg == "--config":
-            out.append("--sim")
+            out.append(f"--{group}")
         elif arg.startswith("--config="):
-            out.append("--sim=" + arg.split("=", 1)[1])
+            out.append(f"--{group}=" + arg.split("=", 1)[1])
         else:
             out.append(arg)
     if name == "demo" and not any(a == "--sim" or a.startswith("--sim=") for a in out):

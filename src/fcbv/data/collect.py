@@ -1,0 +1,239 @@
+"""The collector: runs a policy in batched environments and records transitions as shards.
+
+Episodes are numbered 0, 1, 2, ...; episode ``k`` is always the same garment (drawn from the
+configured split with ``np.random.default_rng([seed, k])``) with crumple seed ``seed * 100003 + k``,
+so a collection is reproducible and a killed collector, run again, skips the episodes already
+in the manifest and continues to the target count without duplicates. Shards hold whole batches
+of episodes; the last one is cut to reach the target exactly.
+
+Policies implement ``act(env, observations) -> list[Action]`` and name the ``source`` of their
+labels: the oracle's are ``"annotated"`` (the paper's human weights apply), every other policy's
+``"self_supervised"``.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Protocol, Sequence
+
+import numpy as np
+
+from fcbv.data.oracle import Oracle, OracleConfig
+from fcbv.data.shards import ShardWriter, concatenate
+from fcbv.sim.camera import Observation
+from fcbv.sim.env import Action, GarmentEnv, SimConfig
+from fcbv.sim.primitives import Primitive
+
+
+class CollectPolicy(Protocol):
+    name: str
+    source: str
+
+    def act(self, env: GarmentEnv, observations: Sequence[Observation]) -> list[Action]: ...
+
+
+@dataclass
+class RandomPolicyConfig:
+    """Random valid actions; our choices."""
+
+    primitive_weights: tuple[float, float, float, float] = (0.4, 0.3, 0.3, 0.0)  # fling, drag, pick_place, done
+
+
+class OraclePolicy:
+    name = "oracle"
+    source = "annotated"
+
+    def __init__(self, config: OracleConfig | None = None) -> None:
+        self.config = config or OracleConfig()
+
+    def act(self, env: GarmentEnv, observations: Sequence[Observation]) -> list[Action]:
+        return Oracle(env, self.config).act()
+
+
+class RandomPolicy:
+    """A random primitive with two random pixels of the garment mask (PickPlace places at a
+    random pixel of the image)."""
+
+    name = "random"
+    source = "self_supervised"
+
+    def __init__(self, seed: int = 0, config: RandomPolicyConfig | None = None) -> None:
+        self.config = config or RandomPolicyConfig()
+        self.rng = np.random.default_rng([seed, 7])
+
+    def act(self, env: GarmentEnv, observations: Sequence[Observation]) -> list[Action]:
+        weights = np.asarray(self.config.primitive_weights, dtype=np.float64)
+        weights = weights / weights.sum()
+        actions = []
+        for obs in observations:
+            rows, cols = np.nonzero(obs.mask)
+            pick = self.rng.integers(len(rows), size=2)
+            p1, p2 = [(cols[i] + self.rng.random(), rows[i] + self.rng.random()) for i in pick]
+            primitive = list(Primitive)[self.rng.choice(len(weights), p=weights)]
+            if primitive is Primitive.PICK_PLACE:
+                p2 = tuple(self.rng.uniform(0.0, obs.mask.shape[1] - 1e-3, 2))
+            actions.append(Action(primitive, p1, p2))
+        return actions
+
+
+class EpsilonMixture:
+    """With probability ``epsilon`` per environment a random action, else the base policy's."""
+
+    source = "self_supervised"
+
+    def __init__(self, base: CollectPolicy, epsilon: float, seed: int = 0) -> None:
+        if not 0.0 <= epsilon <= 1.0:
+            raise ValueError(f"epsilon must lie in [0, 1], got {epsilon}")
+        self.base, self.epsilon = base, epsilon
+        self.random = RandomPolicy(seed)
+        self.rng = np.random.default_rng([seed, 11])
+        self.name = f"{base.name}+eps{epsilon:g}"
+
+    def act(self, env: GarmentEnv, observations: Sequence[Observation]) -> list[Action]:
+        base = self.base.act(env, observations)
+        explore = self.random.act(env, observations)
+        coin = self.rng.random(len(base)) < self.epsilon
+        return [e if c else b for b, e, c in zip(base, explore, coin)]
+
+
+@dataclass
+class CollectConfig:
+    """One collection run; configs/collect/*.yaml hold instances of it."""
+
+    out: str = "data/oracle"  # dataset folder (shards + manifest)
+    target: int = 200  # transitions; paper: 200 annotated to start the iterative recipe
+    policy: str = "oracle"  # oracle | random | mixture (oracle with epsilon-random exploration)
+    epsilon: float = 0.2  # mixture only; our choice
+    split: str = "train"  # garments of this split
+    batch_size: int = 8  # environments simulated together (one shard per batch)
+    max_steps: int = 4  # actions per episode; our choice (the oracle is done in ~3)
+    seed: int = 0
+    device: str = "cpu"
+    sim: SimConfig = field(default_factory=SimConfig)
+    oracle: OracleConfig = field(default_factory=OracleConfig)
+
+
+def make_policy(config: CollectConfig) -> CollectPolicy:
+    if config.policy == "oracle":
+        return OraclePolicy(config.oracle)
+    if config.policy == "random":
+        return RandomPolicy(config.seed)
+    if config.policy == "mixture":
+        return EpsilonMixture(OraclePolicy(config.oracle), config.epsilon, config.seed)
+    raise ValueError(f"unknown policy {config.policy!r}; expected oracle, random or mixture")
+
+
+def episode_garment(env: GarmentEnv, config: CollectConfig, episode: int) -> int:
+    ids = env.registry.train_ids if config.split == "train" else env.registry.unseen_ids
+    return int(np.random.default_rng([config.seed, episode]).choice(list(ids)))
+
+
+def episode_seed(config: CollectConfig, episode: int) -> int:
+    return config.seed * 100003 + episode
+
+
+def collect(config: CollectConfig, policy: CollectPolicy | None = None, progress: bool = True) -> ShardWriter:
+    """Collect until the dataset at ``config.out`` holds ``config.target`` transitions."""
+    if config.split not in ("train", "unseen"):
+        raise ValueError(f"split must be 'train' or 'unseen', got {config.split!r}")
+    if config.target < 0 or config.batch_size < 1 or config.max_steps < 1:
+        raise ValueError("target must be >= 0, batch_size and max_steps >= 1")
+    policy = policy or make_policy(config)
+    metadata = {"policy": policy.name, "split": config.split, "seed": config.seed, "max_steps": config.max_steps}
+    writer = ShardWriter(config.out, metadata)
+    env = GarmentEnv(config.sim, device=config.device)
+    done_episodes = writer.episodes
+    next_episode = 0
+    rewards: list[float] = []
+    start, start_count = time.perf_counter(), writer.count
+    bar = _Progress(config.target, writer.count, enabled=progress)
+    try:
+        while writer.count < config.target:
+            episodes = []
+            while len(episodes) < config.batch_size:
+                if next_episode not in done_episodes:
+                    episodes.append(next_episode)
+                next_episode += 1
+            records = run_episodes(env, policy, config, episodes)
+            records = records[: config.target - writer.count]
+            if records:
+                writer.write(concatenate(records))
+                rewards += [float(r["reward"]) for r in records]
+            rate = (writer.count - start_count) / max(time.perf_counter() - start, 1e-9)
+            bar.update(writer.count, float(np.mean(rewards)) if rewards else 0.0, rate)
+    finally:
+        bar.close()
+    return writer
+
+
+def run_episodes(env: GarmentEnv, policy: CollectPolicy, config: CollectConfig, episodes: Sequence[int]) -> list[dict]:
+    """Run one batch of episodes to Done or ``max_steps``; one record per transition, in
+    episode-then-step order."""
+    garments = [episode_garment(env, config, e) for e in episodes]
+    seeds = [episode_seed(config, e) for e in episodes]
+    observations = env.reset(garments, seed=seeds)
+    per_episode: list[list[dict]] = [[] for _ in episodes]
+    for step in range(config.max_steps):
+        if env.done.all():
+            break
+        active = ~env.done  # an episode ends with its Done (which is recorded: it is a label too)
+        actions = policy.act(env, observations)
+        coverage_before = env.coverage.copy()
+        next_observations, rewards, coverage_after, _ = env.step(actions)
+        for b, (obs, action) in enumerate(zip(observations, actions)):
+            if not active[b]:
+                continue
+            per_episode[b].append(
+                {
+                    "points": obs.points,
+                    "colors": np.round(obs.colors * 255.0).astype(np.uint8),
+                    "pixels": obs.pixels,
+                    "depth": obs.depth,
+                    "rgb": obs.rgb,
+                    "mask": obs.mask,
+                    "primitive": list(Primitive).index(action.primitive),
+                    "p1": np.asarray(action.p1, np.float32),
+                    "p2": np.asarray(action.p2, np.float32),
+                    "coverage_before": coverage_before[b],
+                    "coverage_after": coverage_after[b],
+                    "reward": rewards[b],
+                    "source": policy.source,
+                    "policy": policy.name,
+                    "garment_id": garments[b],
+                    "seed": seeds[b],
+                    "step": step,
+                    "episode": episodes[b],
+                }
+            )
+        observations = next_observations
+    return [r for ep in per_episode for r in ep]
+
+
+class _Progress:
+    """A rich progress bar over transitions with the mean reward and ETA."""
+
+    def __init__(self, total: int, completed: int, enabled: bool) -> None:
+        self.progress = None
+        if enabled:
+            from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
+
+            self.progress = Progress(
+                TextColumn("collect"), BarColumn(), MofNCompleteColumn(), TextColumn("reward {task.fields[reward]:.3f}"),
+                TextColumn("{task.fields[rate]:.1f}/min"), TimeRemainingColumn(),
+            )
+            self.progress.start()
+            self.task = self.progress.add_task("collect", total=total, completed=completed, reward=0.0, rate=0.0)
+
+    def update(self, completed: int, reward: float, rate_per_s: float) -> None:
+        if self.progress is not None:
+            self.progress.update(self.task, completed=completed, reward=reward, rate=60.0 * rate_per_s)
+
+    def close(self) -> None:
+        if self.progress is not None:
+            self.progress.stop()
+
+
+def config_dict(config: CollectConfig) -> dict:
+    return asdict(config)

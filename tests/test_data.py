@@ -1,0 +1,128 @@
+"""Shards (round trip, corruption), the resumable collector, and `fcbv collect` / `fcbv data info`."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from conftest import coarse_sim_config
+from fcbv.cli import main
+from fcbv.data.collect import CollectConfig, RandomPolicy, collect
+from fcbv.data.shards import FIELDS, ShardError, ShardWriter, read_shard, read_manifest, read_shards
+from fcbv.sim.camera import CameraConfig
+
+
+def fake_transitions(count: int, episode0: int = 0, n: int = 16, size: int = 8) -> dict[str, np.ndarray]:
+    rng = np.random.default_rng(episode0)
+    return {
+        "points": rng.normal(size=(count, n, 3)).astype(np.float32),
+        "colors": rng.integers(0, 256, (count, n, 3)).astype(np.uint8),
+        "pixels": rng.uniform(0, size, (count, n, 2)).astype(np.float32),
+        "depth": rng.uniform(1, 2, (count, size, size)).astype(np.float16),
+        "rgb": rng.integers(0, 256, (count, size, size, 3)).astype(np.uint8),
+        "mask": rng.random((count, size, size)) > 0.5,
+        "primitive": rng.integers(0, 4, count).astype(np.int8),
+        "p1": rng.uniform(0, size, (count, 2)).astype(np.float32),
+        "p2": rng.uniform(0, size, (count, 2)).astype(np.float32),
+        "coverage_before": rng.random(count).astype(np.float32),
+        "coverage_after": rng.random(count).astype(np.float32),
+        "reward": rng.random(count).astype(np.float32),
+        "source": np.array(["annotated"] * count),
+        "policy": np.array(["oracle"] * count),
+        "garment_id": rng.integers(0, 450, count).astype(np.int32),
+        "seed": np.arange(count, dtype=np.int64),
+        "step": np.zeros(count, dtype=np.int32),
+        "episode": np.arange(episode0, episode0 + count, dtype=np.int64),
+    }
+
+
+def test_shard_round_trip_is_exact(tmp_path: Path) -> None:
+    writer = ShardWriter(tmp_path, {"policy": "oracle"})
+    a, b = fake_transitions(3, 0), fake_transitions(2, 3)
+    writer.write(a)
+    writer.write(b)
+    data, errors = read_shards(tmp_path)
+    assert errors == [] and read_manifest(tmp_path)["count"] == 5
+    for key in FIELDS:
+        np.testing.assert_array_equal(data[key], np.concatenate([a[key], b[key]]))
+    assert ShardWriter(tmp_path).episodes == {0, 1, 2, 3, 4}  # reopened from the manifest
+
+
+@pytest.mark.parametrize("damage", ["flip", "truncate"])
+def test_a_bad_shard_is_named_and_the_others_still_load(tmp_path: Path, damage: str) -> None:
+    writer = ShardWriter(tmp_path)
+    writer.write(fake_transitions(3, 0))
+    writer.write(fake_transitions(2, 3))
+    path = tmp_path / writer.shards[0].name
+    blob = bytearray(path.read_bytes())
+    if damage == "flip":
+        blob[len(blob) // 2] ^= 0xFF
+    else:
+        blob = blob[: len(blob) // 3]
+    path.write_bytes(bytes(blob))
+    with pytest.raises(ShardError, match=writer.shards[0].name):
+        read_shard(tmp_path, read_manifest(tmp_path)["shards"][0])
+    data, errors = read_shards(tmp_path, skip_bad=True)
+    assert len(data["reward"]) == 2 and len(errors) == 1 and writer.shards[0].name in errors[0]
+
+
+def test_writer_rejects_malformed_transitions(tmp_path: Path) -> None:
+    bad = fake_transitions(2)
+    bad["reward"] = bad["reward"][:1]
+    with pytest.raises(ValueError, match="different lengths"):
+        ShardWriter(tmp_path).write(bad)
+    del bad["reward"]
+    with pytest.raises(ValueError, match="missing fields"):
+        ShardWriter(tmp_path).write(bad)
+
+
+def small_collect_config(out: Path, **kw) -> CollectConfig:
+    sim = coarse_sim_config(camera=CameraConfig(num_points=300))
+    return CollectConfig(out=str(out), policy="random", batch_size=2, max_steps=2, sim=sim, **kw)
+
+
+class CrashingPolicy(RandomPolicy):
+    """A random policy that dies on its n-th call, like a collector killed mid-run."""
+
+    def __init__(self, crash_at: int) -> None:
+        super().__init__(seed=0)
+        self.calls, self.crash_at = 0, crash_at
+
+    def act(self, env, observations):
+        self.calls += 1
+        if self.calls == self.crash_at:
+            raise KeyboardInterrupt("killed")
+        return super().act(env, observations)
+
+
+def test_killed_collector_resumes_to_the_target_without_duplicates(tmp_path: Path) -> None:
+    config = small_collect_config(tmp_path / "ds", target=7)
+    with pytest.raises(KeyboardInterrupt):
+        collect(config, policy=CrashingPolicy(crash_at=4), progress=False)  # dies in its 2nd batch
+    first = ShardWriter(config.out).count
+    assert first == 4  # one batch: 2 episodes x 2 steps; the batch in progress is lost
+    (Path(config.out) / ".shard-00001.npz.tmp").write_bytes(b"half written")
+    writer = collect(config, policy=RandomPolicy(seed=0), progress=False)
+    data, errors = read_shards(config.out)
+    assert writer.count == 7 and len(data["reward"]) == 7 and errors == []
+    keys = set(zip(data["garment_id"].tolist(), data["seed"].tolist(), data["step"].tolist()))
+    assert len(keys) == 7
+    assert not list(Path(config.out).glob(".*.tmp"))
+    assert set(data["source"]) == {"self_supervised"}
+
+
+def test_collect_and_data_info_commands(tmp_path: Path, capsys) -> None:
+    out = tmp_path / "ds"
+    config = tmp_path / "collect.yaml"
+    config.write_text(
+        f"out: {out}\ntarget: 3\npolicy: random\nbatch_size: 2\nmax_steps: 2\n"
+        "sim:\n  garments:\n    edge_length: 0.05\n  camera:\n    num_points: 300\n  primitives:\n    grasp_radius: 0.04\n"
+    )
+    assert main(["collect", "--config", str(config)]) == 0
+    assert main(["data", "info", str(out)]) == 0
+    text = capsys.readouterr().out
+    assert "3 transitions" in text and "self_supervised 3" in text
+    assert main(["data", "info", str(tmp_path / "nowhere")]) == 2
+    assert "no manifest" in capsys.readouterr().err
