@@ -241,10 +241,31 @@ def run_data_info(cfg: Namespace) -> int:
     return 0
 
 
+def _pools_arguments(parser: ArgumentParser) -> None:
+    from fcbv.data.pools import PoolConfig
+
+    parser.add_class_arguments(PoolConfig, "pools", help="Deformation-pool settings (--config FILE loads them from YAML)")
+
+
+def run_pools(cfg: Namespace) -> int:
+    from fcbv.data.pools import build_pools
+    from fcbv.data.shards import ShardError
+
+    config = cfg.pools
+    _check_device(config.device)
+    try:
+        manifest = build_pools(config)
+    except (ShardError, ValueError) as error:
+        raise UsageError(str(error)) from None
+    print(f"{config.out}: {len(manifest['garments'])} garments, {config.states} states each")
+    return 0
+
+
 SUBCOMMANDS: dict[str, Subcommand] = {
     "demo": Subcommand("Crumple an unseen garment and smooth it with the scripted policy", _demo_arguments, run_demo),
     "sim show": Subcommand("Render flat, crumpled and after-one-action images side by side", _show_arguments, run_sim_show),
     "collect": Subcommand("Run a policy in batched environments and record transitions as shards", _collect_arguments, run_collect, "collect"),
+    "data pools": Subcommand("Simulate and store deformation pools (states per garment) for feature pre-training", _pools_arguments, run_pools, "pools"),
     "data info": Subcommand("Counts per primitive and source, reward histogram, garments covered", _data_info_arguments, run_data_info),
 }
 

@@ -1,5 +1,6 @@
-"""The one LightningDataModule of fcbv, ``transitions`` mode: collected actions for FCBV-Net and
-its baselines.
+"""The one LightningDataModule of fcbv.
+
+``transitions`` mode: collected actions for FCBV-Net and its baselines.
 
 Each item holds the observation (points, colours, per-point pixels, images), the action and
 its reward, and per-head 2D Gaussian targets on the heatmap plane computed at load time after the
@@ -7,8 +8,11 @@ augmentation, scaled by the reward as the paper does. Heads: Fling (both grasp p
 and Place (PickPlace's two points), Drag (both grasp points); ``heatmap_valid`` says which heads
 have a target (those of the executed primitive; none for Done).
 
-The ``deformations`` mode (feature pre-training pairs) and the live-collector source arrive
-with the feature issue; here the source is shards on disk.
+``deformations`` mode: pairs of observations of deformation-pool states for the feature
+pre-trainer, two states of one garment (for L_CD) or of two garments (for L_CO), each point
+carrying canonical coordinates so the pair is matched point to point.
+
+The live-collector source (``online``) is still to come; the sources are folders on disk.
 """
 
 from __future__ import annotations
@@ -125,11 +129,56 @@ class TransitionDataset(Dataset):
         }
 
 
-class GarmentDataModule(L.LightningDataModule):
-    """Transitions from one or more shard folders, split 80/20 (seeded), augmented for training.
+class DeformationPairDataset(Dataset):
+    """``pairs`` random pairs per epoch from a deformation pool, rendered on load.
 
     Args:
-        roots: Dataset folders written by ``fcbv collect``.
+        pool: The pool to draw from.
+        pairs: Items per epoch.
+        cross_garment_probability: Share of pairs of two different garments (L_CO); the rest
+            are two different states of one garment (L_CD).
+        seed: Pair sampling seed (per epoch and item).
+    """
+
+    def __init__(self, pool, pairs: int, cross_garment_probability: float = 0.5, seed: int = 0) -> None:
+        if len(pool.garment_ids) < 2 and cross_garment_probability > 0:
+            raise ValueError("cross-garment pairs need a pool of at least two garments")
+        self.pool, self.pairs, self.cross, self.seed = pool, pairs, cross_garment_probability, seed
+        self.epoch = 0
+
+    def __len__(self) -> int:
+        return self.pairs
+
+    def __getitem__(self, item: int) -> dict[str, torch.Tensor]:
+        rng = np.random.default_rng([self.seed, self.epoch, item])
+        ids = self.pool.garment_ids
+        first = int(rng.choice(ids))
+        cross = rng.random() < self.cross
+        second = int(rng.choice([g for g in ids if g != first])) if cross else first
+        states_a, states_b = self.pool.num_states(first), self.pool.num_states(second)
+        a = int(rng.integers(states_a))
+        b = int(rng.integers(states_b)) if cross or states_b < 2 else int((a + rng.integers(1, states_b)) % states_b)
+        obs_a, obs_b = self.pool.observe([(first, a), (second, b)], rng)
+        out = {"same_garment": torch.tensor(not cross), "garment_ids": torch.tensor([first, second])}
+        for key, obs in (("a", obs_a), ("b", obs_b)):
+            out[f"points_{key}"] = torch.from_numpy(obs.points)
+            out[f"colors_{key}"] = torch.from_numpy(obs.colors)
+            out[f"canonical_{key}"] = torch.from_numpy(obs.canonical)
+        return out
+
+
+class GarmentDataModule(L.LightningDataModule):
+    """Transitions from one or more shard folders, split 80/20 (seeded), augmented for training;
+    or, in ``deformations`` mode, pairs from a training and a validation deformation pool.
+
+    Args:
+        roots: ``transitions``: dataset folders written by ``fcbv collect``; ``deformations``:
+            the training pool folder, then (optionally) the validation pool folder.
+        mode: ``"transitions"`` or ``"deformations"``.
+        pairs_per_epoch: ``deformations``: training pairs per epoch (a quarter of it for
+            validation).
+        cross_garment_probability: ``deformations``: share of two-garment pairs.
+        sim: ``deformations``: simulator/camera settings that render the pool states.
         batch_size: Paper: 8.
         val_fraction: Paper: 20 % of the 1,300 actions for validation.
         seed: Split and augmentation seed.
@@ -147,8 +196,15 @@ class GarmentDataModule(L.LightningDataModule):
         augment: AugmentConfig | None = AugmentConfig(),
         transitions: TransitionConfig = TransitionConfig(),
         num_workers: int = 0,
+        mode: str = "transitions",
+        pairs_per_epoch: int = 256,
+        cross_garment_probability: float = 0.5,
+        sim=None,
     ) -> None:
         super().__init__()
+        if mode not in ("transitions", "deformations"):
+            raise ValueError(f"mode must be 'transitions' or 'deformations', got {mode!r}")
+        self.mode, self.pairs_per_epoch, self.cross_garment_probability, self.sim = mode, pairs_per_epoch, cross_garment_probability, sim
         self.roots = [roots] if isinstance(roots, (str, Path)) else list(roots)
         if not 0.0 <= val_fraction < 1.0:
             raise ValueError(f"val_fraction must lie in [0, 1), got {val_fraction}")
@@ -158,6 +214,9 @@ class GarmentDataModule(L.LightningDataModule):
         self.val_set: TransitionDataset | None = None
 
     def setup(self, stage: str | None = None) -> None:
+        if self.mode == "deformations":
+            self._setup_deformations()
+            return
         parts = [read_shards(root)[0] for root in self.roots]
         data = {k: np.concatenate([p[k] for p in parts]) for k in parts[0]}
         count = len(data["reward"])
@@ -167,6 +226,16 @@ class GarmentDataModule(L.LightningDataModule):
         num_val = int(round(self.val_fraction * count))
         self.train_set = TransitionDataset(data, order[num_val:], self.transitions, self.augment, self.seed)
         self.val_set = TransitionDataset(data, order[:num_val], self.transitions, None, self.seed)
+
+    def _setup_deformations(self) -> None:
+        from fcbv.data.pools import DeformationPool
+        from fcbv.sim.env import GarmentEnv, SimConfig
+
+        env = GarmentEnv(self.sim or SimConfig())
+        train_pool = DeformationPool(self.roots[0], env)
+        val_pool = DeformationPool(self.roots[1], env) if len(self.roots) > 1 else train_pool
+        self.train_set = DeformationPairDataset(train_pool, self.pairs_per_epoch, self.cross_garment_probability, self.seed)
+        self.val_set = DeformationPairDataset(val_pool, max(1, self.pairs_per_epoch // 4), self.cross_garment_probability, self.seed + 1)
 
     def train_dataloader(self) -> DataLoader:
         if self.trainer is not None:

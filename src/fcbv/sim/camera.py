@@ -105,6 +105,10 @@ class Observation:
         rgb: Colour image, shape ``(H, W, 3)``, uint8.
         mask: Garment mask (pixel centre ray hits the garment), shape ``(H, W)``, bool.
         garment_name: Name of the garment observed.
+        canonical: Privileged: the garment's canonical coordinates ``(u, v, side)`` at each
+            point, interpolated on the hit triangle, shape ``(N, 3)``, float32. Two clouds are
+            matched point to point through them (deformation pools, feature pre-training);
+            policies must not read them.
     """
 
     points: np.ndarray
@@ -114,6 +118,7 @@ class Observation:
     rgb: np.ndarray
     mask: np.ndarray
     garment_name: str
+    canonical: np.ndarray | None = None
 
 
 @dataclass(frozen=True)
@@ -575,16 +580,17 @@ class Camera:
         rngs = [rng] * batch.num_envs if isinstance(rng, np.random.Generator) else list(rng)
         if len(rngs) != batch.num_envs:
             raise ValueError(f"need one random generator per environment ({batch.num_envs}), got {len(rngs)}")
-        points, colors, pixels = self._sample_cloud(batch, scene, images.mask, rngs)
+        points, attributes, pixels = self._sample_cloud(batch, scene, images.mask, rngs)
         return [
             Observation(
                 points=points[b],
-                colors=colors[b],
+                colors=np.ascontiguousarray(attributes[b, :, :3]),
                 pixels=pixels[b],
                 depth=images.depth[b],
                 rgb=images.rgb[b],
                 mask=images.mask[b],
                 garment_name=batch.garments[b].name,
+                canonical=np.ascontiguousarray(attributes[b, :, 3:]),
             )
             for b in range(batch.num_envs)
         ]
@@ -737,12 +743,13 @@ class Camera:
         """Exactly N hits per environment.
 
         Returns:
-            points ``(B, N, 3)``, colours ``(B, N, 3)`` and pixels ``(B, N, 2)``, float32.
+            points ``(B, N, 3)``, attributes ``(B, N, 6)`` (colour, then canonical coordinates)
+            and pixels ``(B, N, 2)``, float32.
         """
         shape = (batch.num_envs, self.config.num_points)
         pixels = np.zeros((*shape, 2), np.float32)
         points = np.zeros((*shape, 3), np.float32)
-        colors = np.zeros((*shape, 3), np.float32)
+        colors = np.zeros((*shape, 6), np.float32)
         hit = np.zeros(shape, bool)
         for _ in range(1 + self.config.max_resample_rounds):
             todo = ~hit
@@ -775,7 +782,8 @@ class Camera:
         """Replace one environment's remaining misses, in place, by its hits drawn with replacement.
 
         Without a single sub-pixel hit it falls back to pixel centres of the mask, which hit by
-        definition of the mask. ``hit (N,)``, ``pixels (N, 2)``, ``points (N, 3)``, ``colors (N, 3)``.
+        definition of the mask. ``hit (N,)``, ``pixels (N, 2)``, ``points (N, 3)``, ``colors (N, 6)``
+        (colour and canonical coordinates).
         """
         missed = np.flatnonzero(~hit)
         if missed.size == 0:
@@ -797,10 +805,17 @@ class Camera:
     def _cast_and_shade(
         self, batch: GarmentBatch, scene: EnvScene, ray_env: np.ndarray, pixels: np.ndarray
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Hit flags ``(R,)``, points ``(R, 3)`` and colours ``(R, 3)`` of host-side rays."""
+        """Hit flags ``(R,)``, points ``(R, 3)`` and attributes ``(R, 6)`` (colour, then the
+        canonical coordinates interpolated on the hit triangle) of host-side rays."""
         hits = self._cast(scene, ray_env, pixels)
         colors = self._shade(batch, scene, hits)
-        return hits.face.numpy() >= 0, hits.point.numpy(), colors.numpy()
+        face, bary = hits.face.numpy(), hits.bary.numpy()
+        hit = face >= 0
+        corners = batch.faces[np.where(hit, face, 0)]
+        weights = np.stack([bary[:, 0], bary[:, 1], 1.0 - bary[:, 0] - bary[:, 1]], axis=1)
+        canonical = np.einsum("rk,rkc->rc", weights, batch.canonical[corners]).astype(np.float32)
+        canonical[~hit] = 0.0
+        return hit, hits.point.numpy(), np.concatenate([colors.numpy(), canonical], axis=1)
 
     def validate_pixels(self, env_pixels: np.ndarray) -> None:
         """Raise ``ValueError`` naming the first non-finite or out-of-image pixel of ``(B, K, 2)``."""
