@@ -126,3 +126,20 @@ def test_collect_and_data_info_commands(tmp_path: Path, capsys) -> None:
     assert "3 transitions" in text and "self_supervised 3" in text
     assert main(["data", "info", str(tmp_path / "nowhere")]) == 2
     assert "no manifest" in capsys.readouterr().err
+
+
+def test_relabelling_replays_the_exact_states_and_annotates_them(tmp_path: Path) -> None:
+    from fcbv.data.collect import RelabelConfig, relabel
+
+    config = small_collect_config(tmp_path / "self", target=6)
+    collect(config, progress=False)
+    source, _ = read_shards(config.out)
+    relabel_config = RelabelConfig(source=config.out, out=str(tmp_path / "relabelled"), share=0.5,
+                                   batch_size=3, sim=config.sim)
+    writer = relabel(relabel_config, progress=False)
+    data, _ = read_shards(writer.root)
+    assert writer.count == 3 and set(data["source"]) == {"annotated"}
+    picked = data["episode"]  # the source transition each re-label belongs to
+    # the replayed state is the recorded one: its coverage matches to float precision
+    np.testing.assert_allclose(data["coverage_before"], source["coverage_before"][picked], atol=1e-5)
+    assert relabel(relabel_config, progress=False).count == 3  # a rerun adds nothing

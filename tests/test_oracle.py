@@ -29,8 +29,9 @@ def test_crumpled_garment_is_flung_by_two_separated_visible_points(env) -> None:
         assert action.primitive.value == "fling"
         p1, p2 = np.array(action.p1), np.array(action.p2)
         assert np.linalg.norm(p1 - p2) > 5.0  # pixels
-        for p in (p1, p2):
-            assert obs[b].mask[int(p[1]), int(p[0])], "a fling grasp must land on the garment"
+    pixels = np.array([[a.p1, a.p2] for a in Oracle(env).act()])
+    _, hit = env.raycast_each(pixels)
+    assert hit[crumpled].all(), "a fling grasp must land on the garment"
 
 
 def test_a_folded_flap_is_picked_and_laid_back(env) -> None:

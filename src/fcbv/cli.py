@@ -241,6 +241,26 @@ def run_data_info(cfg: Namespace) -> int:
     return 0
 
 
+def _relabel_arguments(parser: ArgumentParser) -> None:
+    from fcbv.data.collect import RelabelConfig
+
+    parser.add_class_arguments(RelabelConfig, "relabel", help="Re-labelling settings (--config FILE loads them from YAML)")
+
+
+def run_relabel(cfg: Namespace) -> int:
+    from fcbv.data.collect import relabel
+    from fcbv.data.shards import ShardError
+
+    config = cfg.relabel
+    _check_device(config.device)
+    try:
+        writer = relabel(config)
+    except (ShardError, ValueError) as error:
+        raise UsageError(str(error)) from None
+    print(f"{config.out}: {writer.count} oracle re-labels of states from {config.source}")
+    return 0
+
+
 def _pools_arguments(parser: ArgumentParser) -> None:
     from fcbv.data.pools import PoolConfig
 
@@ -265,6 +285,7 @@ SUBCOMMANDS: dict[str, Subcommand] = {
     "demo": Subcommand("Crumple an unseen garment and smooth it with the scripted policy", _demo_arguments, run_demo),
     "sim show": Subcommand("Render flat, crumpled and after-one-action images side by side", _show_arguments, run_sim_show),
     "collect": Subcommand("Run a policy in batched environments and record transitions as shards", _collect_arguments, run_collect, "collect"),
+    "data relabel": Subcommand("Oracle re-labels of a share of a self-supervised dataset's states", _relabel_arguments, run_relabel, "relabel"),
     "data pools": Subcommand("Simulate and store deformation pools (states per garment) for feature pre-training", _pools_arguments, run_pools, "pools"),
     "data info": Subcommand("Counts per primitive and source, reward histogram, garments covered", _data_info_arguments, run_data_info),
 }

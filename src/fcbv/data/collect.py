@@ -237,3 +237,96 @@ class _Progress:
 
 def config_dict(config: CollectConfig) -> dict:
     return asdict(config)
+
+
+# ------------------------------------------------------------------ re-labelling
+@dataclass
+class RelabelConfig:
+    """Oracle re-labels of a share of the states of a self-supervised dataset (paper: 700 of
+    the ~1,100 self-supervised states were re-annotated)."""
+
+    source: str = "data/recipe/self_supervised"  # dataset whose states are re-labelled
+    out: str = "data/recipe/relabelled"
+    share: float = 0.64  # paper: 700 / 1,100
+    batch_size: int = 8
+    seed: int = 0
+    device: str = "cpu"
+    sim: SimConfig = field(default_factory=SimConfig)
+    oracle: OracleConfig = field(default_factory=OracleConfig)
+
+
+def relabel(config: RelabelConfig, progress: bool = True) -> ShardWriter:
+    """Ask the oracle what it would have done in a seeded share of the source's states.
+
+    A state is rebuilt by resetting its episode's garment and crumple seed and replaying the
+    episode's recorded actions before it (environments are independent of their batch, so the
+    replay reproduces the state on the CPU exactly); the oracle's action is then executed and
+    recorded as an annotated transition. Resumable like :func:`collect`.
+    """
+    from fcbv.data.shards import read_shards
+
+    if not 0.0 < config.share <= 1.0:
+        raise ValueError(f"share must lie in (0, 1], got {config.share}")
+    data, _ = read_shards(config.source)
+    count = len(data["reward"])
+    chosen = np.sort(np.random.default_rng(config.seed).permutation(count)[: int(round(config.share * count))])
+    writer = ShardWriter(config.out, {"relabelled_from": str(config.source), "share": config.share, "seed": config.seed})
+    done = writer.episodes
+    todo = [int(i) for i in chosen if int(i) not in done]  # a relabel "episode" is the source index
+    env = GarmentEnv(config.sim, device=config.device)
+    policy = OraclePolicy(config.oracle)
+    bar = _Progress(len(chosen), len(chosen) - len(todo), enabled=progress)
+    start, rewards = time.perf_counter(), []
+    try:
+        for first in range(0, len(todo), config.batch_size):
+            indices = todo[first : first + config.batch_size]
+            records = _relabel_batch(env, policy, data, indices)
+            writer.write(concatenate(records))
+            rewards += [float(r["reward"]) for r in records]
+            bar.update(len(chosen) - len(todo) + first + len(indices), float(np.mean(rewards)),
+                       len(rewards) / max(time.perf_counter() - start, 1e-9))
+    finally:
+        bar.close()
+    return writer
+
+
+def _relabel_batch(env: GarmentEnv, policy: OraclePolicy, data: dict, indices: Sequence[int]) -> list[dict]:
+    garments = [int(data["garment_id"][i]) for i in indices]
+    seeds = [int(data["seed"][i]) for i in indices]
+    steps = [int(data["step"][i]) for i in indices]
+    observations = env.reset(garments, seed=seeds)
+    for k in range(max(steps)):
+        actions = []
+        for b, i in enumerate(indices):
+            if k < steps[b]:
+                j = _transition_of(data, int(data["episode"][i]), k)
+                actions.append(Action(list(Primitive)[int(data["primitive"][j])], tuple(data["p1"][j]), tuple(data["p2"][j])))
+            else:
+                actions.append(Action("done"))  # its state is reached: it holds still
+        observations, _, _, _ = env.step(actions)
+        env.done[:] = False
+    coverage_before = env.coverage.copy()
+    actions = policy.act(env, observations)
+    next_observations, rewards, coverage_after, _ = env.step(actions)
+    records = []
+    for b, i in enumerate(indices):
+        obs, action = observations[b], actions[b]
+        records.append(
+            {
+                "points": obs.points, "colors": np.round(obs.colors * 255.0).astype(np.uint8),
+                "pixels": obs.pixels, "depth": obs.depth, "rgb": obs.rgb, "mask": obs.mask,
+                "primitive": list(Primitive).index(action.primitive),
+                "p1": np.asarray(action.p1, np.float32), "p2": np.asarray(action.p2, np.float32),
+                "coverage_before": coverage_before[b], "coverage_after": coverage_after[b],
+                "reward": rewards[b], "source": policy.source, "policy": "oracle-relabel",
+                "garment_id": garments[b], "seed": seeds[b], "step": steps[b], "episode": i,
+            }
+        )
+    return records
+
+
+def _transition_of(data: dict, episode: int, step: int) -> int:
+    hits = np.nonzero((data["episode"] == episode) & (data["step"] == step))[0]
+    if len(hits) != 1:
+        raise ValueError(f"the source holds {len(hits)} transitions for episode {episode}, step {step}; it cannot be replayed")
+    return int(hits[0])

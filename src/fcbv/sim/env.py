@@ -52,7 +52,8 @@ class Action:
     def __post_init__(self) -> None:
         object.__setattr__(self, "primitive", Primitive.parse(self.primitive))
         for name in ("p1", "p2"):
-            value = np.asarray(getattr(self, name), dtype=np.float64)
+            # float32, as datasets store them: a recorded action replays exactly
+            value = np.asarray(getattr(self, name), dtype=np.float32)
             if value.shape != (2,):
                 raise ValueError(f"Action.{name} must be a pixel (u, v), got {getattr(self, name)!r}")
             object.__setattr__(self, name, (float(value[0]), float(value[1])))
@@ -112,6 +113,7 @@ class GarmentEnv:
         batch = GarmentBatch.from_garments(garments)
         if self.sim is None or not _same_garments(self.batch, batch):
             self.batch = batch
+            self._single_batches = [GarmentBatch.from_garments([g]) for g in garments]
             self.sim = ClothSim(batch, self.config.cloth, device=self.device)
         self.sim.reset()
         self.seeds = [int(s) for s in seeds]
@@ -141,8 +143,7 @@ class GarmentEnv:
             raise ValueError(f"need one action per environment ({self.num_envs}), got {len(actions)}")
         actions = [a if isinstance(a, Action) else Action(**a) for a in actions]
         pixels = np.array([[a.p1, a.p2] for a in actions], dtype=np.float64)
-        positions = self.sim.particle_q
-        grasp_points, grasp_hit = self.camera.raycast_pixels(self.batch, positions, pixels)
+        grasp_points, grasp_hit = self.raycast_each(pixels)
         place_points = self.table_points(pixels[:, 1])
         scripts = []
         for env, a in enumerate(actions):
@@ -184,6 +185,22 @@ class GarmentEnv:
     def observe(self) -> list[Observation]:
         self._require_reset()
         return self.camera.observe(self.batch, self.sim.particle_q, self._rng)
+
+    def raycast_each(self, pixels: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Grasp points behind pixels ``(B, K, 2)``, each environment cast on its own.
+
+        The batched camera shifts every environment to its own place in one shared mesh, so a
+        hit point carries float32 round-off that depends on the environment's slot in the batch;
+        cloth amplifies any such difference. Casting each environment alone keeps an action's
+        outcome independent of its batch, so a recorded episode replays exactly.
+        """
+        positions = self.sim.positions()
+        points, hits = [], []
+        for b, single in enumerate(self._single_batches):
+            p, h = self.camera.raycast_pixels(single, positions[self.batch.env_slice(b)], pixels[b : b + 1])
+            points.append(p[0])
+            hits.append(h[0])
+        return np.stack(points), np.stack(hits)
 
     def current_coverage(self) -> np.ndarray:
         self._require_reset()

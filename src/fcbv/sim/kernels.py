@@ -167,7 +167,7 @@ def build_contact_lists(
 
     Shapes: particle arrays ``(P,)``; ``env_search_radius`` ``(B,)``; ``contact_list`` ``(P, K)``;
     the one-ring of particle ``i`` is ``ring_neighbors[ring_start[i]:ring_start[i + 1]]``.
-    Candidates beyond ``K`` are dropped.
+    Each list is sorted by particle index; beyond ``K`` candidates the lowest indices are kept.
     """
     i = wp.tid()
     env = particle_env[i]
@@ -178,7 +178,7 @@ def build_contact_lists(
     query = wp.hash_grid_query(grid, xi, radius, env)
     j = int(0)
     while wp.hash_grid_query_next(query, j):
-        if j == i or n >= capacity:
+        if j == i:
             continue
         if wp.length(xi - particle_q[j]) >= radius:
             continue
@@ -186,9 +186,21 @@ def build_contact_lists(
         for k in range(ring_start[i], ring_start[i + 1]):
             if ring_neighbors[k] == j:
                 adjacent = 1
-        if adjacent == 0:
-            contact_list[i, n] = j
-            n += 1
+        if adjacent == 1:
+            continue
+        # keep the list sorted by index (and, when full, the lowest indices): the contacts are
+        # then summed in an order that does not depend on the grid, so an environment's result
+        # does not depend on the other garments of its batch
+        if n == capacity:
+            if j > contact_list[i, capacity - 1]:
+                continue
+            n = capacity - 1
+        slot = n
+        while slot > 0 and contact_list[i, slot - 1] > j:
+            contact_list[i, slot] = contact_list[i, slot - 1]
+            slot -= 1
+        contact_list[i, slot] = j
+        n += 1
     contact_count[i] = n
 
 
