@@ -211,17 +211,23 @@ def _collect_arguments(parser: ArgumentParser) -> None:
     parser.add_class_arguments(CollectConfig, "collect", help="Collection settings (--config FILE loads them from YAML)")
 
 
-def run_collect(cfg: Namespace) -> int:
-    from fcbv.data.collect import collect
+def _data_job(config, job):
+    """Run a data job (collect, relabel, pools) on its validated device; bad settings and bad
+    datasets become one clear error line."""
     from fcbv.data.shards import ShardError
 
-    config = cfg.collect
     _check_device(config.device)
     try:
-        writer = collect(config)
+        return job(config)
     except (ShardError, ValueError) as error:
         raise UsageError(str(error)) from None
-    print(f"{config.out}: {writer.count} transitions in {len(writer.shards)} shards")
+
+
+def run_collect(cfg: Namespace) -> int:
+    from fcbv.data.collect import collect
+
+    writer = _data_job(cfg.collect, collect)
+    print(f"{cfg.collect.out}: {writer.count} transitions in {len(writer.shards)} shards")
     return 0
 
 
@@ -249,15 +255,9 @@ def _relabel_arguments(parser: ArgumentParser) -> None:
 
 def run_relabel(cfg: Namespace) -> int:
     from fcbv.data.collect import relabel
-    from fcbv.data.shards import ShardError
 
-    config = cfg.relabel
-    _check_device(config.device)
-    try:
-        writer = relabel(config)
-    except (ShardError, ValueError) as error:
-        raise UsageError(str(error)) from None
-    print(f"{config.out}: {writer.count} oracle re-labels of states from {config.source}")
+    writer = _data_job(cfg.relabel, relabel)
+    print(f"{cfg.relabel.out}: {writer.count} oracle re-labels of states from {cfg.relabel.source}")
     return 0
 
 
@@ -269,15 +269,9 @@ def _pools_arguments(parser: ArgumentParser) -> None:
 
 def run_pools(cfg: Namespace) -> int:
     from fcbv.data.pools import build_pools
-    from fcbv.data.shards import ShardError
 
-    config = cfg.pools
-    _check_device(config.device)
-    try:
-        manifest = build_pools(config)
-    except (ShardError, ValueError) as error:
-        raise UsageError(str(error)) from None
-    print(f"{config.out}: {len(manifest['garments'])} garments, {config.states} states each")
+    manifest = _data_job(cfg.pools, build_pools)
+    print(f"{cfg.pools.out}: {len(manifest['garments'])} garments, {cfg.pools.states} states each")
     return 0
 
 
