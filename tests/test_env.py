@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from conftest import coarse_sim_config, corner_vertex
+from conftest import corner_vertex
 from fcbv.sim.camera import CameraConfig
 from fcbv.sim.env import Action, GarmentEnv, SimConfig
 

@@ -20,7 +20,7 @@ def test_flat_garment_is_done(env) -> None:
 
 
 def test_crumpled_garment_is_flung_by_two_separated_visible_points(env) -> None:
-    obs = env.reset([0, 3, 5, 7], seed=[1, 2, 3, 4])
+    env.reset([0, 3, 5, 7], seed=[1, 2, 3, 4])
     crumpled = env.coverage < Oracle(env).config.fling_below
     assert crumpled.sum() >= 2, env.coverage
     for b, action in enumerate(Oracle(env).act()):
@@ -36,7 +36,6 @@ def test_crumpled_garment_is_flung_by_two_separated_visible_points(env) -> None:
 
 def test_a_folded_flap_is_picked_and_laid_back(env) -> None:
     env.reset([0], seed=0, crumpled=False)
-    garment = env.batch.garments[0]
     q = env.sim.rest_state()
     # fold the left 30 % of the garment over onto the rest, like a closed book cover
     x = q[:, 0]

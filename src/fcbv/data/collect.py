@@ -14,8 +14,7 @@ labels: the oracle's are ``"annotated"`` (the paper's human weights apply), ever
 from __future__ import annotations
 
 import time
-from dataclasses import asdict, dataclass, field
-from pathlib import Path
+from dataclasses import dataclass, field
 from typing import Protocol, Sequence
 
 import numpy as np
@@ -186,29 +185,40 @@ def run_episodes(env: GarmentEnv, policy: CollectPolicy, config: CollectConfig, 
             if not active[b]:
                 continue
             per_episode[b].append(
-                {
-                    "points": obs.points,
-                    "colors": np.round(obs.colors * 255.0).astype(np.uint8),
-                    "pixels": obs.pixels,
-                    "depth": obs.depth,
-                    "rgb": obs.rgb,
-                    "mask": obs.mask,
-                    "primitive": list(Primitive).index(action.primitive),
-                    "p1": np.asarray(action.p1, np.float32),
-                    "p2": np.asarray(action.p2, np.float32),
-                    "coverage_before": coverage_before[b],
-                    "coverage_after": coverage_after[b],
-                    "reward": rewards[b],
-                    "source": policy.source,
-                    "policy": policy.name,
-                    "garment_id": garments[b],
-                    "seed": seeds[b],
-                    "step": step,
-                    "episode": episodes[b],
-                }
+                transition_record(
+                    obs, action, coverage_before[b], coverage_after[b], rewards[b], policy.source,
+                    policy.name, garments[b], seeds[b], step, episodes[b],
+                )
             )
         observations = next_observations
     return [r for ep in per_episode for r in ep]
+
+
+def transition_record(
+    obs: Observation, action: Action, coverage_before: float, coverage_after: float, reward: float,
+    source: str, policy: str, garment_id: int, seed: int, step: int, episode: int,
+) -> dict:
+    """One transition in the shard layout (:data:`fcbv.data.shards.FIELDS`)."""
+    return {
+        "points": obs.points,
+        "colors": np.round(obs.colors * 255.0).astype(np.uint8),
+        "pixels": obs.pixels,
+        "depth": obs.depth,
+        "rgb": obs.rgb,
+        "mask": obs.mask,
+        "primitive": list(Primitive).index(action.primitive),
+        "p1": np.asarray(action.p1, np.float32),
+        "p2": np.asarray(action.p2, np.float32),
+        "coverage_before": coverage_before,
+        "coverage_after": coverage_after,
+        "reward": reward,
+        "source": source,
+        "policy": policy,
+        "garment_id": garment_id,
+        "seed": seed,
+        "step": step,
+        "episode": episode,
+    }
 
 
 class _Progress:
@@ -234,9 +244,6 @@ class _Progress:
         if self.progress is not None:
             self.progress.stop()
 
-
-def config_dict(config: CollectConfig) -> dict:
-    return asdict(config)
 
 
 # ------------------------------------------------------------------ re-labelling
@@ -308,21 +315,13 @@ def _relabel_batch(env: GarmentEnv, policy: OraclePolicy, data: dict, indices: S
     coverage_before = env.coverage.copy()
     actions = policy.act(env, observations)
     next_observations, rewards, coverage_after, _ = env.step(actions)
-    records = []
-    for b, i in enumerate(indices):
-        obs, action = observations[b], actions[b]
-        records.append(
-            {
-                "points": obs.points, "colors": np.round(obs.colors * 255.0).astype(np.uint8),
-                "pixels": obs.pixels, "depth": obs.depth, "rgb": obs.rgb, "mask": obs.mask,
-                "primitive": list(Primitive).index(action.primitive),
-                "p1": np.asarray(action.p1, np.float32), "p2": np.asarray(action.p2, np.float32),
-                "coverage_before": coverage_before[b], "coverage_after": coverage_after[b],
-                "reward": rewards[b], "source": policy.source, "policy": "oracle-relabel",
-                "garment_id": garments[b], "seed": seeds[b], "step": steps[b], "episode": i,
-            }
+    return [
+        transition_record(
+            observations[b], actions[b], coverage_before[b], coverage_after[b], rewards[b], policy.source,
+            "oracle-relabel", garments[b], seeds[b], steps[b], i,
         )
-    return records
+        for b, i in enumerate(indices)
+    ]
 
 
 def _transition_of(data: dict, episode: int, step: int) -> int:

@@ -44,7 +44,6 @@ class OracleConfig:
     done_coverage: float = 0.92  # coverage at which the oracle says Done (configurable threshold)
     misplaced_distance: float = 0.06  # m: a vertex this far from its aligned flat position is folded over
     visible_tolerance: float = 0.015  # m: a vertex is visible when the camera ray of its pixel hits within this
-    min_fling_separation: float = 0.25  # m in the flat pattern, for the fallback fling pair
     alignment_rounds: int = 3  # re-fits of the rigid alignment on the vertices that are in place
 
 

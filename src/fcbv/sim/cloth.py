@@ -298,6 +298,11 @@ class ClothSim:
         held = self._grasp_gripper_host[self._grasp_gripper_host >= 0]
         return np.bincount(held, minlength=self.num_envs * GRIPPERS_PER_ENV).reshape(self.num_envs, -1)
 
+    def held_indices(self, env: int, arm: int) -> np.ndarray:
+        """Local indices (within the environment) of the particles gripper ``arm`` holds."""
+        sl = self.batch.env_slice(env)
+        return np.nonzero(self._grasp_gripper_host[sl] == env * GRIPPERS_PER_ENV + arm)[0]
+
     def grasp(
         self, points: np.ndarray, active: np.ndarray, radius: float, patch_ratio: float | None = None
     ) -> np.ndarray:

@@ -138,8 +138,7 @@ class ScriptContext:
         return self.sim.held_counts()[self.env]
 
     def held_indices(self, arm: int) -> np.ndarray:
-        sl = self.sim.batch.env_slice(self.env)
-        return np.nonzero(self.sim._grasp_gripper_host[sl] == self.env * GRIPPERS_PER_ENV + arm)[0]
+        return self.sim.held_indices(self.env, arm)
 
     def rest_positions(self) -> np.ndarray:
         return self.sim.batch.rest_positions[self.sim.batch.env_slice(self.env)]
