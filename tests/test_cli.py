@@ -93,9 +93,14 @@ def test_unknown_subcommand(capsys) -> None:
     assert "unknown subcommand 'sim bake'" in capsys.readouterr().err
 
 
-def test_lightning_subcommands_are_routed_first(capsys) -> None:
+def test_lightning_subcommands_go_to_lightning_cli(capsys) -> None:
+    root = Path(__file__).resolve().parents[1]
+    assert main(["fit", "--config", str(root / "configs/pretrain-cpu.yaml"), "--print_config"]) == 0
+    printed = yaml.safe_load(capsys.readouterr().out)
+    assert printed["model"]["class_path"] == "fcbv.models.features.FeaturePretrainer"
+    assert printed["model"]["init_args"]["network"]["head"] == [64, 64]
     assert main(["fit", "--config", "whatever.yaml"]) == 2
-    assert "LightningCLI" in capsys.readouterr().err
+    assert "whatever.yaml" in capsys.readouterr().err
 
 
 def test_default_yaml_equals_dataclass_defaults() -> None:

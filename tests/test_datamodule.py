@@ -108,3 +108,41 @@ def test_mismatched_heatmap_size_is_a_clear_error(dataset_root: Path) -> None:
     dm = GarmentDataModule(str(dataset_root), transitions=TransitionConfig(heatmap_size=96))
     with pytest.raises(ValueError, match="heatmap_size"):
         dm.setup()
+
+
+def test_online_source_collects_fresh_episodes_every_epoch() -> None:
+    """``online: true`` runs the collector live: the configured count per epoch, valid targets,
+    new episodes in a new epoch, and a validation set from episodes of another seed."""
+    from test_data import small_collect_config
+
+    collect = small_collect_config(Path("unused"))
+    size = collect.sim.camera.image_size
+    dm = GarmentDataModule(
+        [], online=True, collect=collect, online_transitions=5, online_val_transitions=3, batch_size=2,
+        transitions=TransitionConfig(heatmap_size=size), augment=AugmentConfig(),
+    )
+    dm.setup()
+    assert len(dm.val_set) == 3
+    epochs = []
+    for epoch in range(2):
+        dm.train_set.epoch = epoch
+        items = list(dm.train_set)
+        assert len(items) == 5
+        for s in items:
+            assert s["points"].shape == (collect.sim.camera.num_points, 3)
+            assert torch.isfinite(s["heatmaps"]).all()
+            assert s["heatmaps"].shape == (len(HEADS), size, size)
+        epochs.append({tuple(s["points"][0].tolist()) for s in items})
+    assert not epochs[0] & epochs[1]
+    batch = next(iter(dm.train_dataloader()))
+    assert batch["points"].shape[0] == 2
+
+
+def test_online_without_roots_or_with_bad_counts_is_a_clear_error() -> None:
+    with pytest.raises(ValueError, match="roots is empty"):
+        GarmentDataModule([])
+    from test_data import small_collect_config
+
+    dm = GarmentDataModule([], online=True, collect=small_collect_config(Path("unused")), online_transitions=0)
+    with pytest.raises(ValueError, match="online transitions per epoch"):
+        dm.setup()

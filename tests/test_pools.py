@@ -98,3 +98,73 @@ def test_deformations_mode_yields_matched_pairs(pool: DeformationPool) -> None:
     same = next(dm.train_set[i] for i in range(len(dm.train_set)) if dm.train_set[i]["same_garment"])
     assert same["garment_ids"][0] == same["garment_ids"][1]
     assert not torch.equal(same["points_a"], same["points_b"])  # two different states
+
+
+def test_features_eval_scores_matchers_and_writes_its_outputs(pool: DeformationPool, tmp_path: Path) -> None:
+    from fcbv.cli import main
+    from fcbv.eval.correspondence import CorrespondenceConfig, canonical_distances, evaluate_pairs
+    from fcbv.models.features import FeatureExtractor, export_features
+    from fcbv.models.ops import gather_points
+    from fcbv.data.datamodule import DeformationPairDataset
+    from test_models_ops import tiny_network
+
+    config = CorrespondenceConfig(pairs=2, queries=64, sim=pool.env.config)
+    batch = next(iter(torch.utils.data.DataLoader(DeformationPairDataset(pool, 2, 0.5, 0), batch_size=2)))
+
+    def truth(b, query):  # the canonical correspondence itself: every visible query is right
+        return canonical_distances(gather_points(b["canonical_a"], query), b["canonical_b"], 1.0).argmin(-1)
+
+    def farthest(b, query):  # the point of B farthest from the truth: always wrong
+        t = gather_points(b["points_b"], truth(b, query))
+        return torch.cdist(t, b["points_b"]).argmax(-1)
+
+    sizes = torch.tensor([pool.env.registry[int(g)].size for g in batch["garment_ids"][:, 1]])
+    acc = evaluate_pairs(batch, {"truth": truth, "farthest": farthest}, config, sizes, torch.Generator().manual_seed(0))
+    assert torch.all(acc["truth"] == 1.0) and torch.all(acc["farthest"] == 0.0)
+
+    features = export_features(FeatureExtractor(tiny_network()), tmp_path / "f.pt")
+    out = tmp_path / "eval"
+    args = ["features", "eval", "--features.features", str(features), "--features.pool", str(pool.root),
+            "--features.out", str(out), "--features.pairs", "2", "--features.queries", "32",
+            "--features.figure_states", "2", "--features.sim.garments.edge_length", str(pool.env.config.garments.edge_length),
+            "--features.sim.camera.num_points", "800", "--features.sim.primitives.grasp_radius", "0.04"]
+    assert main(args) == 0
+    import json
+
+    results = json.loads((out / "results.json").read_text())
+    assert len(results["rows"]) == 3 * 4
+    assert all(0.0 <= r["acc_distance"] <= r["acc_size"] <= 1.0 for r in results["rows"])
+    assert (out / "features-pca.png").stat().st_size > 1000 and "| pretrained F_feat |" in (out / "table.md").read_text()
+    assert main(["features", "eval", "--features.features", str(tmp_path / "none.pt")]) == 2
+
+
+def test_fit_pretrains_from_a_yaml_config_with_the_default_logger(pool: DeformationPool, tmp_path: Path, monkeypatch) -> None:
+    """``fcbv fit --config`` runs a training step of the pre-trainer on pool pairs, logs to an
+    offline W&B run under the trainer's root and writes a checkpoint."""
+    import yaml
+
+    from fcbv.cli import main
+
+    monkeypatch.setenv("WANDB_MODE", "offline")
+    sim = pool.env.config
+    network = dict(
+        in_channels=3,
+        set_abstractions=[dict(samples=64, radius=0.1, neighbours=8, mlp=[16]), dict(samples=16, radius=0.3, neighbours=8, mlp=[32])],
+        global_mlp=None, propagations=[dict(k=3, mlp=[32]), dict(k=3, mlp=[16])], head=[16],
+    )
+    config = {
+        "seed_everything": 0,
+        "trainer": {"max_steps": 2, "limit_val_batches": 1, "accelerator": "cpu", "default_root_dir": str(tmp_path / "run"),
+                    "enable_progress_bar": False, "reload_dataloaders_every_n_epochs": 1},
+        "model": {"class_path": "fcbv.models.features.FeaturePretrainer",
+                  "init_args": {"network": network, "anchors": 16, "negatives": 8}},
+        "data": {"class_path": "fcbv.data.datamodule.GarmentDataModule",
+                 "init_args": {"mode": "deformations", "roots": [str(pool.root)], "pairs_per_epoch": 4, "batch_size": 2,
+                               "augment": {"flip_probability": 0.0},
+                               "sim": {"garments": {"edge_length": sim.garments.edge_length}, "camera": {"num_points": 800}}}},
+    }
+    path = tmp_path / "pretrain.yaml"
+    path.write_text(yaml.safe_dump(config))
+    assert main(["fit", "--config", str(path)]) == 0
+    assert list((tmp_path / "run").rglob("*.ckpt"))
+    assert list((tmp_path / "run" / "wandb").glob("offline-run-*"))

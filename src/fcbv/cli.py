@@ -1,7 +1,7 @@
 """The ``fcbv`` command line.
 
 ``main()`` is a dispatcher: LightningCLI subcommands (``fit``, ``validate``, ``test``,
-``predict``; added with the models) are routed before jsonargparse sees the arguments; every
+``predict``; :mod:`fcbv.trainer`) are routed before jsonargparse sees the arguments; every
 other subcommand is an entry of :data:`SUBCOMMANDS` (a space in its name makes a group:
 ``"sim show"`` is ``fcbv sim show``) with a function that adds its arguments to its own
 jsonargparse parser and a handler that gets the instantiated namespace.
@@ -27,7 +27,7 @@ from typing import Callable, Sequence
 
 from jsonargparse import ArgumentParser, Namespace
 
-#: Subcommands that LightningCLI will own (models, training, evaluation come in later sessions).
+#: Subcommands that LightningCLI owns (fcbv.trainer).
 LIGHTNING_SUBCOMMANDS = ("fit", "validate", "test", "predict")
 
 #: The demo's default simulator config, looked up in the working directory, then the checkout.
@@ -275,12 +275,50 @@ def run_pools(cfg: Namespace) -> int:
     return 0
 
 
+def _features_eval_arguments(parser: ArgumentParser) -> None:
+    from fcbv.eval.correspondence import CorrespondenceConfig
+
+    parser.add_class_arguments(CorrespondenceConfig, "features", help="Evaluation settings (--config FILE loads them from YAML)")
+
+
+def run_features_eval(cfg: Namespace) -> int:
+    from fcbv.eval.correspondence import evaluate_correspondence
+
+    _check_device(cfg.features.device)
+    try:
+        results = evaluate_correspondence(cfg.features)
+    except (FileNotFoundError, ValueError) as error:
+        raise UsageError(str(error)) from None
+    print(results["table"], end="")
+    print(f"-> {cfg.features.out}/table.md, results.json, features-pca.png")
+    return 0
+
+
+def _features_export_arguments(parser: ArgumentParser) -> None:
+    parser.add_argument("--ckpt", type=str, required=True, help="A FeaturePretrainer checkpoint (.ckpt) written by fcbv fit")
+    parser.add_argument("--out", type=str, required=True, help="Where to write F_feat alone (.pt)")
+
+
+def run_features_export(cfg: Namespace) -> int:
+    from fcbv.models.features import export_features, load_frozen_features, load_pretrainer
+
+    try:
+        path = export_features(load_pretrainer(cfg.ckpt), cfg.out)
+        frozen = load_frozen_features(path)
+    except (FileNotFoundError, ValueError) as error:
+        raise UsageError(str(error)) from None
+    print(f"{path}: F_feat, D = {frozen.dim}, {sum(p.numel() for p in frozen.parameters()):,} parameters, frozen on load")
+    return 0
+
+
 SUBCOMMANDS: dict[str, Subcommand] = {
     "demo": Subcommand("Crumple an unseen garment and smooth it with the scripted policy", _demo_arguments, run_demo),
     "sim show": Subcommand("Render flat, crumpled and after-one-action images side by side", _show_arguments, run_sim_show),
     "collect": Subcommand("Run a policy in batched environments and record transitions as shards", _collect_arguments, run_collect, "collect"),
     "data relabel": Subcommand("Oracle re-labels of a share of a self-supervised dataset's states", _relabel_arguments, run_relabel, "relabel"),
     "data pools": Subcommand("Simulate and store deformation pools (states per garment) for feature pre-training", _pools_arguments, run_pools, "pools"),
+    "features export": Subcommand("Write F_feat alone from a pre-training checkpoint, to be loaded frozen", _features_export_arguments, run_features_export),
+    "features eval": Subcommand("Correspondence accuracy of F_feat on a deformation pool, against references, and the PCA figure", _features_eval_arguments, run_features_eval, "features"),
     "data info": Subcommand("Counts per primitive and source, reward histogram, garments covered", _data_info_arguments, run_data_info),
 }
 
@@ -320,7 +358,7 @@ def usage(prefix: str = "") -> str:
              "", "subcommands:"]
     lines += [f"  {n:<{width}}  {SUBCOMMANDS[n].help}" for n in names]
     if not prefix:
-        lines.append(f"  {'/'.join(LIGHTNING_SUBCOMMANDS)}  LightningCLI training and evaluation (coming with the models)")
+        lines.append(f"  {'/'.join(LIGHTNING_SUBCOMMANDS)}  LightningCLI training and evaluation (fcbv fit --config configs/<x>.yaml)")
     return "\n".join(lines)
 
 
@@ -354,9 +392,9 @@ def _one_line(message: str) -> str:
 
 
 def _lightning_main(args: list[str]) -> int:
-    print(f"fcbv: error: '{args[0]}' (LightningCLI) is not available yet: the models and training "
-          "arrive in a later release", file=sys.stderr)
-    return 2
+    from fcbv.trainer import run
+
+    return run(args)
 
 
 def main(args: Sequence[str] | None = None) -> int:

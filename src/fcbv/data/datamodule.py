@@ -12,7 +12,9 @@ have a target (those of the executed primitive; none for Done).
 pre-trainer, two states of one garment (for L_CD) or of two garments (for L_CO), each point
 carrying canonical coordinates so the pair is matched point to point.
 
-The live-collector source (``online``) is still to come; the sources are folders on disk.
+Transitions come from shard folders on disk, or live from the collector (``online: true``): the
+simulator runs the collector's policy while training, fresh episodes every epoch, and the
+validation set is a fixed batch of episodes collected once at set-up.
 """
 
 from __future__ import annotations
@@ -24,10 +26,12 @@ from typing import Sequence
 import lightning as L
 import numpy as np
 import torch
-from torch.utils.data import DataLoader, Dataset
+from torch.utils.data import DataLoader, Dataset, IterableDataset, get_worker_info
 
+from fcbv.data.collect import CollectConfig
 from fcbv.data.augment import AugmentConfig, sample_pixel_transform, transform_image, transform_pixels, transform_points
 from fcbv.data.shards import read_shards
+from fcbv.sim.env import SimConfig
 from fcbv.sim.primitives import Primitive
 
 #: Heatmap heads in order (paper: one Fling, two PickPlace, one Drag decoder).
@@ -72,61 +76,143 @@ class TransitionDataset(Dataset):
     ) -> None:
         self.data, self.indices, self.config, self.augment, self.seed = data, indices, config, augment, seed
         self.epoch = 0
-        size = data["rgb"].shape[1] if len(data["rgb"]) else config.heatmap_size
-        if size != config.heatmap_size:
-            raise ValueError(
-                f"observation images are {size}x{size} but heatmap_size is {config.heatmap_size}: "
-                "the action pixels are image pixels, so the two must agree"
-            )
+        _check_image_size(data, config)
 
     def __len__(self) -> int:
         return len(self.indices)
 
     def __getitem__(self, item: int) -> dict[str, torch.Tensor]:
         i = int(self.indices[item])
-        d, cfg = self.data, self.config
         rng = np.random.default_rng([self.seed, self.epoch, i])
-        points, colors, pixels = d["points"][i], d["colors"][i].astype(np.float32) / 255.0, d["pixels"][i]
-        if cfg.num_points is not None and cfg.num_points < len(points):
-            keep = rng.choice(len(points), cfg.num_points, replace=False)
-            points, colors, pixels = points[keep], colors[keep], pixels[keep]
-        p1, p2 = d["p1"][i], d["p2"][i]
-        rgb = torch.from_numpy(d["rgb"][i]).permute(2, 0, 1).float() / 255.0
-        depth = torch.from_numpy(d["depth"][i].astype(np.float32))[None]
-        mask = torch.from_numpy(d["mask"][i].astype(np.float32))[None]
-        if self.augment is not None:
-            matrix = sample_pixel_transform(rng, self.augment)
-            size = cfg.heatmap_size
-            points = transform_points(points, matrix)
-            pixels = transform_pixels(pixels, matrix, size)
-            p1, p2 = transform_pixels(p1, matrix, size), transform_pixels(p2, matrix, size)
-            rgb, depth = transform_image(rgb, matrix), transform_image(depth, matrix, "nearest")
-            mask = transform_image(mask, matrix, "nearest")
-        primitive = Primitive(list(Primitive)[int(d["primitive"][i])])
-        reward = float(d["reward"][i])
-        heatmaps = np.zeros((len(HEADS), cfg.heatmap_size, cfg.heatmap_size), dtype=np.float32)
-        valid = np.zeros(len(HEADS), dtype=bool)
-        for head, names in _HEAD_PIXELS[primitive].items():
-            k = HEADS.index(head)
-            centres = [{"p1": p1, "p2": p2}[n] for n in names]
-            heatmaps[k] = reward * gaussian_heatmap(centres, cfg.heatmap_size, cfg.heatmap_sigma)
-            valid[k] = True
-        return {
-            "points": torch.from_numpy(np.ascontiguousarray(points)),
-            "colors": torch.from_numpy(np.ascontiguousarray(colors)),
-            "pixels": torch.from_numpy(np.ascontiguousarray(pixels)),
-            "rgb": rgb,
-            "depth": depth,
-            "mask": mask,
-            "primitive": torch.tensor(int(d["primitive"][i])),
-            "p1": torch.from_numpy(np.asarray(p1, np.float32)),
-            "p2": torch.from_numpy(np.asarray(p2, np.float32)),
-            "reward": torch.tensor(reward),
-            "annotated": torch.tensor(d["source"][i] == "annotated"),
-            "heatmaps": torch.from_numpy(heatmaps),
-            "heatmap_valid": torch.from_numpy(valid),
-            "index": torch.tensor(i),
-        }
+        return transition_item(self.data, i, self.config, self.augment, rng)
+
+
+def transition_item(
+    data: dict[str, np.ndarray], i: int, config: TransitionConfig, augment: AugmentConfig | None,
+    rng: np.random.Generator,
+) -> dict[str, torch.Tensor]:
+    """Item ``i`` of columnar transition ``data``: subsampled, augmented (one transform for
+    points, pixels, images and targets) and with its reward-scaled per-head targets."""
+    d, cfg = data, config
+    points, colors, pixels = d["points"][i], d["colors"][i].astype(np.float32) / 255.0, d["pixels"][i]
+    if cfg.num_points is not None and cfg.num_points < len(points):
+        keep = rng.choice(len(points), cfg.num_points, replace=False)
+        points, colors, pixels = points[keep], colors[keep], pixels[keep]
+    p1, p2 = d["p1"][i], d["p2"][i]
+    rgb = torch.from_numpy(d["rgb"][i]).permute(2, 0, 1).float() / 255.0
+    depth = torch.from_numpy(d["depth"][i].astype(np.float32))[None]
+    mask = torch.from_numpy(d["mask"][i].astype(np.float32))[None]
+    if augment is not None:
+        matrix = sample_pixel_transform(rng, augment)
+        size = cfg.heatmap_size
+        points = transform_points(points, matrix)
+        pixels = transform_pixels(pixels, matrix, size)
+        p1, p2 = transform_pixels(p1, matrix, size), transform_pixels(p2, matrix, size)
+        rgb, depth = transform_image(rgb, matrix), transform_image(depth, matrix, "nearest")
+        mask = transform_image(mask, matrix, "nearest")
+    primitive = Primitive(list(Primitive)[int(d["primitive"][i])])
+    reward = float(d["reward"][i])
+    heatmaps = np.zeros((len(HEADS), cfg.heatmap_size, cfg.heatmap_size), dtype=np.float32)
+    valid = np.zeros(len(HEADS), dtype=bool)
+    for head, names in _HEAD_PIXELS[primitive].items():
+        k = HEADS.index(head)
+        centres = [{"p1": p1, "p2": p2}[n] for n in names]
+        heatmaps[k] = reward * gaussian_heatmap(centres, cfg.heatmap_size, cfg.heatmap_sigma)
+        valid[k] = True
+    return {
+        "points": torch.from_numpy(np.ascontiguousarray(points, dtype=np.float32)),
+        "colors": torch.from_numpy(np.ascontiguousarray(colors)),
+        "pixels": torch.from_numpy(np.ascontiguousarray(pixels, dtype=np.float32)),
+        "rgb": rgb,
+        "depth": depth,
+        "mask": mask,
+        "primitive": torch.tensor(int(d["primitive"][i])),
+        "p1": torch.from_numpy(np.asarray(p1, np.float32)),
+        "p2": torch.from_numpy(np.asarray(p2, np.float32)),
+        "reward": torch.tensor(reward, dtype=torch.float32),
+        "annotated": torch.tensor(d["source"][i] == "annotated"),
+        "heatmaps": torch.from_numpy(heatmaps),
+        "heatmap_valid": torch.from_numpy(valid),
+        "index": torch.tensor(i),
+    }
+
+
+def _check_image_size(data: dict[str, np.ndarray], config: TransitionConfig) -> None:
+    size = data["rgb"].shape[1] if len(data["rgb"]) else config.heatmap_size
+    if size != config.heatmap_size:
+        raise ValueError(
+            f"observation images are {size}x{size} but heatmap_size is {config.heatmap_size}: "
+            "the action pixels are image pixels, so the two must agree"
+        )
+
+
+class OnlineTransitionDataset(IterableDataset):
+    """Transitions collected live: every epoch ``transitions`` fresh ones from new episodes.
+
+    Epoch ``e`` runs a fresh block of the collector's numbered episodes (each a seeded
+    garment and crumple, as in :func:`fcbv.data.collect.collect`), split across DataLoader workers
+    and distributed ranks so that none repeats another's. The simulator is built lazily in the
+    process that iterates, so workers each own one.
+
+    Args:
+        collect: Collector settings (policy, split, batch of environments, steps per episode).
+        transitions: Transitions per epoch (across all workers and ranks).
+        config: Heatmap and subsampling settings.
+        augment: Augmentation (``None``: off).
+        policy: A policy object overriding ``collect.policy`` (a trained model, for the
+            self-supervised rounds of the iterative recipe).
+    """
+
+    def __init__(
+        self, collect, transitions: int, config: TransitionConfig, augment: AugmentConfig | None,
+        policy=None, seed: int = 0,
+    ) -> None:
+        if transitions < 1:
+            raise ValueError(f"online transitions per epoch must be >= 1, got {transitions}")
+        self.collect, self.transitions, self.config, self.augment, self.policy, self.seed = (
+            collect, transitions, config, augment, policy, seed,
+        )
+        self.epoch = 0
+        self._env = None
+
+    def __len__(self) -> int:
+        return self.transitions
+
+    def _shard(self) -> tuple[int, int]:
+        """(index, count) of this consumer among all workers of all ranks."""
+        worker = get_worker_info()
+        worker_id, workers = (worker.id, worker.num_workers) if worker is not None else (0, 1)
+        rank, world = 0, 1
+        if torch.distributed.is_available() and torch.distributed.is_initialized():
+            rank, world = torch.distributed.get_rank(), torch.distributed.get_world_size()
+        return rank * workers + worker_id, world * workers
+
+    def __iter__(self):
+        from fcbv.data.collect import make_policy, run_episodes
+        from fcbv.data.shards import concatenate
+        from fcbv.sim.env import GarmentEnv
+
+        index, count = self._shard()
+        if self._env is None:
+            self._env = GarmentEnv(self.collect.sim, device=self.collect.device)
+        policy = self.policy or make_policy(self.collect)
+        quota = self.transitions // count + (index < self.transitions % count)
+        batch = self.collect.batch_size
+        # an epoch never needs more episodes than transitions; consumers take interleaved batches
+        base = self.epoch * (self.transitions + count * batch)
+        produced, block = 0, index
+        while produced < quota:
+            episodes = [base + block * batch + j for j in range(batch)]
+            block += count
+            records = run_episodes(self._env, policy, self.collect, episodes)[: quota - produced]
+            if not records:
+                continue
+            data = concatenate(records)
+            _check_image_size(data, self.config)
+            for i in range(len(records)):
+                rng = np.random.default_rng([self.seed, self.epoch, int(data["episode"][i]), int(data["step"][i])])
+                yield transition_item(data, i, self.config, self.augment, rng)
+            produced += len(records)
 
 
 class DeformationPairDataset(Dataset):
@@ -138,12 +224,16 @@ class DeformationPairDataset(Dataset):
         cross_garment_probability: Share of pairs of two different garments (L_CO); the rest
             are two different states of one garment (L_CD).
         seed: Pair sampling seed (per epoch and item).
+        augment: A transform drawn independently for each cloud of a pair (``None``: off), so
+            features learn to ignore the garment's turn and size on the table. Flips should be
+            off here: a mirrored top swaps its left and right canonical coordinates.
     """
 
-    def __init__(self, pool, pairs: int, cross_garment_probability: float = 0.5, seed: int = 0) -> None:
+    def __init__(self, pool, pairs: int, cross_garment_probability: float = 0.5, seed: int = 0,
+                 augment: AugmentConfig | None = None) -> None:
         if len(pool.garment_ids) < 2 and cross_garment_probability > 0:
             raise ValueError("cross-garment pairs need a pool of at least two garments")
-        self.pool, self.pairs, self.cross, self.seed = pool, pairs, cross_garment_probability, seed
+        self.pool, self.pairs, self.cross, self.seed, self.augment = pool, pairs, cross_garment_probability, seed, augment
         self.epoch = 0
 
     def __len__(self) -> int:
@@ -161,7 +251,10 @@ class DeformationPairDataset(Dataset):
         obs_a, obs_b = self.pool.observe([(first, a), (second, b)], rng)
         out = {"same_garment": torch.tensor(not cross), "garment_ids": torch.tensor([first, second])}
         for key, obs in (("a", obs_a), ("b", obs_b)):
-            out[f"points_{key}"] = torch.from_numpy(obs.points)
+            points = obs.points
+            if self.augment is not None:
+                points = transform_points(points, sample_pixel_transform(rng, self.augment))
+            out[f"points_{key}"] = torch.from_numpy(np.ascontiguousarray(points, dtype=np.float32))
             out[f"colors_{key}"] = torch.from_numpy(obs.colors)
             out[f"canonical_{key}"] = torch.from_numpy(obs.canonical)
         return out
@@ -170,6 +263,10 @@ class DeformationPairDataset(Dataset):
 class GarmentDataModule(L.LightningDataModule):
     """Transitions from one or more shard folders, split 80/20 (seeded), augmented for training;
     or, in ``deformations`` mode, pairs from a training and a validation deformation pool.
+
+    Augmentation and online episodes are seeded by ``(seed, epoch, item)``; the epoch reaches the
+    datasets when Lightning rebuilds the training loader, so trainer configs set
+    ``reload_dataloaders_every_n_epochs: 1`` (a warning says so otherwise).
 
     Args:
         roots: ``transitions``: dataset folders written by ``fcbv collect``; ``deformations``:
@@ -182,9 +279,15 @@ class GarmentDataModule(L.LightningDataModule):
         batch_size: Paper: 8.
         val_fraction: Paper: 20 % of the 1,300 actions for validation.
         seed: Split and augmentation seed.
-        augment: Train-time augmentation (``None``: off). Validation is never augmented.
+        augment: Train-time augmentation (``None``: off). Validation is never augmented. In
+            ``deformations`` mode each cloud of a pair gets its own transform.
         transitions: Heatmap and subsampling settings.
         num_workers: DataLoader workers.
+        online: ``transitions``: collect live instead of reading ``roots`` (which may be empty).
+        collect: ``online``: the collector's settings (policy, split, environments, device).
+        online_transitions: ``online``: fresh training transitions per epoch.
+        online_val_transitions: ``online``: validation transitions, collected once at set-up
+            from episodes of another seed (``collect.seed + 1``), so never seen in training.
     """
 
     def __init__(
@@ -199,13 +302,22 @@ class GarmentDataModule(L.LightningDataModule):
         mode: str = "transitions",
         pairs_per_epoch: int = 256,
         cross_garment_probability: float = 0.5,
-        sim=None,
+        sim: SimConfig | None = None,
+        online: bool = False,
+        collect: CollectConfig | None = None,
+        online_transitions: int = 256,
+        online_val_transitions: int = 64,
     ) -> None:
         super().__init__()
+        self.online, self.collect = online, collect
+        self.online_transitions, self.online_val_transitions = online_transitions, online_val_transitions
+        self.policy = None  # a policy object for the online collector (set by the recipe)
         if mode not in ("transitions", "deformations"):
             raise ValueError(f"mode must be 'transitions' or 'deformations', got {mode!r}")
         self.mode, self.pairs_per_epoch, self.cross_garment_probability, self.sim = mode, pairs_per_epoch, cross_garment_probability, sim
-        self.roots = [roots] if isinstance(roots, (str, Path)) else list(roots)
+        self.roots = [roots] if isinstance(roots, (str, Path)) else list(roots or [])
+        if not self.roots and not (online and mode == "transitions"):
+            raise ValueError("roots is empty: name at least one dataset folder, or set online: true")
         if not 0.0 <= val_fraction < 1.0:
             raise ValueError(f"val_fraction must lie in [0, 1), got {val_fraction}")
         self.batch_size, self.val_fraction, self.seed = batch_size, val_fraction, seed
@@ -217,6 +329,9 @@ class GarmentDataModule(L.LightningDataModule):
         if self.mode == "deformations":
             self._setup_deformations()
             return
+        if self.online:
+            self._setup_online()
+            return
         parts = [read_shards(root)[0] for root in self.roots]
         data = {k: np.concatenate([p[k] for p in parts]) for k in parts[0]}
         count = len(data["reward"])
@@ -227,6 +342,26 @@ class GarmentDataModule(L.LightningDataModule):
         self.train_set = TransitionDataset(data, order[num_val:], self.transitions, self.augment, self.seed)
         self.val_set = TransitionDataset(data, order[:num_val], self.transitions, None, self.seed)
 
+    def _setup_online(self) -> None:
+        from dataclasses import replace
+
+        from fcbv.data.collect import CollectConfig, make_policy, run_episodes
+        from fcbv.data.shards import concatenate
+        from fcbv.sim.env import GarmentEnv
+
+        collect = self.collect or CollectConfig()
+        self.train_set = OnlineTransitionDataset(collect, self.online_transitions, self.transitions, self.augment, self.policy, self.seed)
+        val_config = replace(collect, seed=collect.seed + 1)
+        env = GarmentEnv(val_config.sim, device=val_config.device)
+        policy = self.policy or make_policy(val_config)
+        records, episode = [], 0
+        while len(records) < self.online_val_transitions:
+            episodes = list(range(episode, episode + val_config.batch_size))
+            records += run_episodes(env, policy, val_config, episodes)
+            episode += val_config.batch_size
+        data = concatenate(records[: self.online_val_transitions])
+        self.val_set = TransitionDataset(data, np.arange(len(data["reward"])), self.transitions, None, self.seed)
+
     def _setup_deformations(self) -> None:
         from fcbv.data.pools import DeformationPool
         from fcbv.sim.env import GarmentEnv, SimConfig
@@ -234,12 +369,22 @@ class GarmentDataModule(L.LightningDataModule):
         env = GarmentEnv(self.sim or SimConfig())
         train_pool = DeformationPool(self.roots[0], env)
         val_pool = DeformationPool(self.roots[1], env) if len(self.roots) > 1 else train_pool
-        self.train_set = DeformationPairDataset(train_pool, self.pairs_per_epoch, self.cross_garment_probability, self.seed)
+        self.train_set = DeformationPairDataset(train_pool, self.pairs_per_epoch, self.cross_garment_probability, self.seed, self.augment)
         self.val_set = DeformationPairDataset(val_pool, max(1, self.pairs_per_epoch // 4), self.cross_garment_probability, self.seed + 1)
 
     def train_dataloader(self) -> DataLoader:
         if self.trainer is not None:
             self.train_set.epoch = self.trainer.current_epoch
+            if self.trainer.reload_dataloaders_every_n_epochs != 1 and (self.augment is not None or self.online):
+                from lightning.pytorch.utilities import rank_zero_warn
+
+                rank_zero_warn(
+                    "GarmentDataModule seeds augmentation and online episodes by epoch, which reaches the "
+                    "datasets when the loader is rebuilt: set trainer.reload_dataloaders_every_n_epochs: 1 "
+                    "or every epoch repeats the first one's draws"
+                )
+        if isinstance(self.train_set, IterableDataset):
+            return DataLoader(self.train_set, batch_size=self.batch_size, num_workers=self.num_workers)
         return DataLoader(self.train_set, batch_size=self.batch_size, shuffle=True, num_workers=self.num_workers,
                           generator=torch.Generator().manual_seed(self.seed))
 

@@ -118,6 +118,12 @@ class Garment:
             )
 
     @property
+    def size(self) -> float:
+        """The longer side of the flat garment's bounding box in the table plane (metres)."""
+        extent = self.vertices[:, :2].max(axis=0) - self.vertices[:, :2].min(axis=0)
+        return float(extent.max())
+
+    @property
     def side(self) -> np.ndarray:
         """Per-vertex side, shape ``(V,)``, int8: +1 front layer, -1 back layer, 0 seam."""
         return np.rint(self.canonical[:, 2]).astype(np.int8)

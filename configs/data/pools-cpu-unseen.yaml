@@ -1,0 +1,14 @@
+# CPU-scale deformation pool (unseen split) for configs/pretrain-cpu.yaml: our choice of 8 garments x 8
+# states at the demo's 2.5 cm resolution, so it builds on 2 CPU cores in minutes (the paper-scale
+# pools are configs/data/pools-unseen.yaml).
+out: data/pools-cpu/unseen
+split: unseen
+garments: 8
+states: 8              # paper: up to 31; fewer here to keep the CPU build short
+random_actions: 1      # our choice: one random primitive after each crumple
+batch_size: 8
+seed: 0
+device: cpu
+sim:
+  garments:
+    edge_length: 0.025   # as configs/sim/demo.yaml

@@ -1,0 +1,1 @@
+"""Evaluation: feature correspondence, policy rollouts and their metrics, tables and plots."""

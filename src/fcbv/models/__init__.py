@@ -1,0 +1,1 @@
+"""Networks: PointNet++ pieces, the frozen feature extractor, FCBV-Net and its baselines."""

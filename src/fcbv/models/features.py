@@ -1,0 +1,314 @@
+"""F_feat, the dense geometric feature extractor, and its self-supervised pre-trainer.
+
+F_feat is a PointNet++ segmentation network giving ``D`` (paper: 512) L2-normalised features
+per point. :class:`FeaturePretrainer` trains it with the paper's contrastive losses: L_CD pulls
+together the features of corresponding points on two deformations of one garment, L_CO on two
+garments matched by canonical coordinates, each an InfoNCE over the dot-product similarity
+divided by a temperature with ``M - 1`` negatives drawn from the other cloud. Negatives closer
+to the anchor's correspondence than ``negative_min_distance`` in canonical coordinates are left
+out, so near-correspondences are not pushed away. After pre-training F_feat is exported alone
+(:func:`export_features`) and loaded frozen (:func:`load_frozen_features`) everywhere downstream.
+"""
+
+from __future__ import annotations
+
+import os
+import tempfile
+from dataclasses import asdict
+from pathlib import Path
+
+import lightning as L
+import torch
+import torch.nn.functional as F
+from torch import Tensor, nn
+
+from fcbv.models.ops import gather_points
+from fcbv.models.pointnet2 import PointNet2, PointNet2Config
+
+
+class FeatureExtractor(nn.Module):
+    """F_feat: ``points (B, N, 3)`` [, ``colors (B, N, 3)`` in [0, 1]] -> ``(B, N, D)`` unit
+    features.
+
+    The cloud is centred on its mean, so features do not depend on where the garment lies on
+    the table; xyz (and rgb when ``use_rgb``) are the per-point input features.
+    """
+
+    def __init__(self, network: PointNet2Config | None = None, use_rgb: bool = False) -> None:
+        super().__init__()
+        network = network or PointNet2Config()
+        expected = 6 if use_rgb else 3
+        if network.in_channels != expected:
+            raise ValueError(f"use_rgb={use_rgb} gives {expected} input channels but network.in_channels is {network.in_channels}")
+        self.network_config, self.use_rgb = network, use_rgb
+        self.network = PointNet2(network)
+
+    @property
+    def dim(self) -> int:
+        return self.network_config.out_channels
+
+    def forward(self, points: Tensor, colors: Tensor | None = None, sample_indices: list[Tensor] | None = None) -> Tensor:
+        if points.ndim != 3 or points.shape[-1] != 3:
+            raise ValueError(f"points must be (B, N, 3), got {tuple(points.shape)}")
+        pos = points - points.mean(dim=1, keepdim=True)
+        x = pos
+        if self.use_rgb:
+            if colors is None:
+                raise ValueError("this F_feat was built with use_rgb=True: pass colors (B, N, 3)")
+            x = torch.cat([pos, colors], dim=-1)
+        return F.normalize(self.network(x, pos, sample_indices), dim=-1)
+
+
+def info_nce(anchor: Tensor, positive: Tensor, negatives: Tensor, negative_valid: Tensor, temperature: float) -> Tensor:
+    """Per-anchor InfoNCE ``-log(e^{a.p/t} / (e^{a.p/t} + sum_valid e^{a.n/t}))``.
+
+    Args:
+        anchor, positive: ``(Q, D)``.
+        negatives: ``(Q, M, D)``.
+        negative_valid: ``(Q, M)`` bool; invalid negatives are left out of the sum.
+        temperature: ``t``.
+
+    Returns:
+        ``(Q,)`` losses.
+    """
+    pos = (anchor * positive).sum(-1, keepdim=True) / temperature
+    neg = torch.einsum("qd,qmd->qm", anchor, negatives) / temperature
+    neg = neg.masked_fill(~negative_valid, float("-inf"))
+    logits = torch.cat([pos, neg], dim=-1)
+    return -torch.log_softmax(logits, dim=-1)[:, 0]
+
+
+def canonical_distances(a: Tensor, b: Tensor, side_weight: float) -> Tensor:
+    """``(B, Q, 3)``, ``(B, N, 3)`` canonical ``(u, v, side)`` -> ``(B, Q, N)`` distances, the
+    side axis scaled by ``side_weight``."""
+    scale = a.new_tensor([1.0, 1.0, side_weight])
+    return torch.cdist(a * scale, b * scale)
+
+
+def sample_correspondences(
+    canonical_a: Tensor, canonical_b: Tensor, anchors: int, negatives: int, match_max_distance: float,
+    negative_min_distance: float, side_weight: float, generator: torch.Generator | None = None,
+) -> dict[str, Tensor]:
+    """Anchors in cloud A, their correspondences and negatives in cloud B.
+
+    Returns ``anchor`` ``(B, Q)`` indices into A, ``positive`` ``(B, Q)`` into B (nearest in
+    canonical coordinates), ``anchor_valid`` ``(B, Q)`` (the correspondence lies within
+    ``match_max_distance``: the anchor's part is visible in B), ``negative`` ``(B, Q, M)`` into B
+    and ``negative_valid`` ``(B, Q, M)`` (farther than ``negative_min_distance`` from the
+    anchor's canonical coordinates).
+    """
+    batch, count_a, _ = canonical_a.shape
+    count_b = canonical_b.shape[1]
+    device = canonical_a.device
+    anchor = torch.randint(count_a, (batch, anchors), generator=generator, device="cpu").to(device)
+    anchor_canonical = gather_points(canonical_a, anchor)
+    distance, positive = canonical_distances(anchor_canonical, canonical_b, side_weight).min(dim=-1)
+    negative = torch.randint(count_b, (batch, anchors, negatives), generator=generator, device="cpu").to(device)
+    negative_canonical = gather_points(canonical_b, negative)
+    scale = canonical_a.new_tensor([1.0, 1.0, side_weight])
+    apart = ((negative_canonical - anchor_canonical[:, :, None]) * scale).norm(dim=-1)
+    return {
+        "anchor": anchor,
+        "positive": positive,
+        "anchor_valid": distance <= match_max_distance,
+        "negative": negative,
+        "negative_valid": apart > negative_min_distance,
+    }
+
+
+def match_accuracy(features_a: Tensor, features_b: Tensor, points_b: Tensor, anchor: Tensor, positive: Tensor,
+                   valid: Tensor, thresholds: Tensor) -> Tensor:
+    """Share of valid anchors whose best feature match in B lies within each threshold (metres)
+    of the true correspondence, per pair: ``(B, T)`` from thresholds ``(B, T)``.
+    Features ``(B, N, D)``, ``points_b`` ``(B, N, 3)``, ``anchor``/``positive``/``valid`` ``(B, Q)``."""
+    query = gather_points(features_a, anchor)
+    predicted = torch.einsum("bqd,bnd->bqn", query, features_b).argmax(dim=-1)
+    error = (gather_points(points_b, predicted) - gather_points(points_b, positive)).norm(dim=-1)
+    hits = (error[..., None] <= thresholds[:, None, :]) & valid[..., None]
+    return hits.sum(1).float() / valid.sum(1, keepdim=True).clamp_min(1).float()
+
+
+class FeaturePretrainer(L.LightningModule):
+    """Self-supervised pre-training of F_feat with L_CD and L_CO (paper, "Dense Geometric
+    Feature Extraction"). Trained on ``GarmentDataModule(mode="deformations")``.
+
+    Args:
+        network: The PointNet++ of F_feat (its head's last width is D).
+        use_rgb: Feed rgb beside xyz.
+        temperature: InfoNCE tau; our choice 0.1 (as UniGarmentManip; the paper gives none).
+        negatives: Negatives per anchor, M - 1; our choice 150 (as UniGarmentManip).
+        anchors: Anchor points per pair and step; our choice.
+        lambda_cd, lambda_co: Weights of L_CD and L_CO; our choice 1, 1.
+        match_max_distance: Canonical distance within which a correspondence counts as visible
+            in the other cloud (u, v are in [0, 1] over the flat pattern); our choice 0.03.
+        negative_min_distance: Negatives nearer than this (canonical) are left out; our choice 0.1.
+        side_weight: Scale of the front/back canonical axis; 1 keeps the layers apart.
+        accuracy_distance: Validation: a match within this many metres is correct (issue: 3 cm).
+        lr, weight_decay: Adam; our choice (the paper gives the policy's, not the pre-trainer's).
+    """
+
+    def __init__(
+        self,
+        network: PointNet2Config = PointNet2Config(),
+        use_rgb: bool = False,
+        temperature: float = 0.1,
+        negatives: int = 150,
+        anchors: int = 256,
+        lambda_cd: float = 1.0,
+        lambda_co: float = 1.0,
+        match_max_distance: float = 0.03,
+        negative_min_distance: float = 0.1,
+        side_weight: float = 1.0,
+        accuracy_distance: float = 0.03,
+        lr: float = 1e-3,
+        weight_decay: float = 1e-6,
+    ) -> None:
+        super().__init__()
+        # the network config is stored as plain data so that checkpoints load with weights_only
+        self.save_hyperparameters(ignore=["network"])
+        self.hparams["network"] = asdict(network)
+        self.features = FeatureExtractor(network, use_rgb)
+
+    def forward(self, points: Tensor, colors: Tensor | None = None) -> Tensor:
+        return self.features(points, colors)
+
+    def _pair_features(self, batch: dict[str, Tensor]) -> tuple[Tensor, Tensor]:
+        points = torch.cat([batch["points_a"], batch["points_b"]])
+        colors = torch.cat([batch["colors_a"], batch["colors_b"]]) if self.hparams.use_rgb else None
+        f = self.features(points, colors)
+        return f[: len(batch["points_a"])], f[len(batch["points_a"]) :]
+
+    def _losses(self, batch: dict[str, Tensor], stage: str) -> Tensor:
+        h = self.hparams
+        fa, fb = self._pair_features(batch)
+        c = sample_correspondences(
+            batch["canonical_a"], batch["canonical_b"], h.anchors, h.negatives, h.match_max_distance,
+            h.negative_min_distance, h.side_weight,
+        )
+        anchor = gather_points(fa, c["anchor"])
+        positive = gather_points(fb, c["positive"])
+        negatives = gather_points(fb, c["negative"])
+        size = batch["points_a"].shape[0]
+        per_anchor = info_nce(
+            anchor.reshape(-1, fa.shape[-1]), positive.reshape(-1, fa.shape[-1]),
+            negatives.reshape(-1, h.negatives, fa.shape[-1]), c["negative_valid"].reshape(-1, h.negatives), h.temperature,
+        ).reshape(size, h.anchors)
+        valid = c["anchor_valid"]
+        same = batch["same_garment"].bool()
+        terms = {}
+        for name, rows in (("lcd", same), ("lco", ~same)):
+            mask = valid & rows[:, None]
+            terms[name] = (per_anchor * mask).sum() / mask.sum().clamp_min(1)
+        loss = h.lambda_cd * terms["lcd"] + h.lambda_co * terms["lco"]
+        self.log_dict({f"{stage}/{k}": v for k, v in terms.items()}, batch_size=size)
+        self.log(f"{stage}/loss", loss, prog_bar=True, batch_size=size)
+        if stage == "val":
+            threshold = batch["points_b"].new_full((size, 1), h.accuracy_distance)
+            acc = match_accuracy(fa, fb, batch["points_b"], c["anchor"], c["positive"], valid, threshold)[:, 0]
+            for name, rows in (("acc_same", same), ("acc_cross", ~same)):
+                if rows.any():
+                    self.log(f"val/{name}", acc[rows].mean(), batch_size=int(rows.sum()))
+        return loss
+
+    def training_step(self, batch: dict[str, Tensor], batch_idx: int) -> Tensor:
+        return self._losses(batch, "train")
+
+    def validation_step(self, batch: dict[str, Tensor], batch_idx: int) -> None:
+        self._losses(batch, "val")
+
+    def configure_optimizers(self):
+        return torch.optim.Adam(self.parameters(), lr=self.hparams.lr, weight_decay=self.hparams.weight_decay)
+
+
+# ------------------------------------------------------------------ export and freezing
+def export_features(module: FeaturePretrainer | FeatureExtractor, path: str | Path) -> Path:
+    """Write F_feat alone (its config and weights, plain tensors and numbers only, so it loads
+    with ``weights_only=True``), atomically."""
+    extractor = module.features if isinstance(module, FeaturePretrainer) else module
+    payload = {
+        "format": "fcbv-features/1",
+        "network": asdict(extractor.network_config),
+        "use_rgb": extractor.use_rgb,
+        "state_dict": {k: v.detach().cpu() for k, v in extractor.state_dict().items()},
+    }
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "wb") as f:
+            torch.save(payload, f)
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+    return path
+
+
+class FrozenFeatures(nn.Module):
+    """A loaded F_feat that never trains: no parameter requires grad, and it stays in eval mode
+    (batch-norm statistics fixed) even inside a module put in training mode."""
+
+    def __init__(self, extractor: FeatureExtractor) -> None:
+        super().__init__()
+        self.extractor = extractor
+        for p in self.extractor.parameters():
+            p.requires_grad_(False)
+        self.extractor.eval()
+
+    @property
+    def dim(self) -> int:
+        return self.extractor.dim
+
+    @property
+    def use_rgb(self) -> bool:
+        return self.extractor.use_rgb
+
+    def train(self, mode: bool = True) -> "FrozenFeatures":
+        return super().train(False)
+
+    @torch.no_grad()
+    def forward(self, points: Tensor, colors: Tensor | None = None, sample_indices: list[Tensor] | None = None) -> Tensor:
+        return self.extractor(points, colors, sample_indices)
+
+
+def load_pretrainer(path: str | Path) -> FeaturePretrainer:
+    """A :class:`FeaturePretrainer` from a Lightning checkpoint, read without running code
+    (``weights_only``); errors name the file."""
+    path = Path(path)
+    if not path.is_file():
+        raise FileNotFoundError(f"{path}: no such checkpoint")
+    try:
+        checkpoint = torch.load(path, map_location="cpu", weights_only=True)
+        hparams = dict(checkpoint["hyper_parameters"])
+        state = checkpoint["state_dict"]
+    except Exception as error:  # unreadable, or not a Lightning checkpoint
+        raise ValueError(f"{path}: not a readable Lightning checkpoint of FeaturePretrainer ({error})") from error
+    network = hparams.pop("network", None)
+    if isinstance(network, dict):
+        network = PointNet2Config(**network)
+    hparams = {k: v for k, v in hparams.items() if not k.startswith("_")}
+    model = FeaturePretrainer(network=network or PointNet2Config(), **hparams)
+    model.load_state_dict(state)
+    return model
+
+
+def load_frozen_features(path: str | Path, map_location: str | torch.device = "cpu") -> FrozenFeatures:
+    """Load an :func:`export_features` file frozen; the checks name the file when it is not one."""
+    path = Path(path)
+    if not path.is_file():
+        raise FileNotFoundError(f"{path}: no such F_feat export (write one with `fcbv features export`)")
+    try:
+        payload = torch.load(path, map_location=map_location, weights_only=True)
+    except Exception as error:  # pickle/zip errors differ by torch version; name the file
+        raise ValueError(f"{path}: not a readable F_feat export ({error})") from error
+    if not isinstance(payload, dict) or payload.get("format") != "fcbv-features/1":
+        raise ValueError(f"{path}: not an F_feat export (format {payload.get('format') if isinstance(payload, dict) else None!r})")
+    extractor = FeatureExtractor(PointNet2Config(**payload["network"]), payload["use_rgb"])
+    missing, unexpected = extractor.load_state_dict(payload["state_dict"], strict=False)
+    if missing or unexpected:
+        raise ValueError(f"{path}: weights do not fit its network (missing {missing[:3]}, unexpected {unexpected[:3]})")
+    frozen = FrozenFeatures(extractor)
+    trainable = [n for n, p in frozen.named_parameters() if p.requires_grad]
+    if trainable or frozen.extractor.training:
+        raise RuntimeError(f"{path}: F_feat did not freeze ({trainable[:3]} still train)")
+    return frozen

@@ -1,0 +1,98 @@
+"""Point-cloud sampling and grouping in plain torch, on dense batched clouds.
+
+PyG's ``fps``/``radius``/``knn`` need pyg-lib or torch-cluster, neither of which installs here,
+so these are written with tensor ops only: they run on CPU and GPU alike and trace into ONNX.
+Every cloud of a batch has the same number of points (observations are resampled to N), so
+clouds are ``(B, N, 3)`` tensors rather than PyG's flat tensors with a ``batch`` vector;
+:func:`flat_edge_index` bridges to PyG's message-passing layers.
+"""
+
+from __future__ import annotations
+
+import torch
+from torch import Tensor
+
+
+def farthest_point_sample(pos: Tensor, num_samples: int) -> Tensor:
+    """Indices of ``num_samples`` points of each cloud, each the farthest from those before it.
+
+    Starts from point 0 (deterministic, so exported graphs and tests repeat exactly).
+
+    Args:
+        pos: ``(B, N, 3)``.
+        num_samples: ``S <= N``.
+
+    Returns:
+        ``(B, S)`` int64 indices into ``N``.
+    """
+    batch, count, _ = pos.shape
+    if not 0 < num_samples <= count:
+        raise ValueError(f"cannot sample {num_samples} of {count} points")
+    chosen = torch.zeros(batch, num_samples, dtype=torch.long, device=pos.device)
+    nearest = torch.full((batch, count), float("inf"), dtype=pos.dtype, device=pos.device)
+    last = torch.zeros(batch, dtype=torch.long, device=pos.device)
+    rows = torch.arange(batch, device=pos.device)
+    for i in range(1, num_samples):
+        d = (pos - pos[rows, last][:, None, :]).square().sum(-1)
+        nearest = torch.minimum(nearest, d)
+        last = nearest.argmax(dim=1)
+        chosen[:, i] = last
+    return chosen
+
+
+def gather_points(values: Tensor, index: Tensor) -> Tensor:
+    """``values`` ``(B, N, C)`` at ``index`` ``(B, ...)`` -> ``(B, ..., C)``."""
+    batch = values.shape[0]
+    flat = index.reshape(batch, -1)
+    out = torch.gather(values, 1, flat[..., None].expand(-1, -1, values.shape[-1]))
+    return out.reshape(*index.shape, values.shape[-1])
+
+
+def squared_distances(a: Tensor, b: Tensor) -> Tensor:
+    """``(B, M, 3)``, ``(B, N, 3)`` -> ``(B, M, N)`` squared Euclidean distances (clamped >= 0)."""
+    d = a.square().sum(-1)[..., :, None] + b.square().sum(-1)[..., None, :] - 2.0 * a @ b.transpose(1, 2)
+    return d.clamp_min(0.0)
+
+
+def ball_query(pos: Tensor, centres: Tensor, radius: float, max_neighbours: int) -> Tensor:
+    """The up to ``max_neighbours`` nearest points within ``radius`` of each centre (PointNet++'s
+    ball query, nearest first); a centre with fewer repeats its nearest, which changes nothing
+    under max aggregation. Centres must be points of the cloud, so each has at least itself.
+
+    Args:
+        pos: ``(B, N, 3)``.
+        centres: ``(B, S, 3)``.
+
+    Returns:
+        ``(B, S, K)`` indices into ``N``, ``K = min(max_neighbours, N)``.
+    """
+    index, dist = knn(pos, centres, max_neighbours)
+    return torch.where(dist <= radius * radius, index, index[..., :1].expand_as(index))
+
+
+def knn(pos: Tensor, query: Tensor, k: int) -> tuple[Tensor, Tensor]:
+    """The ``k`` nearest points of ``pos`` ``(B, N, 3)`` to each of ``query`` ``(B, M, 3)``:
+    indices ``(B, M, k)`` and squared distances ``(B, M, k)``, nearest first."""
+    d = squared_distances(query, pos)
+    dist, index = torch.topk(d, min(k, pos.shape[1]), dim=-1, largest=False)
+    return index, dist
+
+
+def knn_interpolate(x: Tensor, pos: Tensor, query: Tensor, k: int = 3) -> Tensor:
+    """Features ``x`` ``(B, S, C)`` at ``pos`` ``(B, S, 3)`` carried to ``query`` ``(B, N, 3)`` by
+    inverse-squared-distance weights over the ``k`` nearest (PointNet++ feature propagation)."""
+    index, dist = knn(pos, query, k)
+    weight = 1.0 / dist.clamp_min(1e-16)
+    weight = weight / weight.sum(-1, keepdim=True)
+    return (gather_points(x, index) * weight[..., None]).sum(-2)
+
+
+def flat_edge_index(neighbours: Tensor, num_source: int) -> Tensor:
+    """PyG ``edge_index`` ``(2, B*S*K)`` from dense neighbour indices ``(B, S, K)``: sources are
+    flat indices ``b * num_source + j`` into the batch's points, targets ``b * S + s`` into its
+    centres."""
+    batch, centres, k = neighbours.shape
+    offset = torch.arange(batch, device=neighbours.device)[:, None, None]
+    source = (neighbours + offset * num_source).reshape(-1)
+    target = (torch.arange(centres, device=neighbours.device)[None, :, None] + offset * centres).expand(-1, -1, k).reshape(-1)
+    return torch.stack([source, target])

@@ -1,0 +1,66 @@
+"""``fcbv fit | validate | test | predict``: Lightning's CLI over fcbv's LightningModules and the
+one DataModule.
+
+A config names its model and data by ``class_path`` (``fcbv.models.features.FeaturePretrainer``,
+``fcbv.models.fcbv_net.FCBVNet``, the baselines; ``fcbv.data.datamodule.GarmentDataModule``),
+and everything else is Lightning's own: ``--print_config``, ``--ckpt_path last`` to resume,
+``--trainer.devices 4 --trainer.strategy ddp`` to scale out.
+
+Logging: unless the config names a logger, runs log to W&B in offline mode (``WANDB_MODE=online``
+logs live; ``wandb sync`` uploads an offline run later) and to CSV when wandb is not installed.
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import os
+import sys
+from typing import Sequence
+
+import lightning as L
+from lightning.pytorch.cli import LightningCLI
+
+#: Where runs, logs and checkpoints go unless the config says otherwise.
+RUNS_DIR = "runs"
+PROJECT = "fcbv"
+
+
+def default_logger(save_dir: str = RUNS_DIR, name: str | None = None):
+    """W&B, offline unless ``WANDB_MODE=online``; CSV when wandb is not installed."""
+    if importlib.util.find_spec("wandb") is not None:
+        from lightning.pytorch.loggers import WandbLogger
+
+        offline = os.environ.get("WANDB_MODE", "offline") != "online"
+        os.makedirs(save_dir, exist_ok=True)
+        return WandbLogger(project=PROJECT, name=name, save_dir=save_dir, offline=offline)
+    from lightning.pytorch.loggers import CSVLogger
+
+    return CSVLogger(save_dir, name=name or PROJECT)
+
+
+class FcbvCLI(LightningCLI):
+    """LightningCLI with fcbv's default logger."""
+
+    def before_instantiate_classes(self) -> None:
+        config = self.config[self.subcommand] if self.subcommand else self.config
+        self._default_logger_dir = None
+        if config.trainer.get("logger") in (None, True):
+            config.trainer.logger = None
+            self._default_logger_dir = config.trainer.get("default_root_dir") or RUNS_DIR
+
+    def instantiate_trainer(self, **kwargs):
+        if self._default_logger_dir is not None:
+            kwargs["logger"] = default_logger(self._default_logger_dir, name=type(self.model).__name__)
+        return super().instantiate_trainer(**kwargs)
+
+
+def run(args: Sequence[str]) -> int:
+    """Run a Lightning subcommand; returns the exit code."""
+    try:
+        FcbvCLI(
+            L.LightningModule, L.LightningDataModule, subclass_mode_model=True, subclass_mode_data=True,
+            args=list(args), save_config_kwargs={"overwrite": True}, parser_kwargs={"prog": "fcbv"},
+        )
+    except SystemExit as exit_:
+        return exit_.code if isinstance(exit_.code, int) else 0 if exit_.code is None else 2
+    return 0

@@ -1,0 +1,201 @@
+"""F_feat, the contrastive losses, the pre-trainer and freezing."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import lightning as L
+import numpy as np
+import pytest
+import torch
+from torch.utils.data import DataLoader, Dataset
+
+from fcbv.models.pointnet2 import PointNet2Config
+from fcbv.models.features import (
+    FeatureExtractor, FeaturePretrainer, export_features, info_nce, load_frozen_features, match_accuracy,
+    sample_correspondences,
+)
+from test_models_ops import tiny_network
+
+
+def test_info_nce_equals_its_closed_form() -> None:
+    a = torch.tensor([[1.0, 0.0]])
+    p = torch.tensor([[0.6, 0.8]])
+    n = torch.tensor([[[0.0, 1.0], [-1.0, 0.0], [1.0, 0.0]]])
+    valid = torch.tensor([[True, True, False]])  # the third (identical to the anchor) is filtered
+    t = 0.5
+    expected = -math.log(math.exp(0.6 / t) / (math.exp(0.6 / t) + math.exp(0.0 / t) + math.exp(-1.0 / t)))
+    assert info_nce(a, p, n, valid, t).item() == pytest.approx(expected, rel=1e-6)
+    # with every negative valid the identical one counts too
+    expected_all = -math.log(math.exp(1.2) / (math.exp(1.2) + 1.0 + math.exp(-2.0) + math.exp(2.0)))
+    assert info_nce(a, p, n, torch.ones(1, 3, dtype=torch.bool), t).item() == pytest.approx(expected_all, rel=1e-6)
+
+
+def test_correspondences_follow_canonical_coordinates() -> None:
+    canonical_a = torch.tensor([[[0.1, 0.1, 0.0], [0.9, 0.9, 0.0], [0.5, 0.5, 1.0]]])
+    canonical_b = torch.tensor([[[0.5, 0.5, 0.0], [0.9, 0.88, 0.0], [0.11, 0.1, 0.0]]])  # no back side visible
+    c = sample_correspondences(canonical_a, canonical_b, anchors=64, negatives=4, match_max_distance=0.03,
+                               negative_min_distance=0.1, side_weight=1.0, generator=torch.Generator().manual_seed(0))
+    expected = {0: 2, 1: 1}
+    for anchor, positive, valid in zip(c["anchor"][0].tolist(), c["positive"][0].tolist(), c["anchor_valid"][0].tolist()):
+        if anchor == 2:
+            assert not valid  # a back point has no counterpart when only the front is seen
+        else:
+            assert valid and positive == expected[anchor]
+    # negatives of a visible anchor never include its correspondence
+    clash = c["negative_valid"] & (c["negative"] == c["positive"][..., None]) & c["anchor_valid"][..., None]
+    assert not clash.any()
+
+
+def test_match_accuracy_counts_matches_within_the_threshold() -> None:
+    points_b = torch.tensor([[[0.0, 0.0, 0.0], [0.02, 0.0, 0.0], [0.5, 0.0, 0.0]]])
+    features_b = torch.eye(3)[None]
+    features_a = torch.tensor([[[0.0, 1.0, 0.0], [0.0, 0.0, 1.0]]])  # match b1 and b2
+    anchor, positive = torch.tensor([[0, 1]]), torch.tensor([[0, 0]])  # both truly b0
+    acc = match_accuracy(features_a, features_b, points_b, anchor, positive, torch.ones(1, 2, dtype=torch.bool),
+                         torch.tensor([[0.03, 0.01]]))
+    assert acc.tolist() == [[0.5, 0.0]]
+
+
+def test_feature_extractor_is_unit_norm_translation_invariant_and_checks_input() -> None:
+    torch.manual_seed(0)
+    f = FeatureExtractor(tiny_network(), use_rgb=False).eval()
+    pts = torch.rand(2, 100, 3)
+    out = f(pts)
+    assert out.shape == (2, 100, 16)
+    torch.testing.assert_close(out.norm(dim=-1), torch.ones(2, 100))
+    torch.testing.assert_close(f(pts + torch.tensor([0.3, -0.2, 0.0])), out, atol=1e-5, rtol=0)
+    with pytest.raises(ValueError, match=r"points must be \(B, N, 3\)"):
+        f(torch.rand(100, 2))
+    with pytest.raises(ValueError, match="use_rgb=True gives 6 input channels"):
+        FeatureExtractor(tiny_network(in_channels=3), use_rgb=True)
+    with pytest.raises(ValueError, match="pass colors"):
+        FeatureExtractor(tiny_network(in_channels=6), use_rgb=True)(pts)
+
+
+def l_sheet(count: int, rng: np.random.Generator) -> np.ndarray:
+    """Canonical (u, v, 0) samples of an L-shaped sheet with unequal arms (no rotation maps it
+    onto itself)."""
+    out = []
+    while len(out) < count:
+        u, v = rng.random(2)
+        if u < 0.35 or v < 0.2:
+            out.append((u, v, 0.0))
+    return np.asarray(out, np.float32)
+
+
+def deform(canonical: np.ndarray, state: int) -> np.ndarray:
+    """A deterministic smooth deformation of the sheet (0.5 m across): a bend and a small turn."""
+    angle = [0.0, 0.3, -0.3][state]
+    x, y = 0.5 * canonical[:, 0] - 0.25, 0.5 * canonical[:, 1] - 0.25
+    z = 0.05 * np.sin(3.0 * x + state)
+    c, s = np.cos(angle), np.sin(angle)
+    return np.column_stack([c * x - s * y, s * x + c * y, z]).astype(np.float32)
+
+
+class SheetPairs(Dataset):
+    """Two fixed deformations of one L sheet, each seen as its own point sample."""
+
+    def __init__(self, count: int = 128, items: int = 8) -> None:
+        rng = np.random.default_rng(0)
+        self.canonical = [l_sheet(count, rng) for _ in range(3)]
+        self.items = items
+
+    def __len__(self) -> int:
+        return self.items
+
+    def __getitem__(self, i: int) -> dict:
+        a, b = i % 2, 1 + i % 2
+        ca, cb = self.canonical[a], self.canonical[b]
+        out = {"same_garment": torch.tensor(True), "garment_ids": torch.tensor([0, 0])}
+        for key, c, state in (("a", ca, a), ("b", cb, b)):
+            out[f"points_{key}"] = torch.from_numpy(deform(c, state))
+            out[f"colors_{key}"] = torch.zeros(len(c), 3)
+            out[f"canonical_{key}"] = torch.from_numpy(c)
+        return out
+
+
+def test_pretraining_overfits_a_tiny_pool() -> None:
+    """Correspondence accuracy goes from chance to near 1 on two deformations of a sheet:
+    within 10 % of its size (5 cm) and within 3 cm (about one point spacing)."""
+    L.seed_everything(0)
+    network = PointNet2Config(
+        in_channels=3,
+        set_abstractions=[dict(samples=32, radius=0.3, neighbours=8, mlp=[32, 32]), dict(samples=8, radius=0.6, neighbours=8, mlp=[32, 64])],
+        global_mlp=[64, 64], propagations=[dict(k=1, mlp=[64]), dict(k=3, mlp=[64]), dict(k=3, mlp=[32])], head=[32, 16],
+    )
+    model = FeaturePretrainer(network=network, anchors=64, negatives=32, lr=3e-3, match_max_distance=0.05, negative_min_distance=0.03)
+    data = SheetPairs()
+    batch = next(iter(DataLoader(data, batch_size=len(data))))
+    c = sample_correspondences(batch["canonical_a"], batch["canonical_b"], 128, 1, 0.05, 0.1, 1.0, torch.Generator().manual_seed(1))
+    thresholds = torch.tensor([[0.05, 0.03]]).expand(len(data), 2)
+
+    def accuracy() -> list[float]:
+        model.eval()
+        with torch.no_grad():
+            fa, fb = model._pair_features(batch)
+        return match_accuracy(fa, fb, batch["points_b"], c["anchor"], c["positive"], c["anchor_valid"], thresholds).mean(0).tolist()
+
+    before = accuracy()
+    trainer = L.Trainer(max_epochs=150, accelerator="cpu", logger=False, enable_checkpointing=False,
+                        enable_progress_bar=False, enable_model_summary=False)
+    trainer.fit(model, DataLoader(data, batch_size=4, shuffle=True))
+    after = accuracy()
+    assert before[0] < 0.4 and before[1] < 0.2, before
+    assert after[0] > 0.9 and after[1] > 0.7, (before, after)
+
+
+def test_exported_features_load_frozen(tmp_path: Path) -> None:
+    torch.manual_seed(0)
+    model = FeaturePretrainer(network=tiny_network())
+    path = export_features(model, tmp_path / "f_feat.pt")
+    frozen = load_frozen_features(path)
+    pts = torch.rand(2, 64, 3)
+    model.eval()
+    torch.testing.assert_close(frozen(pts), model(pts))
+    assert not any(p.requires_grad for p in frozen.parameters())
+    # a parent module in training mode does not put F_feat's batch norms back into training
+    wrapper = torch.nn.Sequential(frozen).train()
+    assert not frozen.extractor.training
+    out = frozen(pts)
+    assert not out.requires_grad
+    # an optimizer over the trainable parameters of a model holding it gets none of F_feat's
+    head = torch.nn.Linear(16, 1)
+    holder = torch.nn.ModuleDict({"features": frozen, "head": head})
+    optimizer = torch.optim.Adam([p for p in holder.parameters() if p.requires_grad])
+    head(out).sum().backward()
+    optimizer.step()
+    assert all(p.grad is None for p in frozen.parameters())
+    assert sum(len(optimizer.state[p]) for p in frozen.parameters()) == 0
+    del wrapper
+
+
+def test_loading_a_bad_features_file_names_it(tmp_path: Path) -> None:
+    with pytest.raises(FileNotFoundError, match="no such F_feat export"):
+        load_frozen_features(tmp_path / "missing.pt")
+    (tmp_path / "junk.pt").write_bytes(b"not a checkpoint")
+    with pytest.raises(ValueError, match="junk.pt: not a readable F_feat export"):
+        load_frozen_features(tmp_path / "junk.pt")
+    torch.save({"format": "other"}, tmp_path / "other.pt")
+    with pytest.raises(ValueError, match="other.pt: not an F_feat export"):
+        load_frozen_features(tmp_path / "other.pt")
+
+
+def test_pretrainer_checkpoint_exports_through_the_cli(tmp_path: Path) -> None:
+    """fit writes a checkpoint that loads with weights_only; ``fcbv features export`` turns it
+    into an F_feat that gives the same features, frozen."""
+    from fcbv.cli import main
+
+    torch.manual_seed(0)
+    model = FeaturePretrainer(network=tiny_network())
+    trainer = L.Trainer(max_steps=1, accelerator="cpu", logger=False, enable_checkpointing=False,
+                        enable_progress_bar=False, enable_model_summary=False)
+    trainer.fit(model, DataLoader(SheetPairs(count=64, items=2), batch_size=2))
+    trainer.save_checkpoint(tmp_path / "pre.ckpt")
+    assert main(["features", "export", "--ckpt", str(tmp_path / "pre.ckpt"), "--out", str(tmp_path / "f.pt")]) == 0
+    frozen = load_frozen_features(tmp_path / "f.pt")
+    pts = torch.rand(1, 64, 3)
+    model.eval()
+    torch.testing.assert_close(frozen(pts), model(pts))
+    assert main(["features", "export", "--ckpt", str(tmp_path / "nope.ckpt"), "--out", str(tmp_path / "g.pt")]) == 2

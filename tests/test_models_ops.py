@@ -1,0 +1,101 @@
+"""Plain-torch point ops against brute force, and the PointNet++ pieces built on them."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import torch
+
+from fcbv.models.ops import ball_query, farthest_point_sample, flat_edge_index, gather_points, knn, knn_interpolate
+from fcbv.models.pointnet2 import PointNet2, PointNet2Config
+
+
+def tiny_network(in_channels: int = 3, out: int = 16) -> PointNet2Config:
+    return PointNet2Config(
+        in_channels=in_channels,
+        set_abstractions=[dict(samples=32, radius=0.3, neighbours=8, mlp=[16, 16]), dict(samples=8, radius=0.6, neighbours=8, mlp=[16, 32])],
+        global_mlp=[32, 32],
+        propagations=[dict(k=1, mlp=[32]), dict(k=3, mlp=[32]), dict(k=3, mlp=[16])],
+        head=[16, out],
+    )
+
+
+@pytest.fixture()
+def clouds() -> torch.Tensor:
+    return torch.rand(3, 100, 3, generator=torch.Generator().manual_seed(0))
+
+
+def test_farthest_point_sample_matches_the_greedy_definition(clouds) -> None:
+    got = farthest_point_sample(clouds, 12)
+    for b, pts in enumerate(clouds.numpy()):
+        chosen = [0]
+        for _ in range(11):
+            d = np.min(((pts[:, None] - pts[chosen][None]) ** 2).sum(-1), axis=1)
+            chosen.append(int(np.argmax(d)))
+        assert got[b].tolist() == chosen
+    with pytest.raises(ValueError, match="cannot sample 101 of 100"):
+        farthest_point_sample(clouds, 101)
+
+
+def test_knn_and_ball_query_match_brute_force(clouds) -> None:
+    query = clouds[:, :10]
+    index, dist = knn(clouds, query, 5)
+    for b in range(3):
+        d = ((query[b, :, None] - clouds[b, None]) ** 2).sum(-1)
+        expected = torch.argsort(d, dim=1)[:, :5]
+        assert torch.equal(index[b], expected)
+        torch.testing.assert_close(dist[b], torch.gather(d, 1, expected), atol=1e-6, rtol=0)
+    radius = 0.25
+    groups = ball_query(clouds, query, radius, 6)
+    for b in range(3):
+        for s in range(10):
+            d = ((clouds[b] - query[b, s]) ** 2).sum(-1)
+            inside = set(torch.nonzero(d <= radius**2).flatten().tolist())
+            got = set(groups[b, s].tolist())
+            assert got <= inside  # only points within the radius
+            assert len(got) == min(6, len(inside))  # as many as there are, up to the limit
+            assert groups[b, s, 0] == s  # nearest first: the centre itself
+
+
+def test_knn_interpolate_is_inverse_distance_weighted(clouds) -> None:
+    coarse, fine = clouds[:, :20], clouds[:, 20:25]
+    x = torch.randn(3, 20, 4, generator=torch.Generator().manual_seed(1))
+    got = knn_interpolate(x, coarse, fine, k=3)
+    for b in range(3):
+        for n in range(5):
+            d = ((coarse[b] - fine[b, n]) ** 2).sum(-1)
+            near = torch.argsort(d)[:3]
+            w = 1.0 / d[near]
+            torch.testing.assert_close(got[b, n], (x[b, near] * w[:, None]).sum(0) / w.sum(), atol=1e-4, rtol=1e-4)
+    # on a coarse point itself the interpolation returns its feature
+    torch.testing.assert_close(knn_interpolate(x, coarse, coarse[:, :3], k=3), x[:, :3], atol=1e-4, rtol=0)
+
+
+def test_flat_edge_index_addresses_the_right_points() -> None:
+    neighbours = torch.tensor([[[0, 2]], [[1, 1]]])  # B=2, S=1, K=2 into N=3
+    edge = flat_edge_index(neighbours, 3)
+    assert edge.tolist() == [[0, 2, 4, 4], [0, 0, 1, 1]]
+    values = torch.arange(6.0).reshape(2, 3, 1)
+    assert gather_points(values, neighbours).flatten().tolist() == [0.0, 2.0, 4.0, 4.0]
+
+
+def test_pointnet2_shapes_gradients_and_bottleneck(clouds) -> None:
+    net = PointNet2(tiny_network(out=7))
+    out = net(clouds, clouds)
+    assert out.shape == (3, 100, 7)
+    out.square().sum().backward()
+    for name, p in net.named_parameters():
+        assert p.grad is not None and torch.isfinite(p.grad).all(), name
+    levels = net.encode(clouds, clouds)
+    assert [tuple(x.shape) for x, _ in levels] == [(3, 100, 3), (3, 32, 16), (3, 8, 32), (3, 1, 32)]
+    # precomputed samples give the same result (what an exported graph is fed)
+    net.eval()
+    torch.testing.assert_close(net(clouds, clouds, net.sample_indices(clouds)), net(clouds, clouds))
+
+
+def test_pointnet2_config_errors_name_the_problem() -> None:
+    with pytest.raises(ValueError, match="propagation levels"):
+        PointNet2Config(propagations=[dict(k=1, mlp=[8])])
+    with pytest.raises(ValueError, match="must decrease"):
+        PointNet2Config(set_abstractions=[dict(samples=8, radius=0.1, neighbours=4, mlp=[8]), dict(samples=16, radius=0.1, neighbours=4, mlp=[8])],
+                        global_mlp=None, propagations=[dict(k=3, mlp=[8]), dict(k=3, mlp=[8])])
