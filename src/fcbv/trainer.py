@@ -59,7 +59,7 @@ def run(args: Sequence[str]) -> int:
     try:
         FcbvCLI(
             L.LightningModule, L.LightningDataModule, subclass_mode_model=True, subclass_mode_data=True,
-            args=list(args), save_config_kwargs={"overwrite": True}, parser_kwargs={"prog": "fcbv"},
+            args=None if list(args) == sys.argv[1:] else list(args), save_config_kwargs={"overwrite": True}, parser_kwargs={"prog": "fcbv"},
         )
     except SystemExit as exit_:
         return exit_.code if isinstance(exit_.code, int) else 0 if exit_.code is None else 2
