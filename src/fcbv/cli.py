@@ -219,7 +219,7 @@ def _data_job(config, job):
     _check_device(config.device)
     try:
         return job(config)
-    except (ShardError, ValueError) as error:
+    except (ShardError, ValueError, FileNotFoundError) as error:
         raise UsageError(str(error)) from None
 
 

@@ -103,8 +103,10 @@ class CollectConfig:
 
     out: str = "data/oracle"  # dataset folder (shards + manifest)
     target: int = 200  # transitions; paper: 200 annotated to start the iterative recipe
-    policy: str = "oracle"  # oracle | random | mixture (oracle with epsilon-random exploration)
-    epsilon: float = 0.2  # mixture only; our choice
+    policy: str = "oracle"  # oracle | random | mixture (oracle + epsilon-random) | model (FCBV-Net + epsilon-random)
+    epsilon: float = 0.2  # mixture and model: share of random actions; our choice
+    checkpoint: str | None = None  # model: the FCBV-Net checkpoint (fcbv fit)
+    model_device: str = "cpu"  # model: where the network runs
     split: str = "train"  # garments of this split
     batch_size: int = 8  # environments simulated together (one shard per batch)
     max_steps: int = 4  # actions per episode; our choice (the oracle is done in ~3)
@@ -121,7 +123,15 @@ def make_policy(config: CollectConfig) -> CollectPolicy:
         return RandomPolicy(config.seed)
     if config.policy == "mixture":
         return EpsilonMixture(OraclePolicy(config.oracle), config.epsilon, config.seed)
-    raise ValueError(f"unknown policy {config.policy!r}; expected oracle, random or mixture")
+    if config.policy == "model":
+        if not config.checkpoint:
+            raise ValueError("policy 'model' needs checkpoint: the FCBV-Net checkpoint written by fcbv fit")
+        from fcbv.policy.select import PolicyConfig
+        from fcbv.policy.torch_backend import ModelCollectPolicy, torch_policy
+
+        model = ModelCollectPolicy(torch_policy(config.checkpoint, PolicyConfig(seed=config.seed), config.model_device))
+        return EpsilonMixture(model, config.epsilon, config.seed) if config.epsilon > 0 else model
+    raise ValueError(f"unknown policy {config.policy!r}; expected oracle, random, mixture or model")
 
 
 def episode_garment(env: GarmentEnv, config: CollectConfig, episode: int) -> int:

@@ -96,3 +96,26 @@ def flat_edge_index(neighbours: Tensor, num_source: int) -> Tensor:
     source = (neighbours + offset * num_source).reshape(-1)
     target = (torch.arange(centres, device=neighbours.device)[None, :, None] + offset * centres).expand(-1, -1, k).reshape(-1)
     return torch.stack([source, target])
+
+
+def project_to_image(values: Tensor, pixels: Tensor, size: int) -> tuple[Tensor, Tensor]:
+    """Per-point values splatted onto the image plane, the max where several points share a
+    pixel.
+
+    Args:
+        values: ``(B, N)``.
+        pixels: ``(B, N, 2)`` continuous ``(u, v)``; pixel ``(i, j)`` spans ``[j, j+1) x [i, i+1)``.
+        size: Image side ``S``.
+
+    Returns:
+        ``image`` ``(B, S, S)`` (``-inf`` where no point lands) and ``covered`` ``(B, S, S)`` bool.
+        Points outside the image (an augmentation can move them there) are left out.
+    """
+    batch = values.shape[0]
+    inside = ((pixels >= 0) & (pixels < size)).all(-1)
+    cell = pixels.floor().long().clamp(0, size - 1)
+    flat = cell[..., 1] * size + cell[..., 0]
+    image = values.new_full((batch, size * size), float("-inf"))
+    image = image.scatter_reduce(1, flat, values.masked_fill(~inside, float("-inf")), reduce="amax", include_self=True)
+    hits = values.new_zeros(batch, size * size).scatter_reduce(1, flat, inside.to(values.dtype), reduce="amax", include_self=True)
+    return image.reshape(batch, size, size), hits.reshape(batch, size, size) > 0

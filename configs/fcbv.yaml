@@ -1,0 +1,35 @@
+# FCBV-Net at paper scale (N = 10,000, D = 512, 100 epochs, batch 8) on one GPU:
+#   fcbv fit --config configs/fcbv.yaml
+# several GPUs: --trainer.devices 4 --trainer.strategy ddp (configs/fcbv-ddp.yaml).
+# Data: the iterative recipe's three folders (configs/collect/oracle.yaml,
+# recipe-self-supervised.yaml, recipe-relabel.yaml). Network widths are our choice
+# (fcbv.models.fcbv_net.value_decoder_network); every loss and optimiser number is the paper's.
+seed_everything: 0
+trainer:
+  max_epochs: 100            # paper
+  accelerator: gpu
+  devices: 1
+  reload_dataloaders_every_n_epochs: 1   # fresh augmentation draws every epoch
+  log_every_n_steps: 10
+  default_root_dir: runs/fcbv
+  callbacks:
+    - class_path: lightning.pytorch.callbacks.ModelCheckpoint
+      init_args: {monitor: val/loss, mode: min, save_last: true, filename: "{epoch}-{val/loss:.3f}", auto_insert_metric_name: false}
+    - class_path: lightning.pytorch.callbacks.LearningRateMonitor
+model:
+  class_path: fcbv.models.fcbv_net.FCBVNet
+  init_args:
+    features: runs/f_feat.pt  # D = 512 (configs/pretrain.yaml, then fcbv features export)
+    lambda_value: 2500.0     # paper
+    lambda_class: 80.0       # paper
+    lr: 0.0004               # paper
+    weight_decay: 0.000001   # paper
+    lr_gamma: 0.97           # paper
+data:
+  class_path: fcbv.data.datamodule.GarmentDataModule
+  init_args:
+    roots: [data/oracle, data/recipe/self_supervised, data/recipe/relabelled]
+    batch_size: 8            # paper
+    val_fraction: 0.2        # paper: 80/20
+    num_workers: 8
+    transitions: {heatmap_size: 192, heatmap_sigma: 4.0}

@@ -1,0 +1,373 @@
+"""FCBV-Net: the feature-conditioned bimanual value network (paper, "Action Proposal and Value
+Prediction", "Training Procedure").
+
+- :class:`ValueDecoder` (ValueDecoderPN++): a PointNet++ encoder-decoder over the geometry whose
+  per-point input is ``X_in = [rgb_norm || f_norm]`` (3 + D, with F_feat frozen), and four
+  1D-conv heads (Fling, Pick, Place, Drag), each giving per point an unconditioned quality
+  ``Q_unc-cond`` and an embedding ``e`` (M_e = 8).
+- :class:`PrimitiveHead`: the last set abstraction's mean coordinates and max-pooled features,
+  through fully connected layers, to logits over {Fling, Drag, PickPlace, Done}.
+- :class:`PairValueHead` (NN_Q): an MLP on two 11-d descriptors ``d = [Q || u_norm || v_norm || e]``
+  giving ``Q_FCBV`` of the bimanual pair.
+- :class:`FCBVNet`: the LightningModule with the paper's loss
+  ``sum_h lambda_h L_heatmap + lambda_v L_value + lambda_c L_class``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass, field
+
+import lightning as L
+import torch
+import torch.nn.functional as F
+from torch import Tensor, nn
+from torch_geometric.nn import MLP
+
+from fcbv.data.datamodule import HEADS
+from fcbv.models.features import FeatureExtractor, FrozenFeatures, load_frozen_features
+from fcbv.models.ops import gather_points, project_to_image
+from fcbv.models.pointnet2 import PointNet2, PointNet2Config, PropagationConfig, SetAbstractionConfig
+from fcbv.sim.primitives import Primitive
+
+#: Primitive classes in logit order (the shard's primitive index).
+PRIMITIVES: tuple[Primitive, ...] = tuple(Primitive)
+#: Which heads score the two points of each primitive.
+PRIMITIVE_HEADS: dict[Primitive, tuple[str, str]] = {
+    Primitive.FLING: ("fling", "fling"),
+    Primitive.DRAG: ("drag", "drag"),
+    Primitive.PICK_PLACE: ("pick", "place"),
+}
+
+
+def value_decoder_network() -> PointNet2Config:
+    """Paper-scale ValueDecoderPN++ trunk (our choice of widths: PointNet++ segmentation with
+    three set abstractions, no global level, so the primitive head reads 64 centres)."""
+    return PointNet2Config(
+        in_channels=3 + 512,
+        set_abstractions=[
+            SetAbstractionConfig(1024, 0.05, 32, [128, 128, 256]),
+            SetAbstractionConfig(256, 0.10, 32, [256, 256, 512]),
+            SetAbstractionConfig(64, 0.20, 32, [512, 512, 1024]),
+        ],
+        global_mlp=None,
+        propagations=[PropagationConfig(3, [512, 512]), PropagationConfig(3, [256, 256]), PropagationConfig(3, [256, 128])],
+        head=[128],
+    )
+
+
+@dataclass
+class FCBVConfig:
+    """Network sizes. Paper numbers: M_e = 8, descriptor 11, NN_Q input 22, 192x192 plane."""
+
+    decoder: PointNet2Config = field(default_factory=value_decoder_network)
+    head_mlp: list[int] = field(default_factory=lambda: [128, 64])  # per-head 1D-conv widths; our choice
+    embedding_dim: int = 8  # paper: M_e = 8
+    primitive_mlp: list[int] = field(default_factory=lambda: [512, 256])  # our choice
+    pair_mlp: list[int] = field(default_factory=lambda: [64, 64])  # NN_Q hidden widths; our choice
+    image_size: int = 192  # paper: 192x192 heatmap plane
+    rgb_mean: float = 0.5  # rgb_norm = (rgb - mean) / std; our choice
+    rgb_std: float = 0.5
+
+    def __post_init__(self) -> None:
+        if isinstance(self.decoder, dict):
+            self.decoder = PointNet2Config(**self.decoder)
+
+    @property
+    def descriptor_dim(self) -> int:
+        return 1 + 2 + self.embedding_dim
+
+
+class ValueDecoder(nn.Module):
+    """``points (B, N, 3)``, ``x_in (B, N, 3 + D)`` -> per-head ``q (B, 4, N)`` and
+    ``embedding (B, 4, N, M_e)``, and the last set abstraction's ``(x, pos)``."""
+
+    def __init__(self, config: FCBVConfig) -> None:
+        super().__init__()
+        self.trunk = PointNet2(config.decoder)
+        width = config.decoder.out_channels
+        self.heads = nn.ModuleList(
+            nn.Sequential(*_conv1d_mlp([width, *config.head_mlp]), nn.Conv1d(config.head_mlp[-1], 1 + config.embedding_dim, 1))
+            for _ in HEADS
+        )
+
+    def forward(self, points: Tensor, x_in: Tensor, sample_indices: list[Tensor] | None = None):
+        pos = points - points.mean(dim=1, keepdim=True)
+        levels = self.trunk.encode(x_in, pos, sample_indices)
+        trunk = self.trunk.decode(levels).transpose(1, 2)  # (B, C, N) for the 1D convolutions
+        out = torch.stack([head(trunk) for head in self.heads], dim=1)  # (B, 4, 1 + M_e, N)
+        return out[:, :, 0], out[:, :, 1:].transpose(2, 3), levels[-1]
+
+
+def _conv1d_mlp(widths: list[int]) -> list[nn.Module]:
+    layers: list[nn.Module] = []
+    for a, b in zip(widths[:-1], widths[1:]):
+        layers += [nn.Conv1d(a, b, 1), nn.BatchNorm1d(b), nn.ReLU()]
+    return layers
+
+
+class PrimitiveHead(nn.Module):
+    """Last set abstraction ``(x (B, S, C), pos (B, S, 3))`` -> logits ``(B, 4)`` over primitives."""
+
+    def __init__(self, in_channels: int, hidden: list[int]) -> None:
+        super().__init__()
+        self.mlp = MLP([3 + in_channels, *hidden, len(PRIMITIVES)], norm=None)
+
+    def forward(self, x: Tensor, pos: Tensor) -> Tensor:
+        return self.mlp(torch.cat([pos.mean(dim=1), x.amax(dim=1)], dim=-1))
+
+
+class PairValueHead(nn.Module):
+    """NN_Q: descriptor pairs ``(..., 2 * 11)`` -> ``Q_FCBV`` logits ``(...)``."""
+
+    def __init__(self, descriptor_dim: int, hidden: list[int]) -> None:
+        super().__init__()
+        self.mlp = MLP([2 * descriptor_dim, *hidden, 1], norm=None)
+
+    def forward(self, pairs: Tensor) -> Tensor:
+        shape = pairs.shape[:-1]
+        return self.mlp(pairs.reshape(-1, pairs.shape[-1])).reshape(shape)
+
+
+def normalise_pixels(pixels: Tensor, image_size: int) -> Tensor:
+    """Continuous pixels to ``[-1, 1]`` over the image plane."""
+    return 2.0 * pixels / image_size - 1.0
+
+
+def descriptors(q: Tensor, embedding: Tensor, pixels: Tensor, image_size: int) -> Tensor:
+    """Per-head, per-point ``d = [Q || u_norm || v_norm || e]``: ``q (B, H, N)``, ``embedding
+    (B, H, N, M_e)``, ``pixels (B, N, 2)`` -> ``(B, H, N, 3 + M_e)``."""
+    uv = normalise_pixels(pixels, image_size)[:, None].expand(-1, q.shape[1], -1, -1)
+    return torch.cat([q[..., None], uv, embedding], dim=-1)
+
+
+class FCBVNet(L.LightningModule):
+    """FCBV-Net with its loss, trained on ``GarmentDataModule(mode="transitions")``.
+
+    Args:
+        features: Path of the frozen F_feat export (``fcbv features export``). A checkpoint
+            holds F_feat's weights and config too (``features_network``), so
+            :meth:`load_checkpoint` needs no file.
+        features_network, features_use_rgb: F_feat's config; filled from the export.
+        net: Network sizes.
+        lambda_heatmap: Per-head weights lambda_h (Fling, Pick, Place, Drag); our choice 1 each.
+        lambda_value: Paper: 2500.
+        lambda_class: Paper: 80.
+        class_reward_threshold: Paper: the class loss only where r > 0.3.
+        self_supervised_class_weight: Paper: self-supervised class terms x 0.01.
+        class_weights: CE weights per primitive (Fling, Drag, PickPlace, Done); our choice 1 each.
+        annotated_weights: Paper: W_dyn range [w_min, w_max] = [0.5, 1] for annotated labels.
+        self_supervised_weights: Paper: [0.04, 1].
+        negative_pairs: Random point pairs per sample with value target 0; our choice.
+        mixed_pairs: Pairs of one executed point and one random point, target 0; our choice.
+        pair_min_pixels: Random points are at least this far (pixels) from the executed ones;
+            our choice (three heatmap sigmas).
+        lr, weight_decay, lr_gamma: Paper: Adam 4e-4, 1e-6, ExponentialLR 0.97 per epoch.
+        logged_heatmaps: Validation heatmaps logged as images (W&B) per epoch.
+    """
+
+    def __init__(
+        self,
+        features: str | None = None,
+        net: FCBVConfig = FCBVConfig(),
+        lambda_heatmap: tuple[float, float, float, float] = (1.0, 1.0, 1.0, 1.0),
+        lambda_value: float = 2500.0,
+        lambda_class: float = 80.0,
+        class_reward_threshold: float = 0.3,
+        self_supervised_class_weight: float = 0.01,
+        class_weights: tuple[float, float, float, float] = (1.0, 1.0, 1.0, 1.0),
+        annotated_weights: tuple[float, float] = (0.5, 1.0),
+        self_supervised_weights: tuple[float, float] = (0.04, 1.0),
+        negative_pairs: int = 4,
+        mixed_pairs: int = 4,
+        pair_min_pixels: float = 12.0,
+        lr: float = 4e-4,
+        weight_decay: float = 1e-6,
+        lr_gamma: float = 0.97,
+        logged_heatmaps: int = 4,
+        features_network: dict | None = None,
+        features_use_rgb: bool = False,
+    ) -> None:
+        super().__init__()
+        if features is not None:
+            self.features = load_frozen_features(features)
+        elif features_network is not None:  # rebuilt from a checkpoint; its weights follow
+            self.features = FrozenFeatures(FeatureExtractor(PointNet2Config(**features_network), features_use_rgb))
+        else:
+            raise ValueError("FCBVNet needs features: the path of a frozen F_feat export (fcbv features export)")
+        self.save_hyperparameters(ignore=["net", "features_network", "features_use_rgb"])
+        # plain data only, so that checkpoints load with weights_only
+        self.hparams["net"] = asdict(net)
+        self.hparams["features_network"] = asdict(self.features.extractor.network_config)
+        self.hparams["features_use_rgb"] = self.features.use_rgb
+        self.net_config = net
+        expected = 3 + self.features.dim
+        if net.decoder.in_channels != expected:
+            raise ValueError(f"net.decoder.in_channels must be 3 + D = {expected} for this F_feat, got {net.decoder.in_channels}")
+        self.decoder = ValueDecoder(net)
+        self.primitive_head = PrimitiveHead(net.decoder.set_abstractions[-1].mlp[-1], net.primitive_mlp)
+        self.pair_head = PairValueHead(net.descriptor_dim, net.pair_mlp)
+        # heads of each primitive's two points, by primitive index (Done: unused, masked)
+        pairs = [[HEADS.index(h) for h in PRIMITIVE_HEADS.get(p, ("fling", "fling"))] for p in PRIMITIVES]
+        self.register_buffer("pair_heads", torch.tensor(pairs), persistent=False)
+
+    # ------------------------------------------------------------------ inference
+    def forward(self, points: Tensor, colors: Tensor, pixels: Tensor) -> dict[str, Tensor]:
+        """``points``/``colors`` ``(B, N, 3)`` (colors in [0, 1]), ``pixels`` ``(B, N, 2)`` ->
+        ``logits (B, 4)``, ``q (B, 4, N)``, ``embedding (B, 4, N, M_e)``, ``descriptors
+        (B, 4, N, 11)``; heads in :data:`~fcbv.data.datamodule.HEADS` order."""
+        if points.ndim != 3 or points.shape[-1] != 3 or colors.shape != points.shape or pixels.shape[:2] != points.shape[:2]:
+            raise ValueError(f"expected points and colors (B, N, 3) and pixels (B, N, 2), got {tuple(points.shape)}, "
+                             f"{tuple(colors.shape)}, {tuple(pixels.shape)}")
+        cfg = self.net_config
+        f = self.features(points, colors)
+        x_in = torch.cat([(colors - cfg.rgb_mean) / cfg.rgb_std, f], dim=-1)
+        q, embedding, (x_last, pos_last) = self.decoder(points, x_in)
+        return {
+            "logits": self.primitive_head(x_last, pos_last),
+            "q": q,
+            "embedding": embedding,
+            "descriptors": descriptors(q, embedding, pixels, cfg.image_size),
+        }
+
+    def pair_values(self, d1: Tensor, d2: Tensor) -> Tensor:
+        """NN_Q logits for descriptor pairs ``(..., 11)``, ``(..., 11)``."""
+        return self.pair_head(torch.cat([d1, d2], dim=-1))
+
+    # ------------------------------------------------------------------ losses
+    def heatmap_loss(self, q: Tensor, pixels: Tensor, targets: Tensor, valid: Tensor, annotated: Tensor) -> Tensor:
+        """Per-head dynamically weighted BCE between the projected Q map and the targets:
+        ``(B, 4)`` losses (0 where the head has no target)."""
+        h = self.hparams
+        size = targets.shape[-1]
+        batch, heads, count = q.shape
+        image, covered = project_to_image(q.reshape(batch * heads, count), pixels.repeat_interleave(heads, 0), size)
+        image, covered = image.reshape(batch, heads, size, size), covered.reshape(batch, heads, size, size)
+        low = torch.where(annotated, h.annotated_weights[0], h.self_supervised_weights[0]).to(q)
+        high = torch.where(annotated, h.annotated_weights[1], h.self_supervised_weights[1]).to(q)
+        weight = low[:, None, None, None] + targets * (high - low)[:, None, None, None]
+        bce = F.binary_cross_entropy_with_logits(image.masked_fill(~covered, 0.0), targets, weight=weight, reduction="none")
+        per_head = (bce * covered).sum((-1, -2)) / covered.sum((-1, -2)).clamp_min(1)
+        return per_head * valid
+
+    def _pair_batch(self, batch: dict[str, Tensor], d: Tensor) -> tuple[Tensor, Tensor, Tensor]:
+        """Descriptor pairs, value targets and a mask: the executed pair (target r), negative
+        pairs of random points and mixed pairs of one executed and one random point (target 0).
+        Returns ``(B, P, 22)``, ``(B, P)``, ``(B, P)``; Done rows are masked out."""
+        h = self.hparams
+        batch_size, _, count, _ = d.shape
+        pixels = batch["pixels"]
+        head_index = self.pair_heads[batch["primitive"]]  # (B, 2)
+        rows = torch.arange(batch_size, device=d.device)
+        d1_all, d2_all = d[rows, head_index[:, 0]], d[rows, head_index[:, 1]]  # (B, N, 11)
+        executed = []
+        for key, d_all in (("p1", d1_all), ("p2", d2_all)):
+            target_pixel = batch[key][:, None, :]
+            nearest = (pixels - target_pixel).square().sum(-1).argmin(-1)  # (B,)
+            desc = d_all[rows, nearest].clone()
+            desc[:, 1:3] = normalise_pixels(batch[key], self.net_config.image_size)  # the action pixel itself
+            executed.append(desc)
+        far = torch.ones(batch_size, count, dtype=torch.bool, device=d.device)
+        for key in ("p1", "p2"):
+            far &= (pixels - batch[key][:, None, :]).norm(dim=-1) > h.pair_min_pixels
+        # random far points: sample by Gumbel top-k over the allowed ones (with replacement fallback)
+        def random_far(k: int) -> Tensor:
+            noise = torch.rand(batch_size, count, device=d.device).masked_fill(~far, -1.0)
+            return noise.topk(k, dim=-1).indices
+
+        k_neg, k_mix = h.negative_pairs, h.mixed_pairs
+        picks = random_far(2 * k_neg + k_mix)
+        neg1 = gather_points(d1_all, picks[:, :k_neg])
+        neg2 = gather_points(d2_all, picks[:, k_neg : 2 * k_neg])
+        mix2 = gather_points(d2_all, picks[:, 2 * k_neg :])
+        pairs = torch.cat([
+            torch.cat([executed[0], executed[1]], -1)[:, None],
+            torch.cat([neg1, neg2], -1),
+            torch.cat([executed[0][:, None].expand(-1, k_mix, -1), mix2], -1),
+        ], dim=1)
+        targets = torch.cat([batch["reward"][:, None], pairs.new_zeros(batch_size, k_neg + k_mix)], dim=1)
+        is_pair = batch["primitive"] != PRIMITIVES.index(Primitive.DONE)
+        mask = is_pair[:, None].expand_as(targets).clone()
+        mask[:, 1:] &= far.sum(-1, keepdim=True) >= 2 * k_neg + k_mix  # enough random points
+        return pairs, targets, mask
+
+    def losses(self, batch: dict[str, Tensor]) -> tuple[dict[str, Tensor], dict[str, Tensor]]:
+        """Every loss term of a batch, and the network outputs."""
+        h = self.hparams
+        out = self(batch["points"], batch["colors"], batch["pixels"])
+        annotated = batch["annotated"].bool()
+        per_head = self.heatmap_loss(out["q"], batch["pixels"], batch["heatmaps"], batch["heatmap_valid"], annotated)
+        counts = batch["heatmap_valid"].sum(0).clamp_min(1)
+        heatmap_terms = per_head.sum(0) / counts  # mean over the items that have each head
+        pairs, targets, mask = self._pair_batch(batch, out["descriptors"])
+        value_logits = self.pair_head(pairs)
+        value = (F.binary_cross_entropy_with_logits(value_logits, targets, reduction="none") * mask).sum() / mask.sum().clamp_min(1)
+        done = batch["primitive"] == PRIMITIVES.index(Primitive.DONE)
+        # Done never changes coverage (r = 0): the annotator's Done labels are kept (our choice)
+        use = (batch["reward"] > h.class_reward_threshold) | (done & annotated)
+        sample_weight = torch.where(annotated, 1.0, h.self_supervised_class_weight).to(value) * use
+        ce = F.cross_entropy(out["logits"], batch["primitive"], weight=value_logits.new_tensor(h.class_weights), reduction="none")
+        classification = (ce * sample_weight).sum() / use.sum().clamp_min(1)
+        terms = {f"heatmap_{name}": heatmap_terms[i] for i, name in enumerate(HEADS)}
+        terms["value"], terms["class"] = value, classification
+        terms["loss"] = (
+            sum(w * heatmap_terms[i] for i, w in enumerate(h.lambda_heatmap)) + h.lambda_value * value + h.lambda_class * classification
+        )
+        return terms, out
+
+    def training_step(self, batch: dict[str, Tensor], batch_idx: int) -> Tensor:
+        terms, _ = self.losses(batch)
+        self.log_dict({f"train/{k}": v for k, v in terms.items() if k != "loss"}, batch_size=len(batch["reward"]))
+        self.log("train/loss", terms["loss"], batch_size=len(batch["reward"]), prog_bar=True)
+        return terms["loss"]
+
+    def validation_step(self, batch: dict[str, Tensor], batch_idx: int) -> None:
+        terms, out = self.losses(batch)
+        size = len(batch["reward"])
+        self.log_dict({f"val/{k}": v for k, v in terms.items()}, batch_size=size)
+        accuracy = (out["logits"].argmax(-1) == batch["primitive"]).float().mean()
+        self.log("val/primitive_accuracy", accuracy, batch_size=size, prog_bar=True)
+        if batch_idx == 0 and self.hparams.logged_heatmaps > 0:
+            self._log_heatmaps(batch, out)
+
+    def _log_heatmaps(self, batch: dict[str, Tensor], out: dict[str, Tensor]) -> None:
+        log_image = getattr(self.logger, "log_image", None)
+        if log_image is None:
+            return
+        size = batch["heatmaps"].shape[-1]
+        images, captions = [], []
+        for i in range(min(self.hparams.logged_heatmaps, len(batch["reward"]))):
+            k = int(batch["heatmap_valid"][i].float().argmax())
+            image, covered = project_to_image(out["q"][i, k][None], batch["pixels"][i][None], size)
+            predicted = torch.sigmoid(image.masked_fill(~covered, -30.0))[0]
+            images.append(torch.cat([predicted, batch["heatmaps"][i, k]], dim=1).detach().cpu().numpy())
+            captions.append(f"{HEADS[k]}: predicted | target (r={float(batch['reward'][i]):.2f})")
+        log_image(key="val/heatmaps", images=images, caption=captions)
+
+    def configure_optimizers(self):
+        trainable = [p for p in self.parameters() if p.requires_grad]
+        optimizer = torch.optim.Adam(trainable, lr=self.hparams.lr, weight_decay=self.hparams.weight_decay)
+        scheduler = torch.optim.lr_scheduler.ExponentialLR(optimizer, gamma=self.hparams.lr_gamma)
+        return {"optimizer": optimizer, "lr_scheduler": {"scheduler": scheduler, "interval": "epoch"}}
+
+    @classmethod
+    def load_checkpoint(cls, path, map_location: str | torch.device = "cpu") -> "FCBVNet":
+        """A trained FCBVNet from a Lightning checkpoint alone, read with ``weights_only`` (no
+        code runs on load) and in eval mode; errors name the file."""
+        from pathlib import Path
+
+        path = Path(path)
+        if not path.is_file():
+            raise FileNotFoundError(f"{path}: no such checkpoint")
+        try:
+            checkpoint = torch.load(path, map_location=map_location, weights_only=True)
+            hparams = {k: v for k, v in dict(checkpoint["hyper_parameters"]).items() if not k.startswith("_")}
+            state = checkpoint["state_dict"]
+        except Exception as error:  # unreadable, or not a Lightning checkpoint
+            raise ValueError(f"{path}: not a readable Lightning checkpoint of FCBVNet ({error})") from error
+        if "features_network" not in hparams or "net" not in hparams:
+            raise ValueError(f"{path}: not an FCBVNet checkpoint (its hyper-parameters lack net/features_network)")
+        hparams["features"] = None
+        hparams["net"] = FCBVConfig(**hparams["net"])
+        model = cls(**hparams)
+        model.load_state_dict(state)
+        return model.eval()

@@ -1,0 +1,12 @@
+"""From network outputs to actions, behind one interface for every back end.
+
+A back end turns an observation into scores: primitive logits, per-head Q maps and descriptors
+per point, and NN_Q values of descriptor pairs. :mod:`fcbv.policy.select` then picks the action
+in numpy (the same code for torch and ONNX Runtime): the most likely primitive, candidate points
+from the Q maps of its two heads (top-k or sampled), every candidate pair scored by NN_Q, and
+the best pair (deterministic argmax). ``Policy.act(observation) -> Action``.
+"""
+
+from fcbv.policy.select import PolicyConfig, ScoringBackend, SelectingPolicy
+
+__all__ = ["PolicyConfig", "ScoringBackend", "SelectingPolicy"]

@@ -1,0 +1,200 @@
+"""FCBV-Net: shapes, each loss term against its formula, gradients, the frozen F_feat, and
+checkpoints."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import lightning as L
+import numpy as np
+import pytest
+import torch
+import torch.nn.functional as F
+
+from fcbv.data.datamodule import HEADS
+from fcbv.models.features import FeatureExtractor, export_features
+from fcbv.models.fcbv_net import FCBVConfig, FCBVNet, PRIMITIVES, descriptors
+from fcbv.models.ops import project_to_image
+from fcbv.models.pointnet2 import PointNet2Config
+from fcbv.sim.primitives import Primitive
+from test_models_ops import tiny_network
+
+SIZE = 32  # heatmap side in these tests
+
+
+def tiny_net(feature_dim: int = 16) -> FCBVConfig:
+    decoder = PointNet2Config(
+        in_channels=3 + feature_dim,
+        set_abstractions=[dict(samples=32, radius=0.3, neighbours=8, mlp=[16]), dict(samples=8, radius=0.6, neighbours=8, mlp=[32])],
+        global_mlp=None, propagations=[dict(k=3, mlp=[32]), dict(k=3, mlp=[16])], head=[16],
+    )
+    return FCBVConfig(decoder=decoder, head_mlp=[16], primitive_mlp=[16], pair_mlp=[16], image_size=SIZE)
+
+
+@pytest.fixture(scope="module")
+def features_file(tmp_path_factory) -> Path:
+    torch.manual_seed(0)
+    return export_features(FeatureExtractor(tiny_network(out=16)), tmp_path_factory.mktemp("f") / "f_feat.pt")
+
+
+def fake_batch(count: int = 4, n: int = 100, seed: int = 0) -> dict[str, torch.Tensor]:
+    """Fling (annotated, r 0.5), PickPlace (self-supervised, r 0.8), Done (annotated), Drag
+    (self-supervised, r 0.4)."""
+    g = torch.Generator().manual_seed(seed)
+    points = torch.rand(count, n, 3, generator=g) * torch.tensor([0.5, 0.5, 0.05])
+    pixels = points[..., :2] / 0.5 * SIZE  # inside the plane
+    primitive = torch.tensor([0, 2, 3, 1][:count])
+    heatmaps = torch.rand(count, len(HEADS), SIZE, SIZE, generator=g) * 0.5
+    valid = torch.zeros(count, len(HEADS), dtype=torch.bool)
+    valid[0, 0] = True
+    valid[1, 1:3] = True
+    valid[3, 3] = True
+    return {
+        "points": points, "colors": torch.rand(count, n, 3, generator=g), "pixels": pixels,
+        "primitive": primitive, "p1": pixels[:, 3], "p2": pixels[:, 40], "reward": torch.tensor([0.5, 0.8, 0.0, 0.4][:count]),
+        "annotated": torch.tensor([True, False, True, False][:count]), "heatmaps": heatmaps, "heatmap_valid": valid,
+    }
+
+
+def test_shapes_through_the_network(features_file) -> None:
+    model = FCBVNet(str(features_file), net=tiny_net())
+    batch = fake_batch()
+    out = model(batch["points"], batch["colors"], batch["pixels"])
+    assert out["logits"].shape == (4, len(PRIMITIVES))
+    assert out["q"].shape == (4, len(HEADS), 100)
+    assert out["embedding"].shape == (4, len(HEADS), 100, 8)
+    assert out["descriptors"].shape == (4, len(HEADS), 100, 11)
+    assert model.pair_values(out["descriptors"][:, 0, :5], out["descriptors"][:, 1, :5]).shape == (4, 5)
+    with pytest.raises(ValueError, match=r"expected points and colors \(B, N, 3\)"):
+        model(batch["points"], batch["colors"][:, :10], batch["pixels"])
+    with pytest.raises(ValueError, match="in_channels must be 3 \\+ D = 19"):
+        FCBVNet(str(features_file), net=tiny_net(feature_dim=8))
+
+
+def test_descriptor_is_q_then_normalised_pixel_then_embedding() -> None:
+    q = torch.tensor([[[0.7]]])
+    e = torch.arange(8.0).reshape(1, 1, 1, 8)
+    pixels = torch.tensor([[[0.0, 16.0]]])
+    d = descriptors(q, e, pixels, SIZE)
+    assert d.shape == (1, 1, 1, 11)
+    assert d[0, 0, 0, :3].tolist() == pytest.approx([0.7, -1.0, 0.0])
+    assert d[0, 0, 0, 3:].tolist() == list(range(8))
+
+
+def test_projection_takes_the_max_and_leaves_out_points_outside() -> None:
+    values = torch.tensor([[1.0, 3.0, 2.0, 9.0]])
+    pixels = torch.tensor([[[0.2, 0.5], [0.9, 0.1], [2.5, 1.5], [-1.0, 0.0]]])  # last one outside
+    image, covered = project_to_image(values, pixels, 4)
+    assert image[0, 0, 0] == 3.0 and image[0, 1, 2] == 2.0
+    assert covered.sum() == 2 and not covered[0, 0, 3]
+
+
+def test_heatmap_loss_is_the_dynamically_weighted_bce(features_file) -> None:
+    model = FCBVNet(str(features_file), net=tiny_net())
+    # one point per covered pixel: two pixels, hand-made logits and targets
+    q = torch.tensor([[[0.0, 2.0]] * len(HEADS)])
+    pixels = torch.tensor([[[0.5, 0.5], [1.5, 0.5]]])
+    targets = torch.zeros(1, len(HEADS), 2, 2)
+    targets[0, :, 0, 0], targets[0, :, 0, 1] = 0.5, 1.0
+    valid = torch.tensor([[True, False, True, False]])
+    for annotated, (w_min, w_max) in ((True, (0.5, 1.0)), (False, (0.04, 1.0))):
+        loss = model.heatmap_loss(q, pixels, targets, valid, torch.tensor([annotated]))
+        def bce(x, y):
+            return -(y * math.log(1 / (1 + math.exp(-x))) + (1 - y) * math.log(1 - 1 / (1 + math.exp(-x))))
+        w = [w_min + 0.5 * (w_max - w_min), w_min + 1.0 * (w_max - w_min)]
+        expected = (w[0] * bce(0.0, 0.5) + w[1] * bce(2.0, 1.0)) / 2  # mean over the covered pixels
+        assert loss[0].tolist() == pytest.approx([expected, 0.0, expected, 0.0], rel=1e-5)
+
+
+def test_value_and_class_terms_match_their_formulas(features_file) -> None:
+    torch.manual_seed(0)
+    model = FCBVNet(str(features_file), net=tiny_net(), negative_pairs=2, mixed_pairs=1)
+    batch = fake_batch()
+    terms, out = model.losses(batch)
+    # value: BCE-with-logits, target r for the executed pair and 0 for the others; Done masked
+    torch.manual_seed(1)
+    pairs, targets, mask = model._pair_batch(batch, out["descriptors"])
+    assert pairs.shape == (4, 1 + 2 + 1, 22)
+    assert targets[:, 0].tolist() == pytest.approx(batch["reward"].tolist()) and (targets[:, 1:] == 0).all()
+    assert mask[[0, 1, 3]].all() and not mask[2].any()  # item 2 is Done
+    executed = pairs[0, 0]
+    fling = HEADS.index("fling")
+    nearest = int(((batch["pixels"][0] - batch["p1"][0]) ** 2).sum(-1).argmin())
+    torch.testing.assert_close(executed[:11], out["descriptors"][0, fling, nearest])  # p1 from the Fling head
+    pick = HEADS.index("place")  # PickPlace: p2 from the Place head
+    nearest2 = int(((batch["pixels"][1] - batch["p2"][1]) ** 2).sum(-1).argmin())
+    torch.testing.assert_close(pairs[1, 0, 11:], out["descriptors"][1, pick, nearest2])
+    # the value term is the masked BCE-with-logits over these pairs (same random draw)
+    torch.manual_seed(1)
+    expected_value = (F.binary_cross_entropy_with_logits(model.pair_head(pairs), targets, reduction="none") * mask).sum() / mask.sum()
+    torch.manual_seed(1)
+    terms_again, _ = model.losses(batch)
+    torch.testing.assert_close(terms_again["value"], expected_value)
+    # class: CE where r > 0.3 (items 0, 1, 3) and the annotated Done (item 2); self-supervised x 0.01
+    ce = F.cross_entropy(out["logits"], batch["primitive"], reduction="none")
+    expected_class = (ce[0] * 1.0 + ce[1] * 0.01 + ce[2] * 1.0 + ce[3] * 0.01) / 4
+    torch.testing.assert_close(terms["class"], expected_class)
+    total = sum(terms[f"heatmap_{h}"] for h in HEADS) + 2500 * terms["value"] + 80 * terms["class"]
+    torch.testing.assert_close(terms["loss"], total)
+
+
+def test_gradients_reach_every_trainable_part_and_never_f_feat(features_file) -> None:
+    model = FCBVNet(str(features_file), net=tiny_net())
+    model.train()
+    terms, _ = model.losses(fake_batch())
+    terms["loss"].backward()
+    for name, p in model.named_parameters():
+        if name.startswith("features."):
+            assert not p.requires_grad and p.grad is None, name
+        else:
+            assert p.grad is not None and torch.isfinite(p.grad).all(), name
+            assert p.grad.abs().sum() > 0, name
+    assert not model.features.extractor.training  # still eval inside a training module
+    optimizer = model.configure_optimizers()["optimizer"]
+    ids = {id(p) for group in optimizer.param_groups for p in group["params"]}
+    assert not ids & {id(p) for p in model.features.parameters()}
+
+
+def test_checkpoint_round_trip_gives_identical_outputs(features_file, tmp_path: Path) -> None:
+    torch.manual_seed(0)
+    model = FCBVNet(str(features_file), net=tiny_net())
+    trainer = L.Trainer(max_steps=1, accelerator="cpu", logger=False, enable_checkpointing=False,
+                        enable_progress_bar=False, enable_model_summary=False, limit_val_batches=0)
+    trainer.fit(model, torch.utils.data.DataLoader([{k: v[i] for k, v in fake_batch().items()} for i in range(4)], batch_size=4))
+    trainer.save_checkpoint(tmp_path / "m.ckpt")
+    features_file.rename(features_file.with_suffix(".moved"))  # the checkpoint alone suffices
+    try:
+        loaded = FCBVNet.load_checkpoint(tmp_path / "m.ckpt")
+    finally:
+        features_file.with_suffix(".moved").rename(features_file)
+    model.eval()
+    batch = fake_batch()
+    a = model(batch["points"], batch["colors"], batch["pixels"])
+    b = loaded(batch["points"], batch["colors"], batch["pixels"])
+    for key in a:
+        torch.testing.assert_close(a[key], b[key], rtol=0, atol=0)
+    (tmp_path / "bad.ckpt").write_bytes(b"junk")
+    with pytest.raises(ValueError, match="bad.ckpt: not a readable Lightning checkpoint"):
+        FCBVNet.load_checkpoint(tmp_path / "bad.ckpt")
+
+
+def test_one_training_step_runs_from_the_cpu_yaml_config(tmp_path: Path) -> None:
+    """configs/fcbv-cpu.yaml as shipped, pointed at a small dataset and an F_feat of its size."""
+    import yaml
+
+    from fcbv.cli import main
+    from fcbv.data.shards import ShardWriter
+    from test_datamodule import camera_consistent_transitions
+
+    root = Path(__file__).resolve().parents[1]
+    pretrain = yaml.safe_load((root / "configs/pretrain-cpu.yaml").read_text())
+    network = PointNet2Config(**pretrain["model"]["init_args"]["network"])
+    features = export_features(FeatureExtractor(network), tmp_path / "f.pt")
+    ShardWriter(tmp_path / "data").write(camera_consistent_transitions(10))
+    args = ["fit", "--config", str(root / "configs/fcbv-cpu.yaml"), "--model.init_args.features", str(features),
+            "--data.init_args.roots", f"[{tmp_path / 'data'}]", "--trainer.max_steps", "1", "--trainer.limit_val_batches", "1",
+            "--trainer.logger", "lightning.pytorch.loggers.CSVLogger", "--trainer.logger.save_dir", str(tmp_path / "logs"), "--trainer.default_root_dir", str(tmp_path / "run"), "--trainer.enable_progress_bar", "false"]
+    assert main(args) == 0
+    checkpoints = list(tmp_path.rglob("last.ckpt"))
+    assert checkpoints and FCBVNet.load_checkpoint(checkpoints[0]).hparams["lambda_value"] == 2500.0

@@ -1,0 +1,96 @@
+"""The policy: candidates, pair scoring, argmax, and the model in the collector."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from types import SimpleNamespace
+
+import lightning as L
+import numpy as np
+import pytest
+import torch
+
+from fcbv.models.fcbv_net import FCBVNet
+from fcbv.policy.select import PAIR_HEADS, PolicyConfig, SelectingPolicy, best_pair, choose_candidates
+from fcbv.policy.torch_backend import TorchBackend, torch_policy
+from fcbv.sim.primitives import Primitive
+from test_fcbv_net import features_file, fake_batch, tiny_net  # noqa: F401  (fixture)
+
+
+class FixedBackend:
+    """Hand-made scores: NN_Q value = sum of the two descriptors' first entries (their Q)."""
+
+    def __init__(self, logits, q):
+        self.logits, self.q = np.asarray(logits, np.float32), np.asarray(q, np.float32)
+
+    def scores(self, points, colors, pixels):
+        b, n = points.shape[:2]
+        d = np.zeros((b, 4, n, 11), np.float32)
+        d[..., 0] = self.q
+        return {"logits": np.tile(self.logits, (b, 1)), "q": np.tile(self.q, (b, 1, 1)), "descriptors": d}
+
+    def pair_values(self, first, second):
+        return first[:, 0] + second[:, 0]
+
+
+def observation(n: int = 6):
+    pixels = np.array([[10.0 * i, 5.0] for i in range(n)], np.float32)
+    return SimpleNamespace(points=np.column_stack([pixels / 100.0, np.zeros(n)]).astype(np.float32),
+                           colors=np.zeros((n, 3), np.float32), pixels=pixels)
+
+
+def test_choose_candidates_topk_and_stochastic() -> None:
+    q = np.array([0.1, 3.0, -1.0, 2.0])
+    assert choose_candidates(q, PolicyConfig(candidates=2), np.random.default_rng(0)).tolist() == [1, 3]
+    draws = {tuple(sorted(choose_candidates(q, PolicyConfig(candidates=2, sampling="stochastic", temperature=5.0), np.random.default_rng(s))))
+             for s in range(20)}
+    assert len(draws) > 1 and all(len(set(d)) == 2 for d in draws)
+    with pytest.raises(ValueError, match="sampling must be"):
+        PolicyConfig(sampling="greedy")
+
+
+def test_the_best_pair_respects_the_gripper_separation() -> None:
+    q = np.zeros((4, 6), np.float32)
+    q[0] = [0, 5, 4.9, 0, 0, 3]  # points 1 and 2 are best but only 10 px apart
+    backend = FixedBackend([5, 0, 0, 0], q)
+    obs = observation()
+    d = backend.scores(obs.points[None], obs.colors[None], obs.pixels[None])["descriptors"][0]
+    i, j, value = best_pair(np.arange(6), np.arange(6), d, obs.pixels, (0, 0), backend, min_separation=15.0)
+    assert {i, j} == {1, 5} and value == pytest.approx(8.0)
+    i, j, _ = best_pair(np.arange(6), np.arange(6), d, obs.pixels, (0, 0), backend, min_separation=5.0)
+    assert {i, j} == {1, 2}
+
+
+def test_policy_picks_the_primitive_and_its_heads() -> None:
+    q = np.zeros((4, 6), np.float32)
+    q[1, 4], q[2, 0] = 2.0, 3.0  # pick head prefers point 4, place head point 0
+    policy = SelectingPolicy(FixedBackend([0, 0, 5, 0], q), PolicyConfig(candidates=6))
+    obs = observation()
+    action = policy.act(obs)
+    assert action.primitive is Primitive.PICK_PLACE
+    assert action.p1 == tuple(obs.pixels[4]) and action.p2 == tuple(obs.pixels[0])
+    decision = policy.decide([obs])[0]
+    assert decision["p1_xyz"] == pytest.approx(tuple(obs.points[4])) and decision["value"] == pytest.approx(5.0)
+    done = SelectingPolicy(FixedBackend([0, 0, 0, 9], q)).act(obs)
+    assert done.primitive is Primitive.DONE
+    assert PAIR_HEADS["fling"] == (0, 0)
+
+
+def test_torch_policy_from_a_checkpoint_acts_on_an_observation(features_file, tmp_path: Path) -> None:  # noqa: F811
+    torch.manual_seed(0)
+    model = FCBVNet(str(features_file), net=tiny_net())
+    trainer = L.Trainer(max_steps=1, accelerator="cpu", logger=False, enable_checkpointing=False,
+                        enable_progress_bar=False, enable_model_summary=False, limit_val_batches=0)
+    trainer.fit(model, torch.utils.data.DataLoader([{k: v[i] for k, v in fake_batch().items()} for i in range(4)], batch_size=4))
+    trainer.save_checkpoint(tmp_path / "m.ckpt")
+    policy = torch_policy(tmp_path / "m.ckpt", PolicyConfig(candidates=8))
+    batch = fake_batch()
+    obs = SimpleNamespace(points=batch["points"][0].numpy(), colors=batch["colors"][0].numpy(), pixels=batch["pixels"][0].numpy())
+    decision = policy.decide([obs])[0]
+    model.eval()
+    with torch.no_grad():
+        logits = model(batch["points"][:1], batch["colors"][:1], batch["pixels"][:1])["logits"][0]
+    assert decision["primitive"] == ["fling", "drag", "pick_place", "done"][int(logits.argmax())]
+    action = policy.act(obs)
+    if action.primitive is not Primitive.DONE:
+        assert any(np.allclose(action.p1, px) for px in obs.pixels)
