@@ -4,7 +4,7 @@
 # paper-scale run (N = 10,000, D = 512).
 seed_everything: 0
 trainer:
-  max_epochs: 12
+  max_epochs: 10
   accelerator: cpu
   reload_dataloaders_every_n_epochs: 1   # the datasets draw fresh pairs per epoch
   log_every_n_steps: 8
@@ -41,7 +41,9 @@ data:
     pairs_per_epoch: 256
     cross_garment_probability: 0.5
     batch_size: 8
-    augment: {flip_probability: 0.0}   # turns and sizes vary; a mirror would swap left and right labels
+    # sizes vary (our choice); turns are left out: from raw xyz a PointNet++ learns turn-invariance only
+    # slowly (docs/features.md), and a mirror would swap left and right labels
+    augment: {rotation: [0.0, 0.0], scale: [0.9, 1.1], flip_probability: 0.0}
     sim:
       garments: {edge_length: 0.025}   # the pools' resolution
-      camera: {num_points: 2048}       # CPU scale (paper: 10,000)
+      camera: {num_points: 1024}       # CPU scale (paper: 10,000)

@@ -34,6 +34,8 @@ data:
     cross_garment_probability: 0.5
     batch_size: 8
     num_workers: 8
-    augment: {flip_probability: 0.0}   # turns and sizes vary; a mirror would swap left and right labels
+    # sizes vary (our choice); turns are left out: from raw xyz a PointNet++ learns turn-invariance only
+    # slowly (docs/features.md), and a mirror would swap left and right labels
+    augment: {rotation: [0.0, 0.0], scale: [0.9, 1.1], flip_probability: 0.0}
     sim:
       camera: {num_points: 10000}      # paper: N = 10,000

@@ -311,12 +311,28 @@ def run_features_export(cfg: Namespace) -> int:
     return 0
 
 
+def _evaluate_arguments(parser: ArgumentParser) -> None:
+    from fcbv.eval.evaluate import EvalConfig
+
+    parser.add_class_arguments(EvalConfig, "evaluate", help="Evaluation settings (--config FILE loads them from YAML)")
+
+
+def run_evaluate(cfg: Namespace) -> int:
+    from fcbv.eval.evaluate import evaluate
+
+    results = _data_job(cfg.evaluate, evaluate)
+    print(results["table"], end="")
+    print(f"-> {cfg.evaluate.out}/table.md, results.csv, results.json, coverage.png")
+    return 0
+
+
 SUBCOMMANDS: dict[str, Subcommand] = {
     "demo": Subcommand("Crumple an unseen garment and smooth it with the scripted policy", _demo_arguments, run_demo),
     "sim show": Subcommand("Render flat, crumpled and after-one-action images side by side", _show_arguments, run_sim_show),
     "collect": Subcommand("Run a policy in batched environments and record transitions as shards", _collect_arguments, run_collect, "collect"),
     "data relabel": Subcommand("Oracle re-labels of a share of a self-supervised dataset's states", _relabel_arguments, run_relabel, "relabel"),
     "data pools": Subcommand("Simulate and store deformation pools (states per garment) for feature pre-training", _pools_arguments, run_pools, "pools"),
+    "evaluate": Subcommand("Steps80, FinalCovH5 and Drop80 of several methods on seen and unseen garments, with the coverage figure", _evaluate_arguments, run_evaluate, "evaluate"),
     "features export": Subcommand("Write F_feat alone from a pre-training checkpoint, to be loaded frozen", _features_export_arguments, run_features_export),
     "features eval": Subcommand("Correspondence accuracy of F_feat on a deformation pool, against references, and the PCA figure", _features_eval_arguments, run_features_eval, "features"),
     "data info": Subcommand("Counts per primitive and source, reward histogram, garments covered", _data_info_arguments, run_data_info),

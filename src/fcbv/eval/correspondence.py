@@ -69,7 +69,7 @@ def evaluate_pairs(batch: dict[str, Tensor], matchers: dict[str, Callable[[Tenso
                    config: CorrespondenceConfig, sizes: Tensor, generator: torch.Generator) -> dict[str, Tensor]:
     """Per matcher, ``(B, 2)`` accuracies (within ``distance``, within ``size_fraction``)."""
     size, count = batch["points_a"].shape[:2]
-    query = torch.randint(count, (size, config.queries), generator=generator)
+    query = torch.randint(count, (size, config.queries), generator=generator).to(batch["points_a"].device)
     distance, truth = canonical_distances(gather_points(batch["canonical_a"], query), batch["canonical_b"], config.side_weight).min(-1)
     valid = distance <= config.match_max_distance
     thresholds = torch.stack([torch.full_like(sizes, config.distance), config.size_fraction * sizes], dim=-1)

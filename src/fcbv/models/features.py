@@ -307,7 +307,7 @@ def load_frozen_features(path: str | Path, map_location: str | torch.device = "c
     missing, unexpected = extractor.load_state_dict(payload["state_dict"], strict=False)
     if missing or unexpected:
         raise ValueError(f"{path}: weights do not fit its network (missing {missing[:3]}, unexpected {unexpected[:3]})")
-    frozen = FrozenFeatures(extractor)
+    frozen = FrozenFeatures(extractor).to(map_location)
     trainable = [n for n, p in frozen.named_parameters() if p.requires_grad]
     if trainable or frozen.extractor.training:
         raise RuntimeError(f"{path}: F_feat did not freeze ({trainable[:3]} still train)")

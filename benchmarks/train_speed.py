@@ -1,0 +1,104 @@
+"""FCBV-Net training speed at paper scale: optimizer steps per second through Lightning.
+
+    python benchmarks/train_speed.py --accelerator gpu            # N = 10,000, batch 8, D = 512
+    python benchmarks/train_speed.py --accelerator cpu --points 2048 --steps 5
+
+A randomly initialised F_feat (frozen, paper-scale network) and the paper-scale FCBV-Net train on
+synthetic transitions shaped like GarmentDataModule's (points on a 0.5 m patch, their camera
+pixels, 192x192 reward-scaled targets), so the timing covers the whole step: the frozen F_feat
+forward, the value decoder, all four loss terms, backward and Adam. The first ``--warmup``
+steps are not timed. Prints one JSON line with steps/s and the projected time of the paper's
+100 epochs of 1,040 training samples (80 % of 1,300).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+import torch
+
+
+class SyntheticTransitions(torch.utils.data.Dataset):
+    def __init__(self, count: int, points: int, size: int = 192) -> None:
+        self.count, self.points, self.size = count, points, size
+
+    def __len__(self) -> int:
+        return self.count
+
+    def __getitem__(self, i: int) -> dict:
+        from fcbv.data.datamodule import HEADS, gaussian_heatmap
+
+        rng = np.random.default_rng(i)
+        xyz = np.column_stack([rng.uniform(-0.25, 0.25, (self.points, 2)), rng.uniform(0, 0.05, self.points)]).astype(np.float32)
+        pixels = np.column_stack([self.size / 2 + 100 * xyz[:, 0], self.size / 2 - 100 * xyz[:, 1]]).astype(np.float32)
+        primitive = int(rng.integers(3))
+        heads = {0: [0], 1: [3], 2: [1, 2]}[primitive]
+        heatmaps = np.zeros((len(HEADS), self.size, self.size), np.float32)
+        valid = np.zeros(len(HEADS), bool)
+        for k in heads:
+            heatmaps[k] = 0.6 * gaussian_heatmap([pixels[3], pixels[40]], self.size, 4.0)
+            valid[k] = True
+        return {
+            "points": torch.from_numpy(xyz), "colors": torch.from_numpy(rng.random((self.points, 3), dtype=np.float32)),
+            "pixels": torch.from_numpy(pixels), "primitive": torch.tensor(primitive), "p1": torch.from_numpy(pixels[3]),
+            "p2": torch.from_numpy(pixels[40]), "reward": torch.tensor(0.6), "annotated": torch.tensor(bool(i % 2)),
+            "heatmaps": torch.from_numpy(heatmaps), "heatmap_valid": torch.from_numpy(valid),
+        }
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--accelerator", default="gpu")
+    parser.add_argument("--points", type=int, default=10_000)
+    parser.add_argument("--batch", type=int, default=8)
+    parser.add_argument("--steps", type=int, default=30, help="timed steps")
+    parser.add_argument("--warmup", type=int, default=5)
+    parser.add_argument("--precision", default="32-true")
+    parser.add_argument("--out", help="also write the JSON line here")
+    args = parser.parse_args()
+
+    import lightning as L
+
+    from fcbv.models.features import FeatureExtractor, export_features
+    from fcbv.models.fcbv_net import FCBVNet
+
+    class StepTimer(L.Callback):
+        def __init__(self) -> None:
+            self.times: list[float] = []
+
+        def on_train_batch_end(self, trainer, *rest) -> None:
+            if torch.cuda.is_available():
+                torch.cuda.synchronize()
+            self.times.append(time.perf_counter())
+
+    with tempfile.TemporaryDirectory() as tmp:
+        features = export_features(FeatureExtractor(), Path(tmp) / "f_feat.pt")  # paper scale, D = 512
+        model = FCBVNet(str(features))
+        total = args.warmup + args.steps
+        data = torch.utils.data.DataLoader(SyntheticTransitions(total * args.batch, args.points), batch_size=args.batch, num_workers=4)
+        timer = StepTimer()
+        trainer = L.Trainer(accelerator=args.accelerator, devices=1, max_steps=total, logger=False, enable_checkpointing=False,
+                            enable_progress_bar=False, enable_model_summary=False, callbacks=[timer], precision=args.precision)
+        trainer.fit(model, data)
+    timed = np.diff(timer.times[args.warmup - 1 :])
+    steps_per_s = 1.0 / float(np.mean(timed))
+    epoch_steps = int(np.ceil(1040 / args.batch))
+    device = torch.cuda.get_device_name(0) if args.accelerator == "gpu" else "cpu"
+    row = {
+        "device": device, "points": args.points, "batch": args.batch, "precision": args.precision,
+        "steps_per_s": round(steps_per_s, 3), "samples_per_s": round(steps_per_s * args.batch, 2),
+        "projected_100_epochs_min": round(100 * epoch_steps / steps_per_s / 60.0, 1),
+        "trainable_params": sum(p.numel() for p in model.parameters() if p.requires_grad),
+    }
+    print(json.dumps(row), flush=True)
+    if args.out:
+        Path(args.out).write_text(json.dumps(row) + "\n")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,179 @@
+"""``fcbv evaluate``: the paper's results table for several methods on seen and unseen garments.
+
+Every method runs the same seeded crumpled starts per condition (seen: training garments,
+unseen: the held-out ones), at most ``max_actions`` actions, stopping on Done. Written under
+``out``: ``table.md``, ``results.csv``, ``results.json`` and ``coverage.png`` (mean +- std per
+action, one panel per condition, one line per method).
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from fcbv.data.shards import atomic_write_bytes
+from fcbv.eval.metrics import drop80, pad_trajectory, summarise
+from fcbv.eval.rollout import rollout, trial_starts
+from fcbv.policy.select import PolicyConfig
+from fcbv.sim.env import GarmentEnv, SimConfig
+
+
+@dataclass
+class MethodConfig:
+    name: str
+    policy: str  # fcbv | oracle | random
+    checkpoint: str | None = None  # fcbv: the FCBV-Net checkpoint
+    selection: PolicyConfig = field(default_factory=PolicyConfig)
+
+
+@dataclass
+class EvalConfig:
+    methods: list[MethodConfig] = field(default_factory=lambda: [MethodConfig("Oracle", "oracle"), MethodConfig("Random", "random")])
+    conditions: list[str] = field(default_factory=lambda: ["seen", "unseen"])
+    trials: int = 20  # paper: 20 per condition
+    max_actions: int = 8  # paper: at most 8
+    threshold: float = 0.8  # paper: Steps80
+    final_actions: int = 5  # paper: FinalCovH5
+    seed: int = 0
+    batch_size: int = 8
+    out: str = "runs/eval"
+    device: str = "cpu"
+    model_device: str = "cpu"
+    sim: SimConfig = field(default_factory=SimConfig)
+
+    def __post_init__(self) -> None:
+        self.methods = [m if isinstance(m, MethodConfig) else MethodConfig(**m) for m in self.methods]
+        bad = [c for c in self.conditions if c not in ("seen", "unseen")]
+        if bad:
+            raise ValueError(f"unknown condition(s) {bad}; expected seen and/or unseen")
+        if not self.methods:
+            raise ValueError("no methods to evaluate")
+
+
+def make_method(method: MethodConfig, config: EvalConfig):
+    """The collector-style policy (``act(env, observations)``) of a method."""
+    from fcbv.data.collect import OraclePolicy, RandomPolicy
+
+    if method.policy == "oracle":
+        return OraclePolicy()
+    if method.policy == "random":
+        return RandomPolicy(config.seed)
+    if method.policy == "fcbv":
+        if not method.checkpoint:
+            raise ValueError(f"method {method.name!r}: policy fcbv needs checkpoint")
+        from fcbv.policy.torch_backend import ModelCollectPolicy, torch_policy
+
+        return ModelCollectPolicy(torch_policy(method.checkpoint, method.selection, config.model_device))
+    raise ValueError(f"method {method.name!r}: unknown policy {method.policy!r}; expected fcbv, oracle or random")
+
+
+def condition_garments(env: GarmentEnv, condition: str) -> list[int]:
+    return list(env.registry.train_ids if condition == "seen" else env.registry.unseen_ids)
+
+
+def evaluate(config: EvalConfig, progress: bool = True) -> dict:
+    env = GarmentEnv(config.sim, device=config.device)
+    policies = {m.name: make_method(m, config) for m in config.methods}
+    results: dict = {"config": asdict(config), "methods": {}}
+    total = len(policies) * len(config.conditions) * config.trials
+    bar = _progress(total) if progress else None
+    done = 0
+    for name, policy in policies.items():
+        results["methods"][name] = {}
+        for condition in config.conditions:
+            ids = condition_garments(env, condition)
+            order = np.random.default_rng([config.seed, 0 if condition == "seen" else 1]).permutation(ids)
+            starts = trial_starts(order, config.trials, config.seed)
+
+            def advance(count, _base=done):
+                if bar is not None:
+                    bar[0].update(bar[1], completed=_base + count, description=f"{name} {condition}")
+
+            trajectories = rollout(env, policy, starts, config.max_actions, config.batch_size, advance)
+            padded = np.stack([pad_trajectory(t, config.max_actions) for t in trajectories])
+            summary = summarise(padded, config.threshold, config.final_actions)
+            summary["starts"] = [list(s) for s in starts]
+            summary["trajectories"] = trajectories
+            results["methods"][name][condition] = summary
+            done += config.trials
+        per = results["methods"][name]
+        if "seen" in per and "unseen" in per:
+            per["drop80"] = drop80(per["seen"]["steps80"], per["unseen"]["steps80"])
+    if bar is not None:
+        bar[0].stop()
+    write_outputs(results, config)
+    return results
+
+
+def _progress(total: int):
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
+
+    p = Progress(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TextColumn("trials"), TimeRemainingColumn())
+    p.start()
+    return p, p.add_task("evaluate", total=total)
+
+
+def format_table(results: dict, config: EvalConfig) -> str:
+    conds = config.conditions
+    head = ["method"] + [f"Steps80 {c} ↓ (never)" for c in conds] + [f"FinalCovH5 {c} ↑" for c in conds]
+    if {"seen", "unseen"} <= set(conds):
+        head.append("Drop80 ↓")
+    lines = ["| " + " | ".join(head) + " |", "|---|" + "---:|" * (len(head) - 1)]
+    for name, per in results["methods"].items():
+        cells = [name]
+        cells += [f"{per[c]['steps80']:.2f} ± {per[c]['steps80_ci95']:.2f} ({per[c]['never_reached_80']})" for c in conds]
+        cells += [f"{per[c]['final_cov_h5']:.3f} ± {per[c]['final_cov_h5_ci95']:.3f}" for c in conds]
+        if "drop80" in per:
+            cells.append(f"{100 * per['drop80']:+.1f} %")
+        lines.append("| " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def write_outputs(results: dict, config: EvalConfig) -> None:
+    out = Path(config.out)
+    out.mkdir(parents=True, exist_ok=True)
+    table = format_table(results, config)
+    results["table"] = table
+    atomic_write_bytes(out / "table.md", lambda f: f.write(table.encode()))
+    atomic_write_bytes(out / "results.json", lambda f: f.write(json.dumps(results, indent=1, default=str).encode()))
+    buffer = io.StringIO()
+    writer = csv.writer(buffer)
+    writer.writerow(["method", "condition", "trials", "steps80", "steps80_ci95", "never_reached_80", "final_cov_h5", "final_cov_h5_ci95", "drop80"])
+    for name, per in results["methods"].items():
+        for c in config.conditions:
+            s = per[c]
+            writer.writerow([name, c, s["trials"], s["steps80"], s["steps80_ci95"], s["never_reached_80"], s["final_cov_h5"],
+                             s["final_cov_h5_ci95"], per.get("drop80", "")])
+    atomic_write_bytes(out / "results.csv", lambda f: f.write(buffer.getvalue().encode()))
+    atomic_write_bytes(out / "coverage.png", lambda f: f.write(coverage_figure(results, config)))
+
+
+def coverage_figure(results: dict, config: EvalConfig) -> bytes:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(1, len(config.conditions), figsize=(5 * len(config.conditions), 3.6), sharey=True, squeeze=False)
+    steps = np.arange(config.max_actions + 1)
+    for ax, condition in zip(axes[0], config.conditions):
+        for name, per in results["methods"].items():
+            m, s = np.asarray(per[condition]["coverage_mean"]), np.asarray(per[condition]["coverage_std"])
+            ax.plot(steps, m, marker="o", ms=3, label=name)
+            ax.fill_between(steps, m - s, m + s, alpha=0.15)
+        ax.axhline(config.threshold, color="grey", lw=0.8, ls="--")
+        ax.set_title(f"{condition} garments ({config.trials} trials)")
+        ax.set_xlabel("actions")
+        ax.set_ylim(0, 1.05)
+    axes[0][0].set_ylabel("coverage")
+    axes[0][-1].legend(fontsize=8, loc="lower right")
+    fig.tight_layout()
+    buffer = io.BytesIO()
+    fig.savefig(buffer, format="png", dpi=110)
+    plt.close(fig)
+    return buffer.getvalue()
