@@ -4,14 +4,14 @@
 # paper's; network widths, points and epochs are our CPU-scale choices.
 seed_everything: 0
 trainer:
-  max_epochs: 30
+  max_epochs: 15
   accelerator: cpu
   reload_dataloaders_every_n_epochs: 1   # fresh augmentation draws every epoch
   log_every_n_steps: 5
   default_root_dir: runs/fcbv-cpu
   callbacks:
     - class_path: lightning.pytorch.callbacks.ModelCheckpoint
-      init_args: {monitor: val/loss, mode: min, save_last: true, filename: "{epoch}-{val/loss:.3f}", auto_insert_metric_name: false}
+      init_args: {dirpath: runs/fcbv-cpu/checkpoints, monitor: val/loss, mode: min, save_last: true, filename: "{epoch}-{val/loss:.3f}", auto_insert_metric_name: false}
     - class_path: lightning.pytorch.callbacks.LearningRateMonitor
 model:
   class_path: fcbv.models.fcbv_net.FCBVNet
@@ -46,4 +46,4 @@ data:
     roots: [data/cpu/oracle]
     batch_size: 8            # paper
     val_fraction: 0.2        # paper: 80/20
-    transitions: {heatmap_size: 192, heatmap_sigma: 4.0}
+    transitions: {heatmap_size: 192, heatmap_sigma: 4.0, num_points: 1024}   # CPU scale: F_feat-cpu saw 1,024-point clouds
