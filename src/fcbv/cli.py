@@ -326,6 +326,43 @@ def run_evaluate(cfg: Namespace) -> int:
     return 0
 
 
+def _zoo_list_arguments(parser: ArgumentParser) -> None:
+    parser.add_argument("--manifest", type=str, default=None, help="A zoo manifest (default: checkpoints/manifest.json or $FCBV_ZOO_MANIFEST)")
+
+
+def run_zoo_list(cfg: Namespace) -> int:
+    from fcbv.zoo import ZooError, list_models
+
+    try:
+        entries = list_models(cfg.manifest)
+    except ZooError as error:
+        raise UsageError(str(error)) from None
+    if not entries:
+        print("the zoo lists no models yet")
+    for e in entries:
+        size = sum(f.size for f in e.files) / 1e6
+        metrics = ", ".join(f"{k} {v}" for k, v in e.metrics.items())
+        print(f"{e.name}  v{e.version}  {size:.1f} MB  {e.description}" + (f"  [{metrics}]" if metrics else ""))
+    return 0
+
+
+def _zoo_download_arguments(parser: ArgumentParser) -> None:
+    parser.add_argument("name", type=str, help="A model name from fcbv zoo list")
+    _zoo_list_arguments(parser)
+
+
+def run_zoo_download(cfg: Namespace) -> int:
+    from fcbv.zoo import ZooError, download
+
+    try:
+        files = download(cfg.name, cfg.manifest, progress=True)
+    except ZooError as error:
+        raise UsageError(str(error)) from None
+    for name, path in files.items():
+        print(f"{name}: {path} (sha256 verified)")
+    return 0
+
+
 SUBCOMMANDS: dict[str, Subcommand] = {
     "demo": Subcommand("Crumple an unseen garment and smooth it with the scripted policy", _demo_arguments, run_demo),
     "sim show": Subcommand("Render flat, crumpled and after-one-action images side by side", _show_arguments, run_sim_show),
@@ -333,6 +370,8 @@ SUBCOMMANDS: dict[str, Subcommand] = {
     "data relabel": Subcommand("Oracle re-labels of a share of a self-supervised dataset's states", _relabel_arguments, run_relabel, "relabel"),
     "data pools": Subcommand("Simulate and store deformation pools (states per garment) for feature pre-training", _pools_arguments, run_pools, "pools"),
     "evaluate": Subcommand("Steps80, FinalCovH5 and Drop80 of several methods on seen and unseen garments, with the coverage figure", _evaluate_arguments, run_evaluate, "evaluate"),
+    "zoo list": Subcommand("Pretrained models of the zoo with their metrics", _zoo_list_arguments, run_zoo_list),
+    "zoo download": Subcommand("Download a zoo model into $FCBV_HOME (default ~/.cache/fcbv), verified by sha256", _zoo_download_arguments, run_zoo_download),
     "features export": Subcommand("Write F_feat alone from a pre-training checkpoint, to be loaded frozen", _features_export_arguments, run_features_export),
     "features eval": Subcommand("Correspondence accuracy of F_feat on a deformation pool, against references, and the PCA figure", _features_eval_arguments, run_features_eval, "features"),
     "data info": Subcommand("Counts per primitive and source, reward histogram, garments covered", _data_info_arguments, run_data_info),

@@ -1,0 +1,149 @@
+"""The model zoo: pretrained checkpoints by name, downloaded once, verified by sha256.
+
+``checkpoints/manifest.json`` lists entries in the spirit of torchvision's weights: a name, a
+version, the files (URL, sha256, size), the config that trained them and their metrics. URLs are
+``http(s)://``, ``file://`` or relative to the manifest (the small checkpoints shipped in
+``checkpoints/``, so the zoo works offline). Downloads go through pooch into
+``$FCBV_HOME/models/NAME/VERSION/`` (default ``~/.cache/fcbv``): to a temporary file in the cache,
+checked against the sha256, then renamed, so a mismatch or an interrupted download never leaves a
+file in the cache; a cached file with the right hash is reused. Nothing here imports torch.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+from dataclasses import dataclass, field
+from pathlib import Path
+from urllib.parse import unquote, urljoin, urlparse
+
+#: Default manifest: the repository's ``checkpoints/manifest.json`` (``$FCBV_ZOO_MANIFEST`` overrides).
+DEFAULT_MANIFEST = Path(__file__).resolve().parents[3] / "checkpoints" / "manifest.json"
+
+
+class ZooError(Exception):
+    """A missing entry, an unreadable manifest or a failed/rejected download, named."""
+
+
+@dataclass(frozen=True)
+class ModelFile:
+    name: str  # file name in the cache
+    url: str  # http(s)://, file://, or relative to the manifest
+    sha256: str
+    size: int  # bytes
+
+
+@dataclass(frozen=True)
+class ModelEntry:
+    name: str
+    version: str
+    description: str
+    files: tuple[ModelFile, ...]
+    config: str = ""  # the config that trained it
+    metrics: dict = field(default_factory=dict)
+    kind: str = "fcbv"  # fcbv (FCBV-Net checkpoint [+ ONNX graphs]) | features (F_feat export)
+
+
+def manifest_path() -> Path:
+    return Path(os.environ.get("FCBV_ZOO_MANIFEST", DEFAULT_MANIFEST))
+
+
+def cache_dir() -> Path:
+    return Path(os.environ.get("FCBV_HOME", Path.home() / ".cache" / "fcbv"))
+
+
+def read_manifest(path: str | Path | None = None) -> list[ModelEntry]:
+    path = Path(path) if path is not None else manifest_path()
+    try:
+        data = json.loads(path.read_text())
+        base = path.resolve().parent.as_uri() + "/"
+        entries = []
+        for e in data["models"]:
+            files = tuple(ModelFile(f["name"], urljoin(base, f["url"]), f["sha256"].lower(), int(f["size"])) for f in e["files"])
+            entries.append(ModelEntry(e["name"], str(e["version"]), e.get("description", ""), files, e.get("config", ""),
+                                      e.get("metrics", {}), e.get("kind", "fcbv")))
+    except FileNotFoundError:
+        raise ZooError(f"{path}: no model-zoo manifest (set FCBV_ZOO_MANIFEST)") from None
+    except (json.JSONDecodeError, KeyError, TypeError, ValueError) as error:
+        raise ZooError(f"{path}: not a valid model-zoo manifest ({error})") from None
+    return entries
+
+
+def list_models(manifest: str | Path | None = None) -> list[ModelEntry]:
+    return read_manifest(manifest)
+
+
+def get_entry(name: str, manifest: str | Path | None = None) -> ModelEntry:
+    entries = read_manifest(manifest)
+    for entry in entries:
+        if entry.name == name:
+            return entry
+    raise ZooError(f"no model {name!r} in the zoo; available: {', '.join(e.name for e in entries) or 'none'}")
+
+
+def _copy_file_url(url: str, output_file, pooch=None) -> None:
+    """pooch downloader for ``file://`` URLs (pooch itself speaks http, ftp, sftp and doi)."""
+    source = Path(unquote(urlparse(url).path))
+    if not source.is_file():
+        raise ZooError(f"{url}: no such file")
+    if isinstance(output_file, (str, Path)):
+        with open(source, "rb") as src, open(output_file, "wb") as dst:
+            shutil.copyfileobj(src, dst)
+    else:
+        with open(source, "rb") as src:
+            shutil.copyfileobj(src, output_file)
+
+
+def download(name: str, manifest: str | Path | None = None, cache: str | Path | None = None, progress: bool = False) -> dict[str, Path]:
+    """The entry's files in the cache (downloaded and verified if not there yet): ``{file name: path}``."""
+    import pooch
+
+    entry = get_entry(name, manifest)
+    folder = Path(cache) if cache is not None else cache_dir()
+    folder = folder / "models" / entry.name / entry.version
+    out = {}
+    for f in entry.files:
+        downloader = _copy_file_url if f.url.startswith("file://") else None
+        if downloader is None and progress:
+            downloader = pooch.HTTPDownloader(progressbar=True)
+        try:
+            path = pooch.retrieve(f.url, known_hash=f"sha256:{f.sha256}", fname=f.name, path=folder, downloader=downloader)
+        except ValueError as error:  # pooch's hash mismatch names both hashes
+            raise ZooError(f"{entry.name}/{f.name}: rejected, the download does not match the manifest ({error})") from None
+        except Exception as error:  # network and file errors
+            if isinstance(error, ZooError):
+                raise
+            raise ZooError(f"{entry.name}/{f.name}: download from {f.url} failed ({error})") from None
+        out[f.name] = Path(path)
+    return out
+
+
+def load(name: str, manifest: str | Path | None = None, cache: str | Path | None = None):
+    """Download (once) and load a zoo model: an FCBV-Net checkpoint as a torch
+    :class:`~fcbv.models.fcbv_net.FCBVNet` (read with ``weights_only``), an F_feat export
+    frozen."""
+    entry = get_entry(name, manifest)
+    files = download(name, manifest, cache)
+    if entry.kind == "features":
+        from fcbv.models.features import load_frozen_features
+
+        return load_frozen_features(next(p for n, p in files.items() if n.endswith(".pt")))
+    from fcbv.models.fcbv_net import FCBVNet
+
+    checkpoint = next((p for n, p in files.items() if n.endswith(".ckpt")), None)
+    if checkpoint is None:
+        raise ZooError(f"{name}: no .ckpt file among {sorted(files)}")
+    return FCBVNet.load_checkpoint(checkpoint)
+
+
+def file_entry(path: str | Path, url: str | None = None) -> dict:
+    """A manifest ``files`` item for a local file (its sha256 and size)."""
+    import hashlib
+
+    path = Path(path)
+    digest = hashlib.sha256()
+    with open(path, "rb") as f:
+        for chunk in iter(lambda: f.read(1 << 20), b""):
+            digest.update(chunk)
+    return {"name": path.name, "url": url or path.name, "sha256": digest.hexdigest(), "size": path.stat().st_size}
