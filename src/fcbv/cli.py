@@ -363,6 +363,58 @@ def run_zoo_download(cfg: Namespace) -> int:
     return 0
 
 
+def _export_arguments(parser: ArgumentParser) -> None:
+    parser.add_argument("--ckpt", type=str, required=True, help="An FCBV-Net checkpoint (.ckpt) written by fcbv fit")
+    parser.add_argument("--out", type=str, required=True, help="Folder for scores.onnx, pair_value.onnx and policy.json")
+    parser.add_argument("--num_points", type=int, default=10_000, help="N the graphs take (paper: 10,000)")
+
+
+def run_export(cfg: Namespace) -> int:
+    from dataclasses import asdict
+
+    from fcbv.policy.export import export_onnx
+    from fcbv.sim.camera import CameraConfig
+
+    try:
+        out = export_onnx(cfg.ckpt, cfg.out, cfg.num_points, camera=asdict(CameraConfig()))
+    except (FileNotFoundError, ValueError) as error:
+        raise UsageError(str(error)) from None
+    print(f"{out}: scores.onnx, pair_value.onnx, policy.json (N = {cfg.num_points}, checked with onnx.checker)")
+    return 0
+
+
+def _infer_arguments(parser: ArgumentParser) -> None:
+    parser.add_argument("cloud", type=str, help="A point cloud: .ply, .obj or .npz (points, optional colors)")
+    parser.add_argument("--model", type=str, required=True, help="An export folder (fcbv export) or a zoo model name")
+    parser.add_argument("--seed", type=int, default=0, help="Resampling seed")
+
+
+def run_infer(cfg: Namespace) -> int:
+    from fcbv.policy.cloud import CloudError, cloud_observation, load_cloud
+    from fcbv.policy.onnx import onnx_policy
+    from fcbv.sim.camera import Camera, CameraConfig
+
+    try:
+        folder = Path(cfg.model)
+        if not folder.is_dir():
+            from fcbv.zoo import ZooError, download
+
+            try:
+                files = download(cfg.model)
+            except ZooError as error:
+                raise UsageError(f"--model {cfg.model}: not an export folder, and {error}") from None
+            folder = next(p.parent for n, p in files.items() if n == "scores.onnx")
+        policy = onnx_policy(folder)
+        points, colors = load_cloud(cfg.cloud)
+        camera = Camera(CameraConfig(**policy.backend.spec.get("camera", {})))
+        obs = cloud_observation(points, colors, policy.backend.num_points, camera, cfg.seed, Path(cfg.cloud).name)
+        decision = policy.decide([obs])[0]
+    except (CloudError, FileNotFoundError, ValueError) as error:
+        raise UsageError(str(error)) from None
+    print(json.dumps({k: decision[k] for k in ("primitive", "p1", "p2", "p1_xyz", "p2_xyz", "value", "probabilities")}, indent=1))
+    return 0
+
+
 SUBCOMMANDS: dict[str, Subcommand] = {
     "demo": Subcommand("Crumple an unseen garment and smooth it with the scripted policy", _demo_arguments, run_demo),
     "sim show": Subcommand("Render flat, crumpled and after-one-action images side by side", _show_arguments, run_sim_show),
@@ -370,6 +422,8 @@ SUBCOMMANDS: dict[str, Subcommand] = {
     "data relabel": Subcommand("Oracle re-labels of a share of a self-supervised dataset's states", _relabel_arguments, run_relabel, "relabel"),
     "data pools": Subcommand("Simulate and store deformation pools (states per garment) for feature pre-training", _pools_arguments, run_pools, "pools"),
     "evaluate": Subcommand("Steps80, FinalCovH5 and Drop80 of several methods on seen and unseen garments, with the coverage figure", _evaluate_arguments, run_evaluate, "evaluate"),
+    "export": Subcommand("ONNX graphs of an FCBV-Net checkpoint for torch-free inference", _export_arguments, run_export),
+    "infer": Subcommand("The action for a point-cloud file (.ply/.obj/.npz) from an ONNX export or zoo model, as JSON", _infer_arguments, run_infer),
     "zoo list": Subcommand("Pretrained models of the zoo with their metrics", _zoo_list_arguments, run_zoo_list),
     "zoo download": Subcommand("Download a zoo model into $FCBV_HOME (default ~/.cache/fcbv), verified by sha256", _zoo_download_arguments, run_zoo_download),
     "features export": Subcommand("Write F_feat alone from a pre-training checkpoint, to be loaded frozen", _features_export_arguments, run_features_export),

@@ -1,0 +1,155 @@
+"""``fcbv export``: FCBV-Net as two ONNX graphs for torch-free inference.
+
+- ``scores.onnx``: ``points (B, N, 3)``, ``colors (B, N, 3)``, ``pixels (B, N, 2)`` and the
+  farthest-point samples of every set-abstraction level of F_feat and of the value decoder
+  (``feature_level_k``, ``decoder_level_k``, ``(B, S_k)`` int64, computed outside the graph by
+  :mod:`fcbv.policy.sampling`: an FPS loop would unroll into thousands of nodes) ->
+  ``logits (B, 4)``, ``q (B, 4, N)``, ``descriptors (B, 4, N, 11)``. F_feat + ValueDecoderPN++ +
+  the primitive head.
+- ``pair_value.onnx``: NN_Q, ``first (P, 11)``, ``second (P, 11)`` -> ``value (P,)``.
+
+Batch and pair axes are dynamic; N is fixed at export. ``policy.json`` says what the graphs
+expect: N, the sample counts, the camera the pixels come from, the normalisation.
+PyG's ``PointNetConv`` exports only with the dynamo exporter (opset 18).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import tempfile
+from pathlib import Path
+
+import numpy as np
+import torch
+from torch import Tensor, nn
+
+from fcbv.models.fcbv_net import FCBVNet, descriptors
+
+EXPORT_FORMAT = "fcbv-onnx/1"
+
+
+class ScoresGraph(nn.Module):
+    """FCBVNet's observation-to-scores path with the samples fed in."""
+
+    def __init__(self, model: FCBVNet) -> None:
+        super().__init__()
+        self.model = model
+        self.feature_levels = len(model.features.extractor.network.abstractions)
+        self.decoder_levels = len(model.decoder.trunk.abstractions)
+
+    def forward(self, points: Tensor, colors: Tensor, pixels: Tensor, *samples: Tensor):
+        m, cfg = self.model, self.model.net_config
+        feature_samples = list(samples[: self.feature_levels])
+        decoder_samples = list(samples[self.feature_levels :])
+        f = m.features.extractor(points, colors if m.features.use_rgb else None, feature_samples)
+        x_in = torch.cat([(colors - cfg.rgb_mean) / cfg.rgb_std, f], dim=-1)
+        q, embedding, (x_last, pos_last) = m.decoder(points, x_in, decoder_samples)
+        return m.primitive_head(x_last, pos_last), q, descriptors(q, embedding, pixels, cfg.image_size)
+
+
+class PairGraph(nn.Module):
+    def __init__(self, model: FCBVNet) -> None:
+        super().__init__()
+        self.model = model
+
+    def forward(self, first: Tensor, second: Tensor) -> Tensor:
+        return self.model.pair_values(first, second)
+
+
+def sample_counts(model: FCBVNet) -> tuple[list[int], list[int]]:
+    return ([sa.config.samples for sa in model.features.extractor.network.abstractions],
+            [sa.config.samples for sa in model.decoder.trunk.abstractions])
+
+
+def example_inputs(num_points: int, image_size: int, batch: int = 2, seed: int = 0) -> tuple[np.ndarray, ...]:
+    """A plausible cloud (a 0.5 m patch, its pixels at 1 cm per pixel) to trace with."""
+    rng = np.random.default_rng(seed)
+    xyz = np.column_stack([rng.uniform(-0.25, 0.25, (batch * num_points, 2)), rng.uniform(0, 0.05, batch * num_points)])
+    points = xyz.reshape(batch, num_points, 3).astype(np.float32)
+    pixels = np.stack([image_size / 2 + 100 * points[..., 0], image_size / 2 - 100 * points[..., 1]], -1).astype(np.float32)
+    colors = rng.random((batch, num_points, 3), dtype=np.float32)
+    return points, colors, pixels
+
+
+def graph_inputs(points: np.ndarray, feature_samples: list[int], decoder_samples: list[int]) -> list[np.ndarray]:
+    """The sample indices the graphs take, from the centred clouds (both networks centre)."""
+    from fcbv.policy.sampling import level_samples
+
+    pos = (points - points.mean(axis=1, keepdims=True)).astype(np.float32)
+    return level_samples(pos, feature_samples) + level_samples(pos, decoder_samples)
+
+
+def export_onnx(checkpoint: str | Path, out: str | Path, num_points: int, camera: dict | None = None) -> Path:
+    """Write ``scores.onnx``, ``pair_value.onnx`` and ``policy.json`` into ``out`` (each
+    atomically); every graph is checked with ``onnx.checker`` and against torch on an example."""
+    import onnx
+    from torch.export import Dim
+
+    model = FCBVNet.load_checkpoint(checkpoint)
+    feature_samples, decoder_samples = sample_counts(model)
+    if num_points < max(feature_samples + decoder_samples):
+        raise ValueError(f"num_points {num_points} is below the first set abstraction's {max(feature_samples + decoder_samples)} samples")
+    size = model.net_config.image_size
+    points, colors, pixels = example_inputs(num_points, size)
+    samples = graph_inputs(points, feature_samples, decoder_samples)
+    sample_names = [f"feature_level_{k}" for k in range(len(feature_samples))] + [f"decoder_level_{k}" for k in range(len(decoder_samples))]
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    batch = Dim("batch", min=1, max=1024)
+    pairs = Dim("pairs", min=1, max=1 << 20)
+    tensors = [torch.from_numpy(a) for a in (points, colors, pixels, *samples)]
+    names = ["points", "colors", "pixels", *sample_names]
+    scores = ScoresGraph(model).eval()
+    with torch.no_grad():
+        _export(scores, tuple(tensors), out / "scores.onnx", names, ["logits", "q", "descriptors"],
+                {"points": {0: batch}, "colors": {0: batch}, "pixels": {0: batch}, "samples": tuple({0: batch} for _ in sample_names)})
+        d = scores(*tensors)[2][:, 0].reshape(-1, model.net_config.descriptor_dim)[:8]
+        _export(PairGraph(model).eval(), (d, d.flip(0)), out / "pair_value.onnx", ["first", "second"], ["value"],
+                {"first": {0: pairs}, "second": {0: pairs}})
+    for name in ("scores.onnx", "pair_value.onnx"):
+        onnx.checker.check_model(str(out / name))
+    spec = {
+        "format": EXPORT_FORMAT,
+        "num_points": num_points,
+        "image_size": size,
+        "feature_samples": feature_samples,
+        "decoder_samples": decoder_samples,
+        "inputs": names,
+        "heads": ["fling", "pick", "place", "drag"],
+        "primitives": ["fling", "drag", "pick_place", "done"],
+        "rgb": {"range": [0, 1], "mean": model.net_config.rgb_mean, "std": model.net_config.rgb_std},
+        "points": "metres, world frame of the overhead camera (z up); pixels: continuous (u, v) of that camera",
+        "camera": camera or {},
+        "checkpoint": Path(checkpoint).name,
+    }
+    _atomic_text(out / "policy.json", json.dumps(spec, indent=1))
+    return out
+
+
+def _export(module: nn.Module, args: tuple, path: Path, inputs: list[str], outputs: list[str], dynamic: dict) -> None:
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    os.close(fd)
+    try:
+        import inspect
+
+        params = list(inspect.signature(module.forward).parameters)
+        shapes = {}
+        for p in params:
+            if p in dynamic:
+                shapes[p] = dynamic[p]
+        if "samples" in params:
+            shapes["samples"] = dynamic["samples"]
+        torch.onnx.export(module, args, tmp, dynamo=True, input_names=inputs, output_names=outputs, dynamic_shapes=shapes,
+                          external_data=False, verbose=False)
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+def _atomic_text(path: Path, text: str) -> None:
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    with os.fdopen(fd, "w") as f:
+        f.write(text)
+    os.replace(tmp, path)

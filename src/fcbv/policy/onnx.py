@@ -1,0 +1,68 @@
+"""The ONNX Runtime back end: the exported graphs with numpy and onnxruntime only (no torch).
+
+``OnnxPolicy(folder)`` has the same ``act(observation) -> Action`` as the torch policy and the
+same selection code (:mod:`fcbv.policy.select`); the farthest-point samples the graphs take are
+computed here in numpy (:mod:`fcbv.policy.sampling`), exactly as the torch model computes them.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+
+from fcbv.policy.sampling import level_samples
+from fcbv.policy.select import PolicyConfig, SelectingPolicy
+
+EXPORT_FORMAT = "fcbv-onnx/1"
+
+
+class OnnxBackend:
+    """Scores clouds with ``scores.onnx`` and pairs with ``pair_value.onnx`` from an export folder."""
+
+    def __init__(self, folder: str | Path, providers: list[str] | None = None) -> None:
+        import onnx
+        import onnxruntime as ort
+
+        folder = Path(folder)
+        spec_path = folder / "policy.json"
+        if not spec_path.is_file():
+            raise FileNotFoundError(f"{spec_path}: not an fcbv ONNX export (write one with fcbv export)")
+        self.spec = json.loads(spec_path.read_text())
+        if self.spec.get("format") != EXPORT_FORMAT:
+            raise ValueError(f"{spec_path}: format {self.spec.get('format')!r}, expected {EXPORT_FORMAT!r}")
+        options = ort.SessionOptions()
+        providers = providers or ["CPUExecutionProvider"]
+        self.sessions = {}
+        for name in ("scores", "pair_value"):
+            path = folder / f"{name}.onnx"
+            try:
+                onnx.checker.check_model(str(path))  # a downloaded graph is checked before use
+            except Exception as error:
+                raise ValueError(f"{path}: not a valid ONNX graph ({error})") from None
+            self.sessions[name] = ort.InferenceSession(str(path), options, providers=providers)
+        self.num_points = int(self.spec["num_points"])
+
+    def scores(self, points: np.ndarray, colors: np.ndarray, pixels: np.ndarray) -> dict[str, np.ndarray]:
+        if points.shape[1] != self.num_points:
+            raise ValueError(f"the graphs take {self.num_points} points, got {points.shape[1]}; set PolicyConfig.num_points")
+        pos = (points - points.mean(axis=1, keepdims=True)).astype(np.float32)
+        samples = level_samples(pos, self.spec["feature_samples"]) + level_samples(pos, self.spec["decoder_samples"])
+        feed = {"points": points.astype(np.float32), "colors": colors.astype(np.float32), "pixels": pixels.astype(np.float32)}
+        feed.update(zip(self.spec["inputs"][3:], samples))
+        logits, q, descriptors = self.sessions["scores"].run(None, feed)
+        return {"logits": logits, "q": q, "descriptors": descriptors}
+
+    def pair_values(self, first: np.ndarray, second: np.ndarray) -> np.ndarray:
+        return self.sessions["pair_value"].run(None, {"first": first.astype(np.float32), "second": second.astype(np.float32)})[0]
+
+
+def onnx_policy(folder: str | Path, config: PolicyConfig | None = None) -> SelectingPolicy:
+    """The FCBV-Net policy of an export folder on ONNX Runtime; clouds are resampled to the
+    graphs' N."""
+    backend = OnnxBackend(folder)
+    config = config or PolicyConfig()
+    if config.num_points is None:
+        config = PolicyConfig(**{**config.__dict__, "num_points": backend.num_points})
+    return SelectingPolicy(backend, config)

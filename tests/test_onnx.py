@@ -1,0 +1,122 @@
+"""ONNX export and the torch-free ONNX Runtime policy against the torch model."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+from types import SimpleNamespace
+
+import lightning as L
+import numpy as np
+import pytest
+import torch
+
+from fcbv.models.fcbv_net import FCBVNet
+from fcbv.models.ops import farthest_point_sample
+from fcbv.policy.sampling import farthest_point_sample as numpy_fps
+from fcbv.policy.select import PolicyConfig
+from test_fcbv_net import fake_batch, features_file, tiny_net  # noqa: F401  (fixture)
+
+N = 100  # points of the fake clouds
+
+
+@pytest.fixture(scope="module")
+def exported(features_file, tmp_path_factory):  # noqa: F811
+    from fcbv.policy.export import export_onnx
+
+    tmp = tmp_path_factory.mktemp("onnx")
+    torch.manual_seed(0)
+    model = FCBVNet(str(features_file), net=tiny_net())
+    trainer = L.Trainer(max_steps=2, accelerator="cpu", logger=False, enable_checkpointing=False,
+                        enable_progress_bar=False, enable_model_summary=False, limit_val_batches=0)
+    trainer.fit(model, torch.utils.data.DataLoader([{k: v[i] for k, v in fake_batch().items()} for i in range(4)], batch_size=2))
+    trainer.save_checkpoint(tmp / "m.ckpt")
+    out = export_onnx(tmp / "m.ckpt", tmp / "export", num_points=N)
+    return tmp / "m.ckpt", out
+
+
+def test_numpy_fps_equals_torch_fps() -> None:
+    pos = torch.rand(3, 500, 3, generator=torch.Generator().manual_seed(3))
+    assert np.array_equal(numpy_fps(pos.numpy(), 64), farthest_point_sample(pos, 64).numpy())
+
+
+def test_onnx_outputs_match_torch_and_pick_the_same_action(exported) -> None:
+    from fcbv.policy.onnx import OnnxBackend, onnx_policy
+    from fcbv.policy.torch_backend import TorchBackend, torch_policy
+
+    checkpoint, folder = exported
+    batch = fake_batch(seed=7)
+    args = [batch[k].numpy() for k in ("points", "colors", "pixels")]
+    onnx_scores = OnnxBackend(folder).scores(*args)  # batch of 4: the batch axis is dynamic
+    torch_scores = TorchBackend(FCBVNet.load_checkpoint(checkpoint)).scores(*args)
+    for key in ("logits", "q", "descriptors"):
+        assert np.abs(onnx_scores[key] - torch_scores[key]).max() <= 1e-4, key
+    first, second = torch_scores["descriptors"][:, 0, :7].reshape(-1, 11), torch_scores["descriptors"][:, 1, :7].reshape(-1, 11)
+    a = OnnxBackend(folder).pair_values(first, second)
+    b = TorchBackend(FCBVNet.load_checkpoint(checkpoint)).pair_values(first, second)
+    assert a.shape == (28,) and np.abs(a - b).max() <= 1e-4
+    config = PolicyConfig(candidates=8)
+    for i in range(4):
+        obs = SimpleNamespace(points=args[0][i], colors=args[1][i], pixels=args[2][i])
+        x, y = onnx_policy(folder, config).decide([obs])[0], torch_policy(checkpoint, config).decide([obs])[0]
+        assert x["primitive"] == y["primitive"] and x["index"] == y["index"]
+
+
+def test_the_onnx_policy_does_not_import_torch(exported) -> None:
+    _, folder = exported
+    code = (
+        "import sys, numpy as np\n"
+        "from types import SimpleNamespace\n"
+        "from fcbv.policy.onnx import onnx_policy\n"
+        "rng = np.random.default_rng(0)\n"
+        f"p = rng.random(({N}, 3), dtype=np.float32) * 0.5\n"
+        "obs = SimpleNamespace(points=p, colors=p, pixels=(p[:, :2] * 64).astype(np.float32))\n"
+        f"action = onnx_policy({str(folder)!r}).act(obs)\n"
+        "assert 'torch' not in sys.modules, 'torch was imported'\n"
+        "print(action.primitive.value)\n"
+    )
+    result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert result.returncode == 0, result.stderr[-2000:]
+    assert result.stdout.strip() in ("fling", "drag", "pick_place", "done")
+
+
+def test_bad_export_folders_are_clear_errors(exported, tmp_path: Path) -> None:
+    from fcbv.policy.onnx import OnnxBackend
+
+    with pytest.raises(FileNotFoundError, match="not an fcbv ONNX export"):
+        OnnxBackend(tmp_path)
+    _, folder = exported
+    bad = tmp_path / "bad"
+    bad.mkdir()
+    (bad / "policy.json").write_text((folder / "policy.json").read_text())
+    (bad / "scores.onnx").write_bytes(b"not a graph")
+    (bad / "pair_value.onnx").write_bytes((folder / "pair_value.onnx").read_bytes())
+    with pytest.raises(ValueError, match="scores.onnx: not a valid ONNX graph"):
+        OnnxBackend(bad)
+
+
+def test_infer_prints_the_action_and_rejects_bad_clouds(exported, tmp_path: Path, capsys) -> None:
+    import json
+
+    from fcbv.cli import main
+
+    _, folder = exported
+    rng = np.random.default_rng(0)
+    points = np.column_stack([rng.uniform(-0.25, 0.25, (150, 2)), rng.uniform(0, 0.05, 150)]).astype(np.float32)
+    np.savez(tmp_path / "cloud.npz", points=points)
+    with pytest.warns(UserWarning, match="resampled from 150 to 100 points"):
+        assert main(["infer", str(tmp_path / "cloud.npz"), "--model", str(folder)]) == 0
+    decision = json.loads(capsys.readouterr().out)
+    assert decision["primitive"] in ("fling", "drag", "pick_place", "done") and len(decision["probabilities"]) == 4
+    if decision["primitive"] != "done":
+        assert any(np.allclose(decision["p1_xyz"], p) for p in points)
+    bad = {"nan.npz": np.where(np.arange(150)[:, None] == 3, np.nan, points), "empty.npz": np.zeros((0, 3)), "flat.npz": points[:, :2]}
+    messages = {"nan.npz": "NaN or infinite", "empty.npz": "at least 64 are needed", "flat.npz": r"must be \(N, 3\)"}
+    import re
+
+    for name, array in bad.items():
+        np.savez(tmp_path / name, points=array)
+        assert main(["infer", str(tmp_path / name), "--model", str(folder)]) == 2
+        assert re.search(messages[name], capsys.readouterr().err), name
+    assert main(["infer", str(tmp_path / "cloud.npz"), "--model", "no-such-model"]) == 2
