@@ -48,7 +48,8 @@ class OnnxBackend:
         if points.shape[1] != self.num_points:
             raise ValueError(f"the graphs take {self.num_points} points, got {points.shape[1]}; set PolicyConfig.num_points")
         pos = (points - points.mean(axis=1, keepdims=True)).astype(np.float32)
-        samples = level_samples(pos, self.spec["feature_samples"]) + level_samples(pos, self.spec["decoder_samples"])
+        known: dict = {}
+        samples = level_samples(pos, self.spec["feature_samples"], known) + level_samples(pos, self.spec["decoder_samples"], known)
         feed = {"points": points.astype(np.float32), "colors": colors.astype(np.float32), "pixels": pixels.astype(np.float32)}
         feed.update(zip(self.spec["inputs"][3:], samples))
         logits, q, descriptors = self.sessions["scores"].run(None, feed)
