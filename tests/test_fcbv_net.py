@@ -179,8 +179,9 @@ def test_checkpoint_round_trip_gives_identical_outputs(features_file, tmp_path: 
         FCBVNet.load_checkpoint(tmp_path / "bad.ckpt")
 
 
-def test_one_training_step_runs_from_the_cpu_yaml_config(tmp_path: Path) -> None:
-    """configs/fcbv-cpu.yaml as shipped, pointed at a small dataset and an F_feat of its size."""
+def test_one_training_step_runs_from_the_cpu_yaml_config(tmp_path: Path, monkeypatch) -> None:
+    """configs/fcbv-cpu.yaml as shipped, pointed at a small dataset and an F_feat of its size
+    (run from tmp_path: the config's relative checkpoint folder lands there)."""
     import yaml
 
     from fcbv.cli import main
@@ -188,6 +189,7 @@ def test_one_training_step_runs_from_the_cpu_yaml_config(tmp_path: Path) -> None
     from test_datamodule import camera_consistent_transitions
 
     root = Path(__file__).resolve().parents[1]
+    monkeypatch.chdir(tmp_path)
     pretrain = yaml.safe_load((root / "configs/pretrain-cpu.yaml").read_text())
     network = PointNet2Config(**pretrain["model"]["init_args"]["network"])
     features = export_features(FeatureExtractor(network), tmp_path / "f.pt")
