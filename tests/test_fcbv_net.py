@@ -7,7 +7,6 @@ import math
 from pathlib import Path
 
 import lightning as L
-import numpy as np
 import pytest
 import torch
 import torch.nn.functional as F
@@ -17,7 +16,6 @@ from fcbv.models.features import FeatureExtractor, export_features
 from fcbv.models.fcbv_net import FCBVConfig, FCBVNet, PRIMITIVES, descriptors
 from fcbv.models.ops import project_to_image
 from fcbv.models.pointnet2 import PointNet2Config
-from fcbv.sim.primitives import Primitive
 from test_models_ops import tiny_network
 
 SIZE = 32  # heatmap side in these tests
@@ -55,6 +53,18 @@ def fake_batch(count: int = 4, n: int = 100, seed: int = 0) -> dict[str, torch.T
         "primitive": primitive, "p1": pixels[:, 3], "p2": pixels[:, 40], "reward": torch.tensor([0.5, 0.8, 0.0, 0.4][:count]),
         "annotated": torch.tensor([True, False, True, False][:count]), "heatmaps": heatmaps, "heatmap_valid": valid,
     }
+
+
+def trained_checkpoint(features_file: Path, path: Path, steps: int = 1, batch_size: int = 4) -> tuple[FCBVNet, Path]:
+    """A tiny FCBVNet trained ``steps`` steps on the fake batch, and its Lightning checkpoint."""
+    torch.manual_seed(0)
+    model = FCBVNet(str(features_file), net=tiny_net())
+    trainer = L.Trainer(max_steps=steps, accelerator="cpu", logger=False, enable_checkpointing=False,
+                        enable_progress_bar=False, enable_model_summary=False, limit_val_batches=0)
+    items = [{k: v[i] for k, v in fake_batch().items()} for i in range(4)]
+    trainer.fit(model, torch.utils.data.DataLoader(items, batch_size=batch_size))
+    trainer.save_checkpoint(path)
+    return model, path
 
 
 def test_shapes_through_the_network(features_file) -> None:
@@ -157,12 +167,7 @@ def test_gradients_reach_every_trainable_part_and_never_f_feat(features_file) ->
 
 
 def test_checkpoint_round_trip_gives_identical_outputs(features_file, tmp_path: Path) -> None:
-    torch.manual_seed(0)
-    model = FCBVNet(str(features_file), net=tiny_net())
-    trainer = L.Trainer(max_steps=1, accelerator="cpu", logger=False, enable_checkpointing=False,
-                        enable_progress_bar=False, enable_model_summary=False, limit_val_batches=0)
-    trainer.fit(model, torch.utils.data.DataLoader([{k: v[i] for k, v in fake_batch().items()} for i in range(4)], batch_size=4))
-    trainer.save_checkpoint(tmp_path / "m.ckpt")
+    model, _ = trained_checkpoint(features_file, tmp_path / "m.ckpt")
     features_file.rename(features_file.with_suffix(".moved"))  # the checkpoint alone suffices
     try:
         loaded = FCBVNet.load_checkpoint(tmp_path / "m.ckpt")

@@ -7,7 +7,6 @@ import sys
 from pathlib import Path
 from types import SimpleNamespace
 
-import lightning as L
 import numpy as np
 import pytest
 import torch
@@ -16,7 +15,7 @@ from fcbv.models.fcbv_net import FCBVNet
 from fcbv.models.ops import farthest_point_sample
 from fcbv.policy.sampling import farthest_point_sample as numpy_fps
 from fcbv.policy.select import PolicyConfig
-from test_fcbv_net import fake_batch, features_file, tiny_net  # noqa: F401  (fixture)
+from test_fcbv_net import fake_batch, features_file, trained_checkpoint  # noqa: F401  (fixture)
 
 N = 100  # points of the fake clouds
 
@@ -26,12 +25,7 @@ def exported(features_file, tmp_path_factory):  # noqa: F811
     from fcbv.policy.export import export_onnx
 
     tmp = tmp_path_factory.mktemp("onnx")
-    torch.manual_seed(0)
-    model = FCBVNet(str(features_file), net=tiny_net())
-    trainer = L.Trainer(max_steps=2, accelerator="cpu", logger=False, enable_checkpointing=False,
-                        enable_progress_bar=False, enable_model_summary=False, limit_val_batches=0)
-    trainer.fit(model, torch.utils.data.DataLoader([{k: v[i] for k, v in fake_batch().items()} for i in range(4)], batch_size=2))
-    trainer.save_checkpoint(tmp / "m.ckpt")
+    trained_checkpoint(features_file, tmp / "m.ckpt", steps=2, batch_size=2)
     out = export_onnx(tmp / "m.ckpt", tmp / "export", num_points=N)
     return tmp / "m.ckpt", out
 

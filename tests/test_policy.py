@@ -5,16 +5,14 @@ from __future__ import annotations
 from pathlib import Path
 from types import SimpleNamespace
 
-import lightning as L
 import numpy as np
 import pytest
 import torch
 
-from fcbv.models.fcbv_net import FCBVNet
 from fcbv.policy.select import PAIR_HEADS, PolicyConfig, SelectingPolicy, best_pair, choose_candidates
-from fcbv.policy.torch_backend import TorchBackend, torch_policy
+from fcbv.policy.torch_backend import torch_policy
 from fcbv.sim.primitives import Primitive
-from test_fcbv_net import features_file, fake_batch, tiny_net  # noqa: F401  (fixture)
+from test_fcbv_net import features_file, fake_batch, trained_checkpoint  # noqa: F401  (fixture)
 
 
 class FixedBackend:
@@ -77,12 +75,7 @@ def test_policy_picks_the_primitive_and_its_heads() -> None:
 
 
 def test_torch_policy_from_a_checkpoint_acts_on_an_observation(features_file, tmp_path: Path) -> None:  # noqa: F811
-    torch.manual_seed(0)
-    model = FCBVNet(str(features_file), net=tiny_net())
-    trainer = L.Trainer(max_steps=1, accelerator="cpu", logger=False, enable_checkpointing=False,
-                        enable_progress_bar=False, enable_model_summary=False, limit_val_batches=0)
-    trainer.fit(model, torch.utils.data.DataLoader([{k: v[i] for k, v in fake_batch().items()} for i in range(4)], batch_size=4))
-    trainer.save_checkpoint(tmp_path / "m.ckpt")
+    model, _ = trained_checkpoint(features_file, tmp_path / "m.ckpt")
     policy = torch_policy(tmp_path / "m.ckpt", PolicyConfig(candidates=8))
     batch = fake_batch()
     obs = SimpleNamespace(points=batch["points"][0].numpy(), colors=batch["colors"][0].numpy(), pixels=batch["pixels"][0].numpy())
