@@ -168,3 +168,17 @@ def test_fit_pretrains_from_a_yaml_config_with_the_default_logger(pool: Deformat
     assert main(["fit", "--config", str(path)]) == 0
     assert list((tmp_path / "run").rglob("*.ckpt"))
     assert list((tmp_path / "run" / "wandb").glob("offline-run-*"))
+
+
+def test_mild_pools_start_from_the_flat_garment(tmp_path: Path) -> None:
+    """``crumpled: false`` with no random actions leaves every state the flat one; the setting is
+    part of the pool's identity."""
+    from fcbv.data.shards import ShardError
+
+    sim = coarse_sim_config(camera=CameraConfig(num_points=300))
+    config = PoolConfig(out=str(tmp_path), garments=1, states=2, random_actions=0, crumpled=False, batch_size=1, sim=sim)
+    build_pools(config, progress=False)
+    q = DeformationPool(tmp_path, GarmentEnv(sim)).positions(0)
+    np.testing.assert_allclose(q[1], q[0], atol=1e-6)
+    with pytest.raises(ShardError, match="other settings"):
+        build_pools(PoolConfig(out=str(tmp_path), garments=1, states=2, random_actions=0, batch_size=1, sim=sim), progress=False)

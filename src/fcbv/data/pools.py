@@ -7,7 +7,9 @@ coordinates interpolated on the triangle it lies on, so two observations of the 
 or of two garments, are matched point to point through them.
 
 State 0 is the flat garment; state k > 0 is the crumple of seed k followed by ``random_actions``
-random primitives, so a pool mixes crumpled and partly smoothed configurations.
+random primitives, so a pool mixes crumpled and partly smoothed configurations. With
+``crumpled: false`` state k is the flat garment after ``random_actions`` random primitives: milder
+deformations (a curriculum for the pre-trainer).
 """
 
 from __future__ import annotations
@@ -34,6 +36,7 @@ class PoolConfig:
     garments: int | None = None  # first this many garments of the split (None: all)
     states: int = 31  # paper: up to 31 states per instance
     random_actions: int = 1  # our choice: random primitives after each crumple
+    crumpled: bool = True  # False: states are the flat garment after random_actions random primitives (mild deformations)
     batch_size: int = 8  # garments simulated together
     seed: int = 0
     device: str = "cpu"
@@ -63,7 +66,7 @@ def build_pools(config: PoolConfig, progress: bool = True) -> dict:
         for b in range(len(chunk)):
             states[b].append(env.sim.positions()[env.batch.env_slice(b)])
         for k in range(1, config.states):
-            observations = env.reset(chunk, seed=[config.seed * 100003 + k] * len(chunk))
+            observations = env.reset(chunk, seed=[config.seed * 100003 + k] * len(chunk), crumpled=config.crumpled)
             for _ in range(config.random_actions):
                 observations, _, _, _ = env.step(policy.act(env, observations))
             q = env.sim.positions()
@@ -82,6 +85,8 @@ def build_pools(config: PoolConfig, progress: bool = True) -> dict:
 
 def _read_or_new_manifest(root: Path, config: PoolConfig) -> dict:
     settings = {"split": config.split, "states": config.states, "random_actions": config.random_actions, "seed": config.seed}
+    if not config.crumpled:  # pools written before this setting existed stay readable
+        settings["crumpled"] = False
     path = root / POOL_MANIFEST
     if not path.exists():
         return {"settings": settings, "garments": {}}
