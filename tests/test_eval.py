@@ -55,3 +55,36 @@ def test_trial_starts_are_identical_across_methods(tmp_path: Path) -> None:
     assert (out / "coverage.png").stat().st_size > 1000 and (out / "results.csv").read_text().count("\n") == 5
     assert "| Oracle |" in (out / "table.md").read_text()
     assert main(args[:1] + ["--evaluate.conditions", "[elsewhere]"]) == 2
+
+
+def test_ugm_policy_transfer_flings_by_the_template_matches(tmp_path: Path) -> None:
+    """Shown the flat template garment itself, UGM grasps exactly the template's shoulder points
+    (a unit feature is most similar to itself); one-trial evaluations of it run through
+    fcbv evaluate."""
+    from conftest import coarse_sim_config
+    from fcbv.cli import main
+    from fcbv.models.baselines import UGMPolicyTransfer
+    from fcbv.models.features import FeatureExtractor, export_features
+    from fcbv.sim.camera import CameraConfig
+    from fcbv.sim.env import GarmentEnv
+    from fcbv.sim.primitives import Primitive
+    from test_models_ops import tiny_network
+
+    sim = coarse_sim_config(camera=CameraConfig(num_points=300))
+    features = export_features(FeatureExtractor(tiny_network()), tmp_path / "f.pt")
+    policy = UGMPolicyTransfer(str(features), template_garment=0)
+    env = GarmentEnv(sim)
+    obs = env.reset(0, seed=0, crumpled=False)
+    action = policy.act(env, [obs])[0]
+    assert action.primitive is Primitive.FLING
+    garment, rest = env.batch.garments[0], env.sim.positions()
+    for pixel, name in ((action.p1, "left_shoulder"), (action.p2, "right_shoulder")):
+        nearest = int(np.argmin(np.linalg.norm(obs.points - rest[garment.labels[name]].mean(axis=0), axis=1)))
+        assert np.allclose(pixel, obs.pixels[nearest]), name
+    args = ["evaluate", "--evaluate.methods", f'[{{name: UGM, policy: ugm, features: {features}}}]', "--evaluate.conditions", "[unseen]",
+            "--evaluate.trials", "1", "--evaluate.max_actions", "1", "--evaluate.out", str(tmp_path / "eval"),
+            "--evaluate.sim.garments.edge_length", str(sim.garments.edge_length), "--evaluate.sim.camera.num_points", "300",
+            "--evaluate.sim.primitives.grasp_radius", "0.04"]
+    assert main(args) == 0
+    results = json.loads((tmp_path / "eval" / "results.json").read_text())
+    assert len(results["methods"]["UGM"]["unseen"]["trajectories"][0]) == 2  # start + one Fling
