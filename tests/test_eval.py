@@ -88,3 +88,29 @@ def test_ugm_policy_transfer_flings_by_the_template_matches(tmp_path: Path) -> N
     assert main(args) == 0
     results = json.loads((tmp_path / "eval" / "results.json").read_text())
     assert len(results["methods"]["UGM"]["unseen"]["trajectories"][0]) == 2  # start + one Fling
+
+
+def test_a_folder_of_meshes_is_a_third_condition(tmp_path: Path) -> None:
+    from conftest import coarse_sim_config
+    from fcbv.cli import main
+    from fcbv.sim.garments import GarmentRegistry
+
+    sim = coarse_sim_config()
+    meshes = tmp_path / "meshes"
+    meshes.mkdir()
+    registry = GarmentRegistry(sim.garments)
+    for gid in (3, 470):
+        registry[gid].to_trimesh().export(meshes / f"top-{gid}.obj")
+    out = tmp_path / "eval"
+    args = ["evaluate", "--evaluate.methods", "[{name: Random, policy: random}]", "--evaluate.conditions", "[unseen]",
+            "--evaluate.meshes", str(meshes), "--evaluate.meshes_up_axis", "y", "--evaluate.trials", "2", "--evaluate.max_actions", "1",
+            "--evaluate.out", str(out), "--evaluate.sim.garments.edge_length", str(sim.garments.edge_length),
+            "--evaluate.sim.camera.num_points", "300", "--evaluate.sim.primitives.grasp_radius", "0.04"]
+    assert main(args) == 0
+    results = json.loads((out / "results.json").read_text())
+    per = results["methods"]["Random"]
+    assert {s[0] for s in per["meshes"]["starts"]} <= {"top-3", "top-470"} and len(per["meshes"]["trajectories"]) == 2
+    assert "Steps80 meshes" in (out / "table.md").read_text()
+    empty = tmp_path / "none"
+    empty.mkdir()
+    assert main(args[:7] + ["--evaluate.meshes", str(empty)] + args[9:]) == 2

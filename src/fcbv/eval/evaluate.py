@@ -46,6 +46,8 @@ class EvalConfig:
     out: str = "runs/eval"
     device: str = "cpu"
     model_device: str = "cpu"
+    meshes: str | None = None  # a folder of garment meshes (.obj/.ply), evaluated as a third condition
+    meshes_up_axis: str | None = None  # their hem-to-collar axis ("y" for CLOTH3D), see fcbv.sim.garments.load_garment
     sim: SimConfig = field(default_factory=SimConfig)
 
     def __post_init__(self) -> None:
@@ -53,6 +55,8 @@ class EvalConfig:
         bad = [c for c in self.conditions if c not in ("seen", "unseen")]
         if bad:
             raise ValueError(f"unknown condition(s) {bad}; expected seen and/or unseen")
+        if self.meshes is not None and "meshes" not in self.conditions:
+            self.conditions = [*self.conditions, "meshes"]
         if not self.methods:
             raise ValueError("no methods to evaluate")
 
@@ -80,7 +84,16 @@ def make_method(method: MethodConfig, config: EvalConfig):
     raise ValueError(f"method {method.name!r}: unknown policy {method.policy!r}; expected fcbv, ugm, oracle or random")
 
 
-def condition_garments(env: GarmentEnv, condition: str) -> list[int]:
+def condition_garments(env: GarmentEnv, condition: str, config: EvalConfig) -> list:
+    """Registry ids (seen, unseen) or loaded garments (meshes) of a condition."""
+    if condition == "meshes":
+        from fcbv.sim.garments import load_garment
+
+        folder = Path(config.meshes)
+        files = sorted(f for f in folder.glob("*") if f.suffix.lower() in (".obj", ".ply", ".off", ".stl", ".glb")) if folder.is_dir() else []
+        if not files:
+            raise ValueError(f"--meshes {folder}: no .obj/.ply meshes there")
+        return [load_garment(f, env.config.garments, up_axis=config.meshes_up_axis) for f in files]
     return list(env.registry.train_ids if condition == "seen" else env.registry.unseen_ids)
 
 
@@ -94,9 +107,9 @@ def evaluate(config: EvalConfig, progress: bool = True) -> dict:
     for name, policy in policies.items():
         results["methods"][name] = {}
         for condition in config.conditions:
-            ids = condition_garments(env, condition)
-            order = np.random.default_rng([config.seed, 0 if condition == "seen" else 1]).permutation(ids)
-            starts = trial_starts(order, config.trials, config.seed)
+            garments = condition_garments(env, condition, config)
+            order = np.random.default_rng([config.seed, ("seen", "unseen", "meshes").index(condition)]).permutation(len(garments))
+            starts = [(garments[int(k)], s) for k, s in trial_starts(order, config.trials, config.seed)]
 
             def advance(count, _base=done):
                 if bar is not None:
@@ -105,7 +118,7 @@ def evaluate(config: EvalConfig, progress: bool = True) -> dict:
             trajectories = rollout(env, policy, starts, config.max_actions, config.batch_size, advance)
             padded = np.stack([pad_trajectory(t, config.max_actions) for t in trajectories])
             summary = summarise(padded, config.threshold, config.final_actions)
-            summary["starts"] = [list(s) for s in starts]
+            summary["starts"] = [[g if isinstance(g, (int, np.integer)) else g.name, s] for g, s in starts]
             summary["trajectories"] = trajectories
             results["methods"][name][condition] = summary
             done += config.trials
