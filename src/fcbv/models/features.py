@@ -12,8 +12,6 @@ out, so near-correspondences are not pushed away. After pre-training F_feat is e
 
 from __future__ import annotations
 
-import os
-import tempfile
 from dataclasses import asdict
 from pathlib import Path
 
@@ -22,6 +20,7 @@ import torch
 import torch.nn.functional as F
 from torch import Tensor, nn
 
+from fcbv.data.shards import atomic_write_bytes
 from fcbv.models.ops import gather_points
 from fcbv.models.pointnet2 import PointNet2, PointNet2Config
 
@@ -233,14 +232,7 @@ def export_features(module: FeaturePretrainer | FeatureExtractor, path: str | Pa
     }
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "wb") as f:
-            torch.save(payload, f)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    atomic_write_bytes(path, lambda f: torch.save(payload, f))
     return path
 
 

@@ -24,6 +24,7 @@ import numpy as np
 import torch
 from torch import Tensor, nn
 
+from fcbv.data.shards import atomic_write_bytes
 from fcbv.models.fcbv_net import FCBVNet, descriptors
 
 EXPORT_FORMAT = "fcbv-onnx/1"
@@ -123,7 +124,7 @@ def export_onnx(checkpoint: str | Path, out: str | Path, num_points: int, camera
         "camera": camera or {},
         "checkpoint": Path(checkpoint).name,
     }
-    _atomic_text(out / "policy.json", json.dumps(spec, indent=1))
+    atomic_write_bytes(out / "policy.json", lambda f: f.write(json.dumps(spec, indent=1).encode()))
     return out
 
 
@@ -147,9 +148,3 @@ def _export(module: nn.Module, args: tuple, path: Path, inputs: list[str], outpu
         Path(tmp).unlink(missing_ok=True)
         raise
 
-
-def _atomic_text(path: Path, text: str) -> None:
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    with os.fdopen(fd, "w") as f:
-        f.write(text)
-    os.replace(tmp, path)

@@ -139,11 +139,7 @@ def load(name: str, manifest: str | Path | None = None, cache: str | Path | None
 
 def file_entry(path: str | Path, url: str | None = None) -> dict:
     """A manifest ``files`` item for a local file (its sha256 and size)."""
-    import hashlib
+    from fcbv.data.shards import sha256_of
 
     path = Path(path)
-    digest = hashlib.sha256()
-    with open(path, "rb") as f:
-        for chunk in iter(lambda: f.read(1 << 20), b""):
-            digest.update(chunk)
-    return {"name": path.name, "url": url or path.name, "sha256": digest.hexdigest(), "size": path.stat().st_size}
+    return {"name": path.name, "url": url or path.name, "sha256": sha256_of(path), "size": path.stat().st_size}
