@@ -24,7 +24,7 @@ from torch import Tensor, nn
 from torch_geometric.nn import MLP
 
 from fcbv.data.datamodule import HEADS
-from fcbv.models.features import FeatureExtractor, FrozenFeatures, load_frozen_features
+from fcbv.models.features import FeatureExtractor, FrozenFeatures, load_frozen_features, read_lightning_checkpoint
 from fcbv.models.ops import gather_points, project_to_image
 from fcbv.models.pointnet2 import PointNet2, PointNet2Config, PropagationConfig, SetAbstractionConfig
 from fcbv.sim.primitives import Primitive
@@ -353,17 +353,7 @@ class FCBVNet(L.LightningModule):
     def load_checkpoint(cls, path, map_location: str | torch.device = "cpu") -> "FCBVNet":
         """A trained FCBVNet from a Lightning checkpoint alone, read with ``weights_only`` (no
         code runs on load) and in eval mode; errors name the file."""
-        from pathlib import Path
-
-        path = Path(path)
-        if not path.is_file():
-            raise FileNotFoundError(f"{path}: no such checkpoint")
-        try:
-            checkpoint = torch.load(path, map_location=map_location, weights_only=True)
-            hparams = {k: v for k, v in dict(checkpoint["hyper_parameters"]).items() if not k.startswith("_")}
-            state = checkpoint["state_dict"]
-        except Exception as error:  # unreadable, or not a Lightning checkpoint
-            raise ValueError(f"{path}: not a readable Lightning checkpoint of FCBVNet ({error})") from error
+        hparams, state = read_lightning_checkpoint(path, "FCBVNet", map_location)
         if "features_network" not in hparams or "net" not in hparams:
             raise ValueError(f"{path}: not an FCBVNet checkpoint (its hyper-parameters lack net/features_network)")
         hparams["features"] = None

@@ -263,22 +263,28 @@ class FrozenFeatures(nn.Module):
         return self.extractor(points, colors, sample_indices)
 
 
-def load_pretrainer(path: str | Path) -> FeaturePretrainer:
-    """A :class:`FeaturePretrainer` from a Lightning checkpoint, read without running code
-    (``weights_only``); errors name the file."""
+def read_lightning_checkpoint(path: str | Path, kind: str, map_location: str | torch.device = "cpu") -> tuple[dict, dict]:
+    """``(hyper_parameters, state_dict)`` of a Lightning checkpoint, read with ``weights_only``
+    (no code runs on load); the hyper-parameters lose LightningCLI's private ``_`` keys. Errors
+    name the file and the ``kind`` of module expected."""
     path = Path(path)
     if not path.is_file():
         raise FileNotFoundError(f"{path}: no such checkpoint")
     try:
-        checkpoint = torch.load(path, map_location="cpu", weights_only=True)
-        hparams = dict(checkpoint["hyper_parameters"])
+        checkpoint = torch.load(path, map_location=map_location, weights_only=True)
+        hparams = {k: v for k, v in dict(checkpoint["hyper_parameters"]).items() if not k.startswith("_")}
         state = checkpoint["state_dict"]
     except Exception as error:  # unreadable, or not a Lightning checkpoint
-        raise ValueError(f"{path}: not a readable Lightning checkpoint of FeaturePretrainer ({error})") from error
+        raise ValueError(f"{path}: not a readable Lightning checkpoint of {kind} ({error})") from error
+    return hparams, state
+
+
+def load_pretrainer(path: str | Path) -> FeaturePretrainer:
+    """A :class:`FeaturePretrainer` from a Lightning checkpoint (:func:`read_lightning_checkpoint`)."""
+    hparams, state = read_lightning_checkpoint(path, "FeaturePretrainer")
     network = hparams.pop("network", None)
     if isinstance(network, dict):
         network = PointNet2Config(**network)
-    hparams = {k: v for k, v in hparams.items() if not k.startswith("_")}
     model = FeaturePretrainer(network=network or PointNet2Config(), **hparams)
     model.load_state_dict(state)
     return model
