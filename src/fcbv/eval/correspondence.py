@@ -24,7 +24,7 @@ from torch import Tensor
 
 from fcbv.data.augment import AugmentConfig
 from fcbv.data.shards import atomic_write_bytes
-from fcbv.models.features import FeatureExtractor, canonical_distances, load_frozen_features
+from fcbv.models.features import FeatureExtractor, canonical_distances, load_frozen_features, match_share, nearest_by_features
 from fcbv.models.ops import gather_points
 from fcbv.sim.env import SimConfig
 
@@ -55,11 +55,6 @@ def normalised_xyz(points: Tensor) -> Tensor:
     return centred / centred.square().sum(-1).mean(-1).sqrt()[:, None, None].clamp_min(1e-9)
 
 
-def nearest_by_features(features_a: Tensor, features_b: Tensor, query: Tensor) -> Tensor:
-    """For ``query`` ``(B, Q)`` points of A, the index in B of the highest dot product."""
-    return torch.einsum("bqd,bnd->bqn", gather_points(features_a, query), features_b).argmax(-1)
-
-
 def nearest_by_distance(values_a: Tensor, values_b: Tensor, query: Tensor) -> Tensor:
     """For ``query`` ``(B, Q)`` points of A, the index in B nearest in ``values``."""
     return torch.cdist(gather_points(values_a, query), values_b).argmin(-1)
@@ -75,10 +70,7 @@ def evaluate_pairs(batch: dict[str, Tensor], matchers: dict[str, Callable[[Tenso
     thresholds = torch.stack([torch.full_like(sizes, config.distance), config.size_fraction * sizes], dim=-1)
     out = {}
     for name, matcher in matchers.items():
-        predicted = matcher(batch, query)
-        error = (gather_points(batch["points_b"], predicted) - gather_points(batch["points_b"], truth)).norm(dim=-1)
-        hits = (error[..., None] <= thresholds[:, None, :]) & valid[..., None]
-        out[name] = hits.sum(1).float() / valid.sum(1, keepdim=True).clamp_min(1).float()
+        out[name] = match_share(matcher(batch, query), truth, batch["points_b"], valid, thresholds)
     return out
 
 

@@ -115,16 +115,25 @@ def sample_correspondences(
     }
 
 
-def match_accuracy(features_a: Tensor, features_b: Tensor, points_b: Tensor, anchor: Tensor, positive: Tensor,
-                   valid: Tensor, thresholds: Tensor) -> Tensor:
-    """Share of valid anchors whose best feature match in B lies within each threshold (metres)
-    of the true correspondence, per pair: ``(B, T)`` from thresholds ``(B, T)``.
-    Features ``(B, N, D)``, ``points_b`` ``(B, N, 3)``, ``anchor``/``positive``/``valid`` ``(B, Q)``."""
-    query = gather_points(features_a, anchor)
-    predicted = torch.einsum("bqd,bnd->bqn", query, features_b).argmax(dim=-1)
-    error = (gather_points(points_b, predicted) - gather_points(points_b, positive)).norm(dim=-1)
+def nearest_by_features(features_a: Tensor, features_b: Tensor, query: Tensor) -> Tensor:
+    """For ``query`` ``(B, Q)`` points of A, the index in B of the highest dot product.
+    Features ``(B, N, D)``."""
+    return torch.einsum("bqd,bnd->bqn", gather_points(features_a, query), features_b).argmax(-1)
+
+
+def match_share(predicted: Tensor, truth: Tensor, points_b: Tensor, valid: Tensor, thresholds: Tensor) -> Tensor:
+    """Share of valid queries whose predicted point of B lies within each threshold (metres) of
+    the true one, per pair: ``(B, T)`` from ``predicted``/``truth``/``valid`` ``(B, Q)``,
+    ``points_b`` ``(B, N, 3)`` and thresholds ``(B, T)``."""
+    error = (gather_points(points_b, predicted) - gather_points(points_b, truth)).norm(dim=-1)
     hits = (error[..., None] <= thresholds[:, None, :]) & valid[..., None]
     return hits.sum(1).float() / valid.sum(1, keepdim=True).clamp_min(1).float()
+
+
+def match_accuracy(features_a: Tensor, features_b: Tensor, points_b: Tensor, anchor: Tensor, positive: Tensor,
+                   valid: Tensor, thresholds: Tensor) -> Tensor:
+    """:func:`match_share` of the best feature matches of the ``anchor`` points."""
+    return match_share(nearest_by_features(features_a, features_b, anchor), positive, points_b, valid, thresholds)
 
 
 class FeaturePretrainer(L.LightningModule):
