@@ -211,17 +211,20 @@ class FCBVNet(L.LightningModule):
         self.register_buffer("pair_heads", torch.tensor(pairs), persistent=False)
 
     # ------------------------------------------------------------------ inference
-    def forward(self, points: Tensor, colors: Tensor, pixels: Tensor) -> dict[str, Tensor]:
+    def forward(self, points: Tensor, colors: Tensor, pixels: Tensor, feature_samples: list[Tensor] | None = None,
+                decoder_samples: list[Tensor] | None = None) -> dict[str, Tensor]:
         """``points``/``colors`` ``(B, N, 3)`` (colors in [0, 1]), ``pixels`` ``(B, N, 2)`` ->
         ``logits (B, 4)``, ``q (B, 4, N)``, ``embedding (B, 4, N, M_e)``, ``descriptors
-        (B, 4, N, 11)``; heads in :data:`~fcbv.data.datamodule.HEADS` order."""
+        (B, 4, N, 11)``; heads in :data:`~fcbv.data.datamodule.HEADS` order. The farthest-point
+        samples of F_feat's and the decoder's levels are drawn here unless given (an exported
+        graph takes them as inputs)."""
         if points.ndim != 3 or points.shape[-1] != 3 or colors.shape != points.shape or pixels.shape[:2] != points.shape[:2]:
             raise ValueError(f"expected points and colors (B, N, 3) and pixels (B, N, 2), got {tuple(points.shape)}, "
                              f"{tuple(colors.shape)}, {tuple(pixels.shape)}")
         cfg = self.net_config
-        f = self.features(points, colors)
+        f = self.features(points, colors, feature_samples)
         x_in = torch.cat([(colors - cfg.rgb_mean) / cfg.rgb_std, f], dim=-1)
-        q, embedding, (x_last, pos_last) = self.decoder(points, x_in)
+        q, embedding, (x_last, pos_last) = self.decoder(points, x_in, decoder_samples)
         return {
             "logits": self.primitive_head(x_last, pos_last),
             "q": q,

@@ -25,9 +25,9 @@ import torch
 from torch import Tensor, nn
 
 from fcbv.data.shards import atomic_write_bytes
-from fcbv.models.fcbv_net import FCBVNet, descriptors
-
-EXPORT_FORMAT = "fcbv-onnx/1"
+from fcbv.models.fcbv_net import FCBVNet
+from fcbv.policy.onnx import EXPORT_FORMAT
+from fcbv.policy.sampling import graph_samples
 
 
 class ScoresGraph(nn.Module):
@@ -37,16 +37,10 @@ class ScoresGraph(nn.Module):
         super().__init__()
         self.model = model
         self.feature_levels = len(model.features.extractor.network.abstractions)
-        self.decoder_levels = len(model.decoder.trunk.abstractions)
 
     def forward(self, points: Tensor, colors: Tensor, pixels: Tensor, *samples: Tensor):
-        m, cfg = self.model, self.model.net_config
-        feature_samples = list(samples[: self.feature_levels])
-        decoder_samples = list(samples[self.feature_levels :])
-        f = m.features.extractor(points, colors if m.features.use_rgb else None, feature_samples)
-        x_in = torch.cat([(colors - cfg.rgb_mean) / cfg.rgb_std, f], dim=-1)
-        q, embedding, (x_last, pos_last) = m.decoder(points, x_in, decoder_samples)
-        return m.primitive_head(x_last, pos_last), q, descriptors(q, embedding, pixels, cfg.image_size)
+        out = self.model(points, colors, pixels, list(samples[: self.feature_levels]), list(samples[self.feature_levels :]))
+        return out["logits"], out["q"], out["descriptors"]
 
 
 class PairGraph(nn.Module):
@@ -73,14 +67,6 @@ def example_inputs(num_points: int, image_size: int, batch: int = 2, seed: int =
     return points, colors, pixels
 
 
-def graph_inputs(points: np.ndarray, feature_samples: list[int], decoder_samples: list[int]) -> list[np.ndarray]:
-    """The sample indices the graphs take, from the centred clouds (both networks centre)."""
-    from fcbv.policy.sampling import level_samples
-
-    pos = (points - points.mean(axis=1, keepdims=True)).astype(np.float32)
-    return level_samples(pos, feature_samples) + level_samples(pos, decoder_samples)
-
-
 def export_onnx(checkpoint: str | Path, out: str | Path, num_points: int, camera: dict | None = None) -> Path:
     """Write ``scores.onnx``, ``pair_value.onnx`` and ``policy.json`` into ``out`` (each
     atomically); every graph is checked with ``onnx.checker`` and against torch on an example."""
@@ -93,7 +79,7 @@ def export_onnx(checkpoint: str | Path, out: str | Path, num_points: int, camera
         raise ValueError(f"num_points {num_points} is below the first set abstraction's {max(feature_samples + decoder_samples)} samples")
     size = model.net_config.image_size
     points, colors, pixels = example_inputs(num_points, size)
-    samples = graph_inputs(points, feature_samples, decoder_samples)
+    samples = graph_samples(points, feature_samples, decoder_samples)
     sample_names = [f"feature_level_{k}" for k in range(len(feature_samples))] + [f"decoder_level_{k}" for k in range(len(decoder_samples))]
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
@@ -129,22 +115,13 @@ def export_onnx(checkpoint: str | Path, out: str | Path, num_points: int, camera
 
 
 def _export(module: nn.Module, args: tuple, path: Path, inputs: list[str], outputs: list[str], dynamic: dict) -> None:
+    """``torch.onnx.export`` (dynamo) into a temporary file, renamed once complete."""
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
     os.close(fd)
     try:
-        import inspect
-
-        params = list(inspect.signature(module.forward).parameters)
-        shapes = {}
-        for p in params:
-            if p in dynamic:
-                shapes[p] = dynamic[p]
-        if "samples" in params:
-            shapes["samples"] = dynamic["samples"]
-        torch.onnx.export(module, args, tmp, dynamo=True, input_names=inputs, output_names=outputs, dynamic_shapes=shapes,
+        torch.onnx.export(module, args, tmp, dynamo=True, input_names=inputs, output_names=outputs, dynamic_shapes=dynamic,
                           external_data=False, verbose=False)
         os.replace(tmp, path)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
         raise
-

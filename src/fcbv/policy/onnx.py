@@ -12,9 +12,10 @@ from pathlib import Path
 
 import numpy as np
 
-from fcbv.policy.sampling import level_samples
+from fcbv.policy.sampling import graph_samples
 from fcbv.policy.select import PolicyConfig, SelectingPolicy
 
+#: ``policy.json``'s format tag, written by :mod:`fcbv.policy.export`.
 EXPORT_FORMAT = "fcbv-onnx/1"
 
 
@@ -47,9 +48,7 @@ class OnnxBackend:
     def scores(self, points: np.ndarray, colors: np.ndarray, pixels: np.ndarray) -> dict[str, np.ndarray]:
         if points.shape[1] != self.num_points:
             raise ValueError(f"the graphs take {self.num_points} points, got {points.shape[1]}; set PolicyConfig.num_points")
-        pos = (points - points.mean(axis=1, keepdims=True)).astype(np.float32)
-        known: dict = {}
-        samples = level_samples(pos, self.spec["feature_samples"], known) + level_samples(pos, self.spec["decoder_samples"], known)
+        samples = graph_samples(points, self.spec["feature_samples"], self.spec["decoder_samples"])
         feed = {"points": points.astype(np.float32), "colors": colors.astype(np.float32), "pixels": pixels.astype(np.float32)}
         feed.update(zip(self.spec["inputs"][3:], samples))
         logits, q, descriptors = self.sessions["scores"].run(None, feed)

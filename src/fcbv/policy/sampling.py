@@ -51,3 +51,12 @@ def level_samples(pos: np.ndarray, samples: Sequence[int], known: dict | None = 
         out.append(index)
         pos = pos[rows, index]
     return out
+
+
+def graph_samples(points: np.ndarray, feature_samples: Sequence[int], decoder_samples: Sequence[int]) -> list[np.ndarray]:
+    """The samples an exported scores graph takes: F_feat's levels, then the value decoder's,
+    from the centred clouds (both networks centre theirs), shared levels sampled once.
+    ``points`` ``(B, N, 3)``."""
+    pos = (points - points.mean(axis=1, keepdims=True)).astype(np.float32)
+    known: dict = {}
+    return level_samples(pos, feature_samples, known) + level_samples(pos, decoder_samples, known)
