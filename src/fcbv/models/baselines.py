@@ -12,6 +12,7 @@ import numpy as np
 import torch
 
 from fcbv.models.features import load_frozen_features
+from fcbv.policy.select import resample_points
 from fcbv.sim.primitives import Primitive
 
 #: The template points: landmarks of the flat template garment.
@@ -43,11 +44,7 @@ class UGMPolicyTransfer:
         return self.features(p, c if self.features.use_rgb else None)[0]
 
     def _resample(self, obs) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        points, colors, pixels = obs.points, obs.colors, obs.pixels
-        if self.num_points is not None and len(points) != self.num_points:
-            keep = self.rng.choice(len(points), self.num_points, replace=len(points) < self.num_points)
-            points, colors, pixels = points[keep], colors[keep], pixels[keep]
-        return points, colors, pixels
+        return resample_points(self.num_points, self.rng, obs.points, obs.colors, obs.pixels)
 
     def make_template(self, env) -> torch.Tensor:
         """Render the flat template garment in a one-environment copy of ``env``'s settings and

@@ -9,6 +9,8 @@ from types import SimpleNamespace
 
 import numpy as np
 
+from fcbv.policy.select import resample_points
+
 #: Fewer points than this cannot describe a garment for the network.
 MIN_POINTS = 64
 
@@ -62,9 +64,7 @@ def cloud_observation(points: np.ndarray, colors: np.ndarray | None, num_points:
     rng = np.random.default_rng(seed)
     if len(points) != num_points:
         warnings.warn(f"{name}: resampled from {len(points)} to {num_points} points (the model's N)", stacklevel=2)
-        keep = rng.choice(len(points), num_points, replace=len(points) < num_points)
-        points = points[keep]
-        colors = None if colors is None else colors[keep]
+        points, colors = resample_points(num_points, rng, points, colors)
     if colors is None:
         colors = np.full_like(points, 0.5)
     return SimpleNamespace(points=points, colors=colors, pixels=camera.project(points).astype(np.float32))

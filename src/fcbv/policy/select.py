@@ -32,6 +32,17 @@ class PolicyConfig:
             raise ValueError(f"candidates must be >= 1, got {self.candidates}")
 
 
+def resample_points(count: int | None, rng: np.random.Generator, *arrays: np.ndarray | None) -> tuple:
+    """The per-point ``arrays`` (the first decides the length; ``None`` passes through) at
+    ``count`` random points: without replacement when there are enough, else with it; unchanged
+    when ``count`` is ``None`` or already met."""
+    size = len(arrays[0])
+    if count is None or size == count:
+        return arrays
+    keep = rng.choice(size, count, replace=size < count)
+    return tuple(None if a is None else a[keep] for a in arrays)
+
+
 class ScoringBackend(Protocol):
     """What a back end computes for a batch of clouds of equal size."""
 
@@ -122,10 +133,8 @@ class SelectingPolicy:
         n = self.config.num_points
         points, colors, pixels = [], [], []
         for obs in observations:
-            p, c, px = np.asarray(obs.points, np.float32), np.asarray(obs.colors, np.float32), np.asarray(obs.pixels, np.float32)
-            if n is not None and len(p) != n:
-                keep = self.rng.choice(len(p), n, replace=len(p) < n)
-                p, c, px = p[keep], c[keep], px[keep]
+            p, c, px = (np.asarray(a, np.float32) for a in (obs.points, obs.colors, obs.pixels))
+            p, c, px = resample_points(n, self.rng, p, c, px)
             points.append(p), colors.append(c), pixels.append(px)
         if len({len(p) for p in points}) != 1:
             raise ValueError("observations of one batch must have equal point counts; set PolicyConfig.num_points")
