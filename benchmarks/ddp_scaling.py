@@ -18,7 +18,6 @@ import json
 import subprocess
 import sys
 import tempfile
-import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -32,20 +31,11 @@ def run_one(args) -> None:
     import yaml
 
     sys.path.insert(0, str(ROOT / "benchmarks"))
-    from train_speed import SyntheticTransitions
+    from train_speed import SyntheticTransitions, step_timer
 
     from fcbv.models.features import FeatureExtractor, export_features
     from fcbv.models.fcbv_net import FCBVConfig, FCBVNet
     from fcbv.models.pointnet2 import PointNet2Config
-
-    class StepTimer(L.Callback):
-        def __init__(self) -> None:
-            self.times: list[float] = []
-
-        def on_train_batch_end(self, trainer, *rest) -> None:
-            if torch.cuda.is_available() and args.accelerator == "gpu":
-                torch.cuda.synchronize()
-            self.times.append(time.perf_counter())
 
     L.seed_everything(0)
     tmp = Path(args.workdir)
@@ -61,7 +51,7 @@ def run_one(args) -> None:
     steps = args.warmup + args.steps
     train = torch.utils.data.DataLoader(SyntheticTransitions(steps * 8 * args.n, args.points), batch_size=8, num_workers=2)
     val = torch.utils.data.DataLoader(SyntheticTransitions(16 * args.n, args.points), batch_size=8)
-    timer = StepTimer()
+    timer = step_timer()
     trainer = L.Trainer(accelerator=args.accelerator, devices=args.n, strategy="ddp" if args.n > 1 else "auto", max_steps=steps,
                         logger=False, enable_checkpointing=False, enable_progress_bar=False, enable_model_summary=False,
                         callbacks=[timer], num_sanity_val_steps=0, limit_val_batches=2, val_check_interval=steps)

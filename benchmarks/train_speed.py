@@ -51,6 +51,23 @@ class SyntheticTransitions(torch.utils.data.Dataset):
         }
 
 
+def step_timer():
+    """A Lightning callback recording the wall time at the end of every training batch (after
+    the GPU has finished it)."""
+    import lightning as L
+
+    class StepTimer(L.Callback):
+        def __init__(self) -> None:
+            self.times: list[float] = []
+
+        def on_train_batch_end(self, trainer, *rest) -> None:
+            if torch.cuda.is_available() and trainer.strategy.root_device.type == "cuda":
+                torch.cuda.synchronize()
+            self.times.append(time.perf_counter())
+
+    return StepTimer()
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--accelerator", default="gpu")
@@ -67,21 +84,12 @@ def main() -> None:
     from fcbv.models.features import FeatureExtractor, export_features
     from fcbv.models.fcbv_net import FCBVNet
 
-    class StepTimer(L.Callback):
-        def __init__(self) -> None:
-            self.times: list[float] = []
-
-        def on_train_batch_end(self, trainer, *rest) -> None:
-            if torch.cuda.is_available():
-                torch.cuda.synchronize()
-            self.times.append(time.perf_counter())
-
     with tempfile.TemporaryDirectory() as tmp:
         features = export_features(FeatureExtractor(), Path(tmp) / "f_feat.pt")  # paper scale, D = 512
         model = FCBVNet(str(features))
         total = args.warmup + args.steps
         data = torch.utils.data.DataLoader(SyntheticTransitions(total * args.batch, args.points), batch_size=args.batch, num_workers=4)
-        timer = StepTimer()
+        timer = step_timer()
         trainer = L.Trainer(accelerator=args.accelerator, devices=1, max_steps=total, logger=False, enable_checkpointing=False,
                             enable_progress_bar=False, enable_model_summary=False, callbacks=[timer], precision=args.precision)
         trainer.fit(model, data)
