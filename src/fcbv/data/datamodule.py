@@ -195,7 +195,9 @@ class OnlineTransitionDataset(IterableDataset):
         index, count = self._shard()
         if self._env is None:
             self._env = GarmentEnv(self.collect.sim, device=self.collect.device)
-        policy = self.policy or make_policy(self.collect)
+        if self.policy is None:  # built once per consumer (a model policy loads a checkpoint)
+            self.policy = make_policy(self.collect)
+        policy = self.policy
         quota = self.transitions // count + (index < self.transitions % count)
         batch = self.collect.batch_size
         # an epoch never needs more episodes than transitions; consumers take interleaved batches
