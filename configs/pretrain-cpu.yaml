@@ -4,7 +4,7 @@
 # paper-scale run (N = 10,000, D = 512).
 seed_everything: 0
 trainer:
-  max_epochs: 10
+  max_epochs: 40
   accelerator: cpu
   reload_dataloaders_every_n_epochs: 1   # the datasets draw fresh pairs per epoch
   log_every_n_steps: 8
@@ -37,7 +37,9 @@ data:
   class_path: fcbv.data.datamodule.GarmentDataModule
   init_args:
     mode: deformations
-    roots: [data/pools-cpu/train]
+    roots: [data/pools-cpu-chain/train]
+    state_gap: [1, 7]         # our choice: pairs one action apart first, any two of the 8 states by epoch 8
+    state_gap_epochs: 8
     pairs_per_epoch: 256
     cross_garment_probability: 0.5
     batch_size: 8

@@ -30,6 +30,8 @@ data:
   init_args:
     mode: deformations
     roots: [data/pools/train]
+    state_gap: [1, 30]        # our choice: pairs one action apart first, any two of the 31 states by epoch 20
+    state_gap_epochs: 20
     pairs_per_epoch: 2048
     cross_garment_probability: 0.5
     batch_size: 8

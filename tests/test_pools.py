@@ -182,3 +182,43 @@ def test_mild_pools_start_from_the_flat_garment(tmp_path: Path) -> None:
     np.testing.assert_allclose(q[1], q[0], atol=1e-6)
     with pytest.raises(ShardError, match="other settings"):
         build_pools(PoolConfig(out=str(tmp_path), garments=1, states=2, random_actions=0, batch_size=1, sim=sim), progress=False)
+
+
+def test_chain_pools_continue_each_state_from_the_previous_one(tmp_path: Path) -> None:
+    """``chain: true``: state 0 is flat and every later state is one random action on from the
+    one before, so the trajectory drifts away from flat; crumpling and chaining exclude each other."""
+    sim = coarse_sim_config(camera=CameraConfig(num_points=300))
+    config = PoolConfig(out=str(tmp_path), garments=1, states=4, random_actions=1, crumpled=False, chain=True, batch_size=1, sim=sim)
+    manifest = build_pools(config, progress=False)
+    assert manifest["settings"]["chain"] is True
+    q = DeformationPool(tmp_path, GarmentEnv(sim)).positions(0)
+    assert np.isfinite(q).all()
+    steps = [np.abs(q[k + 1] - q[k]).max() for k in range(3)]
+    assert min(steps) > 1e-3, steps  # every state is one action on
+    with pytest.raises(ValueError, match="crumpled: false"):
+        PoolConfig(chain=True)
+
+
+class _FakePool:
+    garment_ids = [0, 1, 2]
+
+    def num_states(self, garment_id: int) -> int:
+        return 10
+
+
+def test_state_gap_curriculum_bounds_and_grows_the_distance_between_paired_states() -> None:
+    from fcbv.data.datamodule import DeformationPairDataset
+
+    dataset = DeformationPairDataset(_FakePool(), pairs=1, cross_garment_probability=0.5, state_gap=(1, 5), state_gap_epochs=4)
+    rng = np.random.default_rng(0)
+    gaps = {}
+    for epoch in (0, 2, 4, 9):
+        dataset.epoch = epoch
+        pairs = [dataset._states(rng, 10, 10, cross=bool(i % 2)) for i in range(400)]
+        same = [abs(a - b) for i, (a, b) in enumerate(pairs) if i % 2 == 0]
+        assert min(same) >= 1  # one garment never pairs a state with itself
+        gaps[epoch] = max(abs(a - b) for a, b in pairs)
+        assert all(0 <= s < 10 for pair in pairs for s in pair)
+    assert gaps == {0: 1, 2: 3, 4: 5, 9: 5}
+    with pytest.raises(ValueError, match="state_gap"):
+        DeformationPairDataset(_FakePool(), pairs=1, state_gap=(0, 3))

@@ -229,14 +229,44 @@ class DeformationPairDataset(Dataset):
         augment: A transform drawn independently for each cloud of a pair (``None``: off), so
             features learn to ignore the garment's turn and size on the table. Flips should be
             off here: a mirrored top swaps its left and right canonical coordinates.
+        state_gap: ``(first, last)``: the two states of a pair lie at most this many states
+            apart, growing linearly from ``first`` at epoch 0 to ``last`` at ``state_gap_epochs``
+            (a curriculum over a ``chain`` pool, whose neighbouring states differ by one action).
+            ``None``: any two states.
+        state_gap_epochs: Epochs over which the gap grows.
     """
 
     def __init__(self, pool, pairs: int, cross_garment_probability: float = 0.5, seed: int = 0,
-                 augment: AugmentConfig | None = None) -> None:
+                 augment: AugmentConfig | None = None, state_gap: tuple[int, int] | None = None,
+                 state_gap_epochs: int = 1) -> None:
         if len(pool.garment_ids) < 2 and cross_garment_probability > 0:
             raise ValueError("cross-garment pairs need a pool of at least two garments")
+        if state_gap is not None and (len(state_gap) != 2 or min(state_gap) < 1):
+            raise ValueError(f"state_gap must be two gaps >= 1 (first, last), got {state_gap}")
+        if state_gap_epochs < 1:
+            raise ValueError(f"state_gap_epochs must be >= 1, got {state_gap_epochs}")
         self.pool, self.pairs, self.cross, self.seed, self.augment = pool, pairs, cross_garment_probability, seed, augment
+        self.state_gap, self.state_gap_epochs = state_gap, state_gap_epochs
         self.epoch = 0
+
+    @property
+    def max_gap(self) -> int | None:
+        """The largest state gap of a pair in the current epoch (``None``: unlimited)."""
+        if self.state_gap is None:
+            return None
+        first, last = self.state_gap
+        return int(round(first + (last - first) * min(1.0, self.epoch / self.state_gap_epochs)))
+
+    def _states(self, rng: np.random.Generator, count_a: int, count_b: int, cross: bool) -> tuple[int, int]:
+        gap = self.max_gap
+        if gap is None:
+            a = int(rng.integers(count_a))
+            b = int(rng.integers(count_b)) if cross or count_b < 2 else int((a + rng.integers(1, count_b)) % count_b)
+            return a, b
+        a = int(rng.integers(count_a))
+        low, high = max(0, a - gap), min(count_b - 1, a + gap)
+        choices = [s for s in range(low, high + 1) if cross or s != a or count_b < 2]
+        return a, int(rng.choice(choices)) if choices else min(a, count_b - 1)
 
     def __len__(self) -> int:
         return self.pairs
@@ -247,9 +277,7 @@ class DeformationPairDataset(Dataset):
         first = int(rng.choice(ids))
         cross = rng.random() < self.cross
         second = int(rng.choice([g for g in ids if g != first])) if cross else first
-        states_a, states_b = self.pool.num_states(first), self.pool.num_states(second)
-        a = int(rng.integers(states_a))
-        b = int(rng.integers(states_b)) if cross or states_b < 2 else int((a + rng.integers(1, states_b)) % states_b)
+        a, b = self._states(rng, self.pool.num_states(first), self.pool.num_states(second), cross)
         obs_a, obs_b = self.pool.observe([(first, a), (second, b)], rng)
         out = {"same_garment": torch.tensor(not cross), "garment_ids": torch.tensor([first, second])}
         for key, obs in (("a", obs_a), ("b", obs_b)):
@@ -277,6 +305,8 @@ class GarmentDataModule(L.LightningDataModule):
         pairs_per_epoch: ``deformations``: training pairs per epoch (a quarter of it for
             validation).
         cross_garment_probability: ``deformations``: share of two-garment pairs.
+        state_gap, state_gap_epochs: ``deformations``: the pair curriculum of
+            :class:`DeformationPairDataset` (training pairs; validation pairs take any states).
         sim: ``deformations``: simulator/camera settings that render the pool states.
         batch_size: Paper: 8.
         val_fraction: Paper: 20 % of the 1,300 actions for validation.
@@ -309,10 +339,13 @@ class GarmentDataModule(L.LightningDataModule):
         collect: CollectConfig | None = None,
         online_transitions: int = 256,
         online_val_transitions: int = 64,
+        state_gap: tuple[int, int] | None = None,
+        state_gap_epochs: int = 1,
     ) -> None:
         super().__init__()
         self.online, self.collect = online, collect
         self.online_transitions, self.online_val_transitions = online_transitions, online_val_transitions
+        self.state_gap, self.state_gap_epochs = state_gap, state_gap_epochs
         self.policy = None  # a policy object for the online collector (set by the recipe)
         if mode not in ("transitions", "deformations"):
             raise ValueError(f"mode must be 'transitions' or 'deformations', got {mode!r}")
@@ -371,7 +404,8 @@ class GarmentDataModule(L.LightningDataModule):
         env = GarmentEnv(self.sim or SimConfig())
         train_pool = DeformationPool(self.roots[0], env)
         val_pool = DeformationPool(self.roots[1], env) if len(self.roots) > 1 else train_pool
-        self.train_set = DeformationPairDataset(train_pool, self.pairs_per_epoch, self.cross_garment_probability, self.seed, self.augment)
+        self.train_set = DeformationPairDataset(train_pool, self.pairs_per_epoch, self.cross_garment_probability, self.seed,
+                                                self.augment, self.state_gap, self.state_gap_epochs)
         self.val_set = DeformationPairDataset(val_pool, max(1, self.pairs_per_epoch // 4), self.cross_garment_probability, self.seed + 1)
 
     def train_dataloader(self) -> DataLoader:

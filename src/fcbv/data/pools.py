@@ -9,7 +9,10 @@ or of two garments, are matched point to point through them.
 State 0 is the flat garment; state k > 0 is the crumple of seed k followed by ``random_actions``
 random primitives, so a pool mixes crumpled and partly smoothed configurations. With
 ``crumpled: false`` state k is the flat garment after ``random_actions`` random primitives: milder
-deformations (a curriculum for the pre-trainer).
+deformations. With ``chain: true`` (and ``crumpled: false``) state k is state k - 1 after
+``random_actions`` random primitives: a self-play trajectory from the flat garment, as
+UniGarmentManip's deformation sequences, so neighbouring states differ by one action and far
+apart ones by many (the pre-trainer's curriculum draws pairs by their distance along it).
 """
 
 from __future__ import annotations
@@ -37,6 +40,7 @@ class PoolConfig:
     states: int = 31  # paper: up to 31 states per instance
     random_actions: int = 1  # our choice: random primitives after each crumple
     crumpled: bool = True  # False: states are the flat garment after random_actions random primitives (mild deformations)
+    chain: bool = False  # True (needs crumpled: false): state k continues from state k - 1 (a trajectory from flat)
     batch_size: int = 8  # garments simulated together
     seed: int = 0
     device: str = "cpu"
@@ -45,6 +49,8 @@ class PoolConfig:
     def __post_init__(self) -> None:
         if self.states < 1:
             raise ValueError(f"states must be >= 1, got {self.states}")
+        if self.chain and self.crumpled:
+            raise ValueError("chain: true starts from the flat garment and never crumples: set crumpled: false")
 
 
 def build_pools(config: PoolConfig, progress: bool = True) -> dict:
@@ -65,8 +71,10 @@ def build_pools(config: PoolConfig, progress: bool = True) -> dict:
         env.reset(chunk, seed=0, crumpled=False)
         for b in range(len(chunk)):
             states[b].append(env.sim.positions()[env.batch.env_slice(b)])
+        observations = env.observe() if config.chain else None
         for k in range(1, config.states):
-            observations = env.reset(chunk, seed=[config.seed * 100003 + k] * len(chunk), crumpled=config.crumpled)
+            if not config.chain:
+                observations = env.reset(chunk, seed=[config.seed * 100003 + k] * len(chunk), crumpled=config.crumpled)
             for _ in range(config.random_actions):
                 observations, _, _, _ = env.step(policy.act(env, observations))
             q = env.sim.positions()
@@ -87,6 +95,8 @@ def _read_or_new_manifest(root: Path, config: PoolConfig) -> dict:
     settings = {"split": config.split, "states": config.states, "random_actions": config.random_actions, "seed": config.seed}
     if not config.crumpled:  # pools written before this setting existed stay readable
         settings["crumpled"] = False
+    if config.chain:
+        settings["chain"] = True
     path = root / POOL_MANIFEST
     if not path.exists():
         return {"settings": settings, "garments": {}}
