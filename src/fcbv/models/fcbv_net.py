@@ -9,8 +9,12 @@ Prediction", "Training Procedure").
   through fully connected layers, to logits over {Fling, Drag, PickPlace, Done}.
 - :class:`PairValueHead` (NN_Q): an MLP on two 11-d descriptors ``d = [Q || u_norm || v_norm || e]``
   giving ``Q_FCBV`` of the bimanual pair.
-- :class:`FCBVNet`: the LightningModule with the paper's loss
-  ``sum_h lambda_h L_heatmap + lambda_v L_value + lambda_c L_class``.
+- :class:`BimanualValueTask`: the paper's loss ``sum_h lambda_h L_heatmap + lambda_v L_value +
+  lambda_c L_class``, its optimiser and logging, shared by every network that gives per-head Q maps
+  and descriptors (FCBV-Net here, the Sim-SF baseline in :mod:`fcbv.models.sim_sf`); the terms
+  themselves are the functions :func:`heatmap_bce`, :func:`pair_batch`, :func:`value_loss` and
+  :func:`class_loss`.
+- :class:`FCBVNet`: the LightningModule of FCBV-Net.
 """
 
 from __future__ import annotations
@@ -106,14 +110,29 @@ def _conv1d_mlp(widths: list[int]) -> list[nn.Module]:
 
 
 class PrimitiveHead(nn.Module):
-    """Last set abstraction ``(x (B, S, C), pos (B, S, 3))`` -> logits ``(B, 4)`` over primitives."""
+    """Global pooling of the deepest level, then an MLP to logits over primitives.
 
-    def __init__(self, in_channels: int, hidden: list[int]) -> None:
+    FCBV-Net passes the last set abstraction ``x (B, S, C)`` with its centres ``pos (B, S, 3)``
+    (mean coordinates || max-pooled features); an image network passes its bottleneck cells as
+    ``x (B, h * w, C)`` and, built with ``pos_channels=0``, no positions (max-pooled features).
+
+    Shapes:
+        ``x (B, S, C)``, ``pos (B, S, pos_channels)`` or ``None`` -> logits ``(B, 4)``.
+    """
+
+    def __init__(self, in_channels: int, hidden: list[int], pos_channels: int = 3) -> None:
         super().__init__()
-        self.mlp = MLP([3 + in_channels, *hidden, len(PRIMITIVES)], norm=None)
+        self.pos_channels = pos_channels
+        self.mlp = MLP([pos_channels + in_channels, *hidden, len(PRIMITIVES)], norm=None)
 
-    def forward(self, x: Tensor, pos: Tensor) -> Tensor:
-        return self.mlp(torch.cat([pos.mean(dim=1), x.amax(dim=1)], dim=-1))
+    def forward(self, x: Tensor, pos: Tensor | None = None) -> Tensor:
+        pooled = x.amax(dim=1)
+        if self.pos_channels:
+            if pos is None or pos.shape[-1] != self.pos_channels:
+                raise ValueError(f"this primitive head takes positions (B, S, {self.pos_channels}), got "
+                                 f"{None if pos is None else tuple(pos.shape)}")
+            pooled = torch.cat([pos.mean(dim=1), pooled], dim=-1)
+        return self.mlp(pooled)
 
 
 class PairValueHead(nn.Module):
@@ -140,8 +159,208 @@ def descriptors(q: Tensor, embedding: Tensor, pixels: Tensor, image_size: int) -
     return torch.cat([q[..., None], uv, embedding], dim=-1)
 
 
-class FCBVNet(L.LightningModule):
-    """FCBV-Net with its loss, trained on ``GarmentDataModule(mode="transitions")``.
+def heatmap_bce(image: Tensor, covered: Tensor, targets: Tensor, valid: Tensor, annotated: Tensor,
+                annotated_weights: tuple[float, float], self_supervised_weights: tuple[float, float]) -> Tensor:
+    """The paper's dynamically weighted heatmap loss, per item and head.
+
+    .. math::
+        W_{dyn} = w_{min} + H (w_{max} - w_{min}),\\quad
+        L_h = \\operatorname{mean}_{covered} W_{dyn} \\operatorname{BCE}(\\sigma(Q), H)
+
+    with ``[w_min, w_max]`` from ``annotated_weights`` or ``self_supervised_weights`` by the
+    item's label source.
+
+    Shapes:
+        ``image`` Q logits ``(B, H, S, S)``, ``covered`` bool ``(B, H, S, S)`` (pixels that carry
+        a prediction), ``targets`` ``(B, H, S, S)``, ``valid`` bool ``(B, H)`` (heads with a
+        target), ``annotated`` bool ``(B,)`` -> ``(B, H)`` (0 where the head has no target).
+    """
+    low = torch.where(annotated, annotated_weights[0], self_supervised_weights[0]).to(image)
+    high = torch.where(annotated, annotated_weights[1], self_supervised_weights[1]).to(image)
+    weight = low[:, None, None, None] + targets * (high - low)[:, None, None, None]
+    bce = F.binary_cross_entropy_with_logits(image.masked_fill(~covered, 0.0), targets, weight=weight, reduction="none")
+    per_head = (bce * covered).sum((-1, -2)) / covered.sum((-1, -2)).clamp_min(1)
+    return per_head * valid
+
+
+def pair_batch(d: Tensor, pixels: Tensor, batch: dict[str, Tensor], pair_heads: Tensor, image_size: int,
+               negative_pairs: int, mixed_pairs: int, min_pixels: float, allowed: Tensor | None = None) -> tuple[Tensor, Tensor, Tensor]:
+    """Descriptor pairs, value targets and a mask for the value loss: the executed pair (target
+    r), ``negative_pairs`` pairs of random locations and ``mixed_pairs`` pairs of the executed
+    first point and a random location (target 0). Random locations lie more than ``min_pixels``
+    from both executed pixels (and inside ``allowed`` where given); Done rows are masked out.
+
+    Args:
+        d: Per-head descriptors ``(B, H, N, 11)`` of ``N`` locations (points or pixels).
+        pixels: Their pixels ``(B, N, 2)``.
+        batch: ``p1``, ``p2`` ``(B, 2)``, ``primitive`` ``(B,)``, ``reward`` ``(B,)``.
+        pair_heads: ``(4, 2)`` the heads of each primitive's two points, by primitive index.
+        image_size: Side of the image plane (for the executed pixels' normalised coordinates).
+        allowed: Optional bool ``(B, N)``: where random locations may be drawn.
+
+    Returns:
+        ``pairs (B, P, 22)``, ``targets (B, P)``, ``mask (B, P)`` with ``P = 1 + negative + mixed``.
+    """
+    batch_size, _, count, _ = d.shape
+    head_index = pair_heads[batch["primitive"]]  # (B, 2)
+    rows = torch.arange(batch_size, device=d.device)
+    d1_all, d2_all = d[rows, head_index[:, 0]], d[rows, head_index[:, 1]]  # (B, N, 11)
+    executed = []
+    for key, d_all in (("p1", d1_all), ("p2", d2_all)):
+        target_pixel = batch[key][:, None, :]
+        nearest = (pixels - target_pixel).square().sum(-1).argmin(-1)  # (B,)
+        desc = d_all[rows, nearest].clone()
+        desc[:, 1:3] = normalise_pixels(batch[key], image_size)  # the action pixel itself
+        executed.append(desc)
+    far = torch.ones(batch_size, count, dtype=torch.bool, device=d.device)
+    for key in ("p1", "p2"):
+        far &= (pixels - batch[key][:, None, :]).norm(dim=-1) > min_pixels
+    if allowed is not None:
+        far &= allowed
+
+    # random far locations: Gumbel-style top-k of uniform noise over the allowed ones
+    def random_far(k: int) -> Tensor:
+        noise = torch.rand(batch_size, count, device=d.device).masked_fill(~far, -1.0)
+        return noise.topk(k, dim=-1).indices
+
+    k_neg, k_mix = negative_pairs, mixed_pairs
+    picks = random_far(2 * k_neg + k_mix)
+    neg1 = gather_points(d1_all, picks[:, :k_neg])
+    neg2 = gather_points(d2_all, picks[:, k_neg : 2 * k_neg])
+    mix2 = gather_points(d2_all, picks[:, 2 * k_neg :])
+    pairs = torch.cat([
+        torch.cat([executed[0], executed[1]], -1)[:, None],
+        torch.cat([neg1, neg2], -1),
+        torch.cat([executed[0][:, None].expand(-1, k_mix, -1), mix2], -1),
+    ], dim=1)
+    targets = torch.cat([batch["reward"][:, None], pairs.new_zeros(batch_size, k_neg + k_mix)], dim=1)
+    is_pair = batch["primitive"] != PRIMITIVES.index(Primitive.DONE)
+    mask = is_pair[:, None].expand_as(targets).clone()
+    mask[:, 1:] &= far.sum(-1, keepdim=True) >= 2 * k_neg + k_mix  # enough random locations
+    return pairs, targets, mask
+
+
+def value_loss(logits: Tensor, targets: Tensor, mask: Tensor) -> Tensor:
+    """Masked mean BCE-with-logits of NN_Q over pairs: ``(B, P)`` each -> scalar."""
+    return (F.binary_cross_entropy_with_logits(logits, targets, reduction="none") * mask).sum() / mask.sum().clamp_min(1)
+
+
+def class_loss(logits: Tensor, primitive: Tensor, reward: Tensor, annotated: Tensor, class_weights: tuple[float, ...],
+               reward_threshold: float, self_supervised_weight: float) -> Tensor:
+    """The primitive cross-entropy, only where ``r > reward_threshold`` (and on annotated Done
+    labels), self-supervised items weighted by ``self_supervised_weight``: ``logits (B, 4)``,
+    ``primitive``/``reward``/``annotated`` ``(B,)`` -> scalar (mean over the used items)."""
+    done = primitive == PRIMITIVES.index(Primitive.DONE)
+    # Done never changes coverage (r = 0): the annotator's Done labels are kept (our choice)
+    use = (reward > reward_threshold) | (done & annotated)
+    sample_weight = torch.where(annotated, 1.0, self_supervised_weight).to(logits) * use
+    ce = F.cross_entropy(logits, primitive, weight=logits.new_tensor(class_weights), reduction="none")
+    return (ce * sample_weight).sum() / use.sum().clamp_min(1)
+
+
+class BimanualValueTask(L.LightningModule):
+    """The loss, optimiser and logging of a per-head value network trained on
+    ``GarmentDataModule(mode="transitions")``: FCBV-Net and the Sim-SF baseline.
+
+    A subclass builds its network, calls ``save_hyperparameters`` with the loss settings that
+    :class:`FCBVNet` documents (``lambda_*``, ``class_*``, ``*_weights``, ``negative_pairs``,
+    ``mixed_pairs``, ``pair_min_pixels``, ``lr``, ``weight_decay``, ``lr_gamma``,
+    ``logged_heatmaps``), keeps ``pair_head`` (NN_Q) and ``net_config`` (with ``image_size``)
+    and implements three hooks:
+
+    - :meth:`forward_batch`: ``logits (B, 4)``, ``q (B, 4, N)``, ``descriptors (B, 4, N, 11)``
+      of a batch, over ``N`` locations (points or pixels);
+    - :meth:`heatmap_images`: the Q logits on the image plane ``(B, 4, S, S)`` and where they
+      are defined ``(B, 4, S, S)``;
+    - :meth:`pair_locations`: the locations' pixels ``(B, N, 2)`` and where random pairs may be
+      drawn (``(B, N)`` bool or ``None`` for everywhere).
+    """
+
+    def __init__(self) -> None:
+        super().__init__()
+        # heads of each primitive's two points, by primitive index (Done: unused, masked)
+        pairs = [[HEADS.index(h) for h in PRIMITIVE_HEADS.get(p, ("fling", "fling"))] for p in PRIMITIVES]
+        self.register_buffer("pair_heads", torch.tensor(pairs), persistent=False)
+
+    # ------------------------------------------------------------------ hooks
+    def forward_batch(self, batch: dict[str, Tensor]) -> dict[str, Tensor]:
+        raise NotImplementedError
+
+    def heatmap_images(self, batch: dict[str, Tensor], out: dict[str, Tensor]) -> tuple[Tensor, Tensor]:
+        raise NotImplementedError
+
+    def pair_locations(self, batch: dict[str, Tensor], out: dict[str, Tensor]) -> tuple[Tensor, Tensor | None]:
+        raise NotImplementedError
+
+    # ------------------------------------------------------------------ shared
+    def pair_values(self, d1: Tensor, d2: Tensor) -> Tensor:
+        """NN_Q logits for descriptor pairs ``(..., 11)``, ``(..., 11)`` -> ``(...)``."""
+        return self.pair_head(torch.cat([d1, d2], dim=-1))
+
+    def _pair_batch(self, batch: dict[str, Tensor], d: Tensor, pixels: Tensor, allowed: Tensor | None = None):
+        h = self.hparams
+        return pair_batch(d, pixels, batch, self.pair_heads, self.net_config.image_size, h.negative_pairs, h.mixed_pairs,
+                          h.pair_min_pixels, allowed)
+
+    def losses(self, batch: dict[str, Tensor]) -> tuple[dict[str, Tensor], dict[str, Tensor]]:
+        """Every loss term of a batch, and the network outputs."""
+        h = self.hparams
+        out = self.forward_batch(batch)
+        annotated = batch["annotated"].bool()
+        image, covered = self.heatmap_images(batch, out)
+        per_head = heatmap_bce(image, covered, batch["heatmaps"], batch["heatmap_valid"], annotated, h.annotated_weights,
+                               h.self_supervised_weights)
+        counts = batch["heatmap_valid"].sum(0).clamp_min(1)
+        heatmap_terms = per_head.sum(0) / counts  # mean over the items that have each head
+        pairs, targets, mask = self._pair_batch(batch, out["descriptors"], *self.pair_locations(batch, out))
+        value = value_loss(self.pair_head(pairs), targets, mask)
+        classification = class_loss(out["logits"], batch["primitive"], batch["reward"], annotated, h.class_weights,
+                                    h.class_reward_threshold, h.self_supervised_class_weight)
+        terms = {f"heatmap_{name}": heatmap_terms[i] for i, name in enumerate(HEADS)}
+        terms["value"], terms["class"] = value, classification
+        terms["loss"] = (
+            sum(w * heatmap_terms[i] for i, w in enumerate(h.lambda_heatmap)) + h.lambda_value * value + h.lambda_class * classification
+        )
+        return terms, out
+
+    def training_step(self, batch: dict[str, Tensor], batch_idx: int) -> Tensor:
+        terms, _ = self.losses(batch)
+        self.log_dict({f"train/{k}": v for k, v in terms.items() if k != "loss"}, batch_size=len(batch["reward"]))
+        self.log("train/loss", terms["loss"], batch_size=len(batch["reward"]), prog_bar=True)
+        return terms["loss"]
+
+    def validation_step(self, batch: dict[str, Tensor], batch_idx: int) -> None:
+        terms, out = self.losses(batch)
+        size = len(batch["reward"])
+        self.log_dict({f"val/{k}": v for k, v in terms.items()}, batch_size=size)
+        accuracy = (out["logits"].argmax(-1) == batch["primitive"]).float().mean()
+        self.log("val/primitive_accuracy", accuracy, batch_size=size, prog_bar=True)
+        if batch_idx == 0 and self.hparams.logged_heatmaps > 0:
+            self._log_heatmaps(batch, out)
+
+    def _log_heatmaps(self, batch: dict[str, Tensor], out: dict[str, Tensor]) -> None:
+        log_image = getattr(self.logger, "log_image", None)
+        if log_image is None:
+            return
+        image, covered = self.heatmap_images(batch, out)
+        predicted = torch.sigmoid(image.masked_fill(~covered, -30.0))
+        images, captions = [], []
+        for i in range(min(self.hparams.logged_heatmaps, len(batch["reward"]))):
+            k = int(batch["heatmap_valid"][i].float().argmax())
+            images.append(torch.cat([predicted[i, k], batch["heatmaps"][i, k]], dim=1).detach().cpu().numpy())
+            captions.append(f"{HEADS[k]}: predicted | target (r={float(batch['reward'][i]):.2f})")
+        log_image(key="val/heatmaps", images=images, caption=captions)
+
+    def configure_optimizers(self):
+        trainable = [p for p in self.parameters() if p.requires_grad]
+        optimizer = torch.optim.Adam(trainable, lr=self.hparams.lr, weight_decay=self.hparams.weight_decay)
+        scheduler = torch.optim.lr_scheduler.ExponentialLR(optimizer, gamma=self.hparams.lr_gamma)
+        return {"optimizer": optimizer, "lr_scheduler": {"scheduler": scheduler, "interval": "epoch"}}
+
+
+class FCBVNet(BimanualValueTask):
+    """FCBV-Net, with the loss of :class:`BimanualValueTask`, trained on
+    ``GarmentDataModule(mode="transitions")``.
 
     Args:
         features: Path of the frozen F_feat export (``fcbv features export``). A checkpoint
@@ -206,9 +425,6 @@ class FCBVNet(L.LightningModule):
         self.decoder = ValueDecoder(net)
         self.primitive_head = PrimitiveHead(net.decoder.set_abstractions[-1].mlp[-1], net.primitive_mlp)
         self.pair_head = PairValueHead(net.descriptor_dim, net.pair_mlp)
-        # heads of each primitive's two points, by primitive index (Done: unused, masked)
-        pairs = [[HEADS.index(h) for h in PRIMITIVE_HEADS.get(p, ("fling", "fling"))] for p in PRIMITIVES]
-        self.register_buffer("pair_heads", torch.tensor(pairs), persistent=False)
 
     # ------------------------------------------------------------------ inference
     def forward(self, points: Tensor, colors: Tensor, pixels: Tensor, feature_samples: list[Tensor] | None = None,
@@ -232,125 +448,35 @@ class FCBVNet(L.LightningModule):
             "descriptors": descriptors(q, embedding, pixels, cfg.image_size),
         }
 
-    def pair_values(self, d1: Tensor, d2: Tensor) -> Tensor:
-        """NN_Q logits for descriptor pairs ``(..., 11)``, ``(..., 11)``."""
-        return self.pair_head(torch.cat([d1, d2], dim=-1))
+    # ------------------------------------------------------------------ loss hooks
+    def forward_batch(self, batch: dict[str, Tensor]) -> dict[str, Tensor]:
+        return self(batch["points"], batch["colors"], batch["pixels"])
 
-    # ------------------------------------------------------------------ losses
-    def heatmap_loss(self, q: Tensor, pixels: Tensor, targets: Tensor, valid: Tensor, annotated: Tensor) -> Tensor:
-        """Per-head dynamically weighted BCE between the projected Q map and the targets:
-        ``(B, 4)`` losses (0 where the head has no target)."""
-        h = self.hparams
-        size = targets.shape[-1]
+    def heatmap_images(self, batch: dict[str, Tensor], out: dict[str, Tensor]) -> tuple[Tensor, Tensor]:
+        """The per-point Q of every head projected onto the plane (the max where points share a
+        pixel): ``(B, 4, S, S)`` logits and the pixels some point lands in."""
+        return self._project(out["q"], batch["pixels"], batch["heatmaps"].shape[-1])
+
+    def pair_locations(self, batch: dict[str, Tensor], out: dict[str, Tensor]) -> tuple[Tensor, None]:
+        return batch["pixels"], None
+
+    @staticmethod
+    def _project(q: Tensor, pixels: Tensor, size: int) -> tuple[Tensor, Tensor]:
         batch, heads, count = q.shape
         image, covered = project_to_image(q.reshape(batch * heads, count), pixels.repeat_interleave(heads, 0), size)
-        image, covered = image.reshape(batch, heads, size, size), covered.reshape(batch, heads, size, size)
-        low = torch.where(annotated, h.annotated_weights[0], h.self_supervised_weights[0]).to(q)
-        high = torch.where(annotated, h.annotated_weights[1], h.self_supervised_weights[1]).to(q)
-        weight = low[:, None, None, None] + targets * (high - low)[:, None, None, None]
-        bce = F.binary_cross_entropy_with_logits(image.masked_fill(~covered, 0.0), targets, weight=weight, reduction="none")
-        per_head = (bce * covered).sum((-1, -2)) / covered.sum((-1, -2)).clamp_min(1)
-        return per_head * valid
+        return image.reshape(batch, heads, size, size), covered.reshape(batch, heads, size, size)
 
-    def _pair_batch(self, batch: dict[str, Tensor], d: Tensor) -> tuple[Tensor, Tensor, Tensor]:
-        """Descriptor pairs, value targets and a mask: the executed pair (target r), negative
-        pairs of random points and mixed pairs of one executed and one random point (target 0).
-        Returns ``(B, P, 22)``, ``(B, P)``, ``(B, P)``; Done rows are masked out."""
+    def heatmap_loss(self, q: Tensor, pixels: Tensor, targets: Tensor, valid: Tensor, annotated: Tensor) -> Tensor:
+        """:func:`heatmap_bce` of the projected Q maps ``q (B, 4, N)`` at ``pixels (B, N, 2)``:
+        ``(B, 4)`` losses (0 where the head has no target)."""
         h = self.hparams
-        batch_size, _, count, _ = d.shape
-        pixels = batch["pixels"]
-        head_index = self.pair_heads[batch["primitive"]]  # (B, 2)
-        rows = torch.arange(batch_size, device=d.device)
-        d1_all, d2_all = d[rows, head_index[:, 0]], d[rows, head_index[:, 1]]  # (B, N, 11)
-        executed = []
-        for key, d_all in (("p1", d1_all), ("p2", d2_all)):
-            target_pixel = batch[key][:, None, :]
-            nearest = (pixels - target_pixel).square().sum(-1).argmin(-1)  # (B,)
-            desc = d_all[rows, nearest].clone()
-            desc[:, 1:3] = normalise_pixels(batch[key], self.net_config.image_size)  # the action pixel itself
-            executed.append(desc)
-        far = torch.ones(batch_size, count, dtype=torch.bool, device=d.device)
-        for key in ("p1", "p2"):
-            far &= (pixels - batch[key][:, None, :]).norm(dim=-1) > h.pair_min_pixels
-        # random far points: sample by Gumbel top-k over the allowed ones (with replacement fallback)
-        def random_far(k: int) -> Tensor:
-            noise = torch.rand(batch_size, count, device=d.device).masked_fill(~far, -1.0)
-            return noise.topk(k, dim=-1).indices
+        image, covered = self._project(q, pixels, targets.shape[-1])
+        return heatmap_bce(image, covered, targets, valid, annotated, h.annotated_weights, h.self_supervised_weights)
 
-        k_neg, k_mix = h.negative_pairs, h.mixed_pairs
-        picks = random_far(2 * k_neg + k_mix)
-        neg1 = gather_points(d1_all, picks[:, :k_neg])
-        neg2 = gather_points(d2_all, picks[:, k_neg : 2 * k_neg])
-        mix2 = gather_points(d2_all, picks[:, 2 * k_neg :])
-        pairs = torch.cat([
-            torch.cat([executed[0], executed[1]], -1)[:, None],
-            torch.cat([neg1, neg2], -1),
-            torch.cat([executed[0][:, None].expand(-1, k_mix, -1), mix2], -1),
-        ], dim=1)
-        targets = torch.cat([batch["reward"][:, None], pairs.new_zeros(batch_size, k_neg + k_mix)], dim=1)
-        is_pair = batch["primitive"] != PRIMITIVES.index(Primitive.DONE)
-        mask = is_pair[:, None].expand_as(targets).clone()
-        mask[:, 1:] &= far.sum(-1, keepdim=True) >= 2 * k_neg + k_mix  # enough random points
-        return pairs, targets, mask
-
-    def losses(self, batch: dict[str, Tensor]) -> tuple[dict[str, Tensor], dict[str, Tensor]]:
-        """Every loss term of a batch, and the network outputs."""
-        h = self.hparams
-        out = self(batch["points"], batch["colors"], batch["pixels"])
-        annotated = batch["annotated"].bool()
-        per_head = self.heatmap_loss(out["q"], batch["pixels"], batch["heatmaps"], batch["heatmap_valid"], annotated)
-        counts = batch["heatmap_valid"].sum(0).clamp_min(1)
-        heatmap_terms = per_head.sum(0) / counts  # mean over the items that have each head
-        pairs, targets, mask = self._pair_batch(batch, out["descriptors"])
-        value_logits = self.pair_head(pairs)
-        value = (F.binary_cross_entropy_with_logits(value_logits, targets, reduction="none") * mask).sum() / mask.sum().clamp_min(1)
-        done = batch["primitive"] == PRIMITIVES.index(Primitive.DONE)
-        # Done never changes coverage (r = 0): the annotator's Done labels are kept (our choice)
-        use = (batch["reward"] > h.class_reward_threshold) | (done & annotated)
-        sample_weight = torch.where(annotated, 1.0, h.self_supervised_class_weight).to(value) * use
-        ce = F.cross_entropy(out["logits"], batch["primitive"], weight=value_logits.new_tensor(h.class_weights), reduction="none")
-        classification = (ce * sample_weight).sum() / use.sum().clamp_min(1)
-        terms = {f"heatmap_{name}": heatmap_terms[i] for i, name in enumerate(HEADS)}
-        terms["value"], terms["class"] = value, classification
-        terms["loss"] = (
-            sum(w * heatmap_terms[i] for i, w in enumerate(h.lambda_heatmap)) + h.lambda_value * value + h.lambda_class * classification
-        )
-        return terms, out
-
-    def training_step(self, batch: dict[str, Tensor], batch_idx: int) -> Tensor:
-        terms, _ = self.losses(batch)
-        self.log_dict({f"train/{k}": v for k, v in terms.items() if k != "loss"}, batch_size=len(batch["reward"]))
-        self.log("train/loss", terms["loss"], batch_size=len(batch["reward"]), prog_bar=True)
-        return terms["loss"]
-
-    def validation_step(self, batch: dict[str, Tensor], batch_idx: int) -> None:
-        terms, out = self.losses(batch)
-        size = len(batch["reward"])
-        self.log_dict({f"val/{k}": v for k, v in terms.items()}, batch_size=size)
-        accuracy = (out["logits"].argmax(-1) == batch["primitive"]).float().mean()
-        self.log("val/primitive_accuracy", accuracy, batch_size=size, prog_bar=True)
-        if batch_idx == 0 and self.hparams.logged_heatmaps > 0:
-            self._log_heatmaps(batch, out)
-
-    def _log_heatmaps(self, batch: dict[str, Tensor], out: dict[str, Tensor]) -> None:
-        log_image = getattr(self.logger, "log_image", None)
-        if log_image is None:
-            return
-        size = batch["heatmaps"].shape[-1]
-        images, captions = [], []
-        for i in range(min(self.hparams.logged_heatmaps, len(batch["reward"]))):
-            k = int(batch["heatmap_valid"][i].float().argmax())
-            image, covered = project_to_image(out["q"][i, k][None], batch["pixels"][i][None], size)
-            predicted = torch.sigmoid(image.masked_fill(~covered, -30.0))[0]
-            images.append(torch.cat([predicted, batch["heatmaps"][i, k]], dim=1).detach().cpu().numpy())
-            captions.append(f"{HEADS[k]}: predicted | target (r={float(batch['reward'][i]):.2f})")
-        log_image(key="val/heatmaps", images=images, caption=captions)
-
-    def configure_optimizers(self):
-        trainable = [p for p in self.parameters() if p.requires_grad]
-        optimizer = torch.optim.Adam(trainable, lr=self.hparams.lr, weight_decay=self.hparams.weight_decay)
-        scheduler = torch.optim.lr_scheduler.ExponentialLR(optimizer, gamma=self.hparams.lr_gamma)
-        return {"optimizer": optimizer, "lr_scheduler": {"scheduler": scheduler, "interval": "epoch"}}
+    def _pair_batch(self, batch: dict[str, Tensor], d: Tensor, pixels: Tensor | None = None,
+                    allowed: Tensor | None = None) -> tuple[Tensor, Tensor, Tensor]:
+        """:func:`pair_batch` over the cloud's points (``pixels`` defaults to the batch's)."""
+        return super()._pair_batch(batch, d, batch["pixels"] if pixels is None else pixels, allowed)
 
     @classmethod
     def load_checkpoint(cls, path, map_location: str | torch.device = "cpu") -> "FCBVNet":
