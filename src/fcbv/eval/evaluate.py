@@ -26,8 +26,8 @@ from fcbv.sim.env import GarmentEnv, SimConfig
 @dataclass
 class MethodConfig:
     name: str
-    policy: str  # fcbv | ugm | oracle | random
-    checkpoint: str | None = None  # fcbv: the FCBV-Net checkpoint
+    policy: str  # fcbv | sim_sf | ugm | oracle | random
+    checkpoint: str | None = None  # fcbv: the FCBV-Net checkpoint; sim_sf: the SimSF checkpoint
     selection: PolicyConfig = field(default_factory=PolicyConfig)
     features: str | None = None  # ugm: the frozen F_feat export
     template_garment: int = 0  # ugm: the flat template garment (a training garment)
@@ -75,13 +75,19 @@ def make_method(method: MethodConfig, config: EvalConfig):
         from fcbv.policy.torch_backend import ModelCollectPolicy, torch_policy
 
         return ModelCollectPolicy(torch_policy(method.checkpoint, method.selection, config.model_device))
+    if method.policy == "sim_sf":
+        if not method.checkpoint:
+            raise ValueError(f"method {method.name!r}: policy sim_sf needs checkpoint (a SimSF checkpoint)")
+        from fcbv.policy.torch_backend import ModelCollectPolicy, sim_sf_policy
+
+        return ModelCollectPolicy(sim_sf_policy(method.checkpoint, method.selection, config.model_device))
     if method.policy == "ugm":
         if not method.features:
             raise ValueError(f"method {method.name!r}: policy ugm needs features (an F_feat export)")
         from fcbv.models.baselines import UGMPolicyTransfer
 
         return UGMPolicyTransfer(method.features, method.template_garment, method.selection.num_points, config.model_device, config.seed)
-    raise ValueError(f"method {method.name!r}: unknown policy {method.policy!r}; expected fcbv, ugm, oracle or random")
+    raise ValueError(f"method {method.name!r}: unknown policy {method.policy!r}; expected fcbv, sim_sf, ugm, oracle or random")
 
 
 def condition_garments(env: GarmentEnv, condition: str, config: EvalConfig) -> list:

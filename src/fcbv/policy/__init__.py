@@ -4,9 +4,10 @@ A back end turns an observation into scores: primitive logits, per-head Q maps a
 per point, and NN_Q values of descriptor pairs. :mod:`fcbv.policy.select` then picks the action
 in numpy (the same code for torch and ONNX Runtime): the most likely primitive, candidate points
 from the Q maps of its two heads (top-k or sampled), every candidate pair scored by NN_Q, and
-the best pair (deterministic argmax). ``Policy.act(observation) -> Action``.
+the best pair (deterministic argmax). ``Policy.act(observation) -> Action``. The Sim-SF
+baseline's :class:`ImageSelectingPolicy` does the same over the pixels of the garment mask.
 """
 
-from fcbv.policy.select import PolicyConfig, ScoringBackend, SelectingPolicy
+from fcbv.policy.select import ImageScoringBackend, ImageSelectingPolicy, PolicyConfig, ScoringBackend, SelectingPolicy
 
-__all__ = ["PolicyConfig", "ScoringBackend", "SelectingPolicy"]
+__all__ = ["ImageScoringBackend", "ImageSelectingPolicy", "PolicyConfig", "ScoringBackend", "SelectingPolicy"]

@@ -1,5 +1,5 @@
 """Candidate sampling, pair scoring and the argmax, in numpy only (no torch import), shared by
-the torch and ONNX Runtime policies."""
+the torch and ONNX Runtime policies of FCBV-Net and by the image policy of the Sim-SF baseline."""
 
 from __future__ import annotations
 
@@ -54,15 +54,18 @@ class ScoringBackend(Protocol):
         """Descriptor pairs ``(P, 11)``, ``(P, 11)`` -> NN_Q values ``(P,)``."""
 
 
-def choose_candidates(q: np.ndarray, config: PolicyConfig, rng: np.random.Generator) -> np.ndarray:
-    """Indices of candidate points from a Q map ``(N,)``: the top-k, or k sampled without
-    replacement with probabilities softmax(Q / temperature)."""
+def choose_candidates(q: np.ndarray, config: PolicyConfig, rng: np.random.Generator, valid: np.ndarray | None = None) -> np.ndarray:
+    """Indices of candidate locations from a Q map ``(N,)``: the top-k, or k sampled without
+    replacement with probabilities softmax(Q / temperature); only where ``valid`` ``(N,)`` (a
+    garment mask) is true when it is given and not empty."""
+    index = np.arange(len(q)) if valid is None or not valid.any() else np.flatnonzero(valid)
+    q = q[index]
     k = min(config.candidates, len(q))
     if config.sampling == "topk":
-        return np.argsort(-q, kind="stable")[:k]
+        return index[np.argsort(-q, kind="stable")[:k]]
     logits = (q - q.max()) / config.temperature
     p = np.exp(logits)
-    return rng.choice(len(q), size=k, replace=False, p=p / p.sum())
+    return index[rng.choice(len(q), size=k, replace=False, p=p / p.sum())]
 
 
 def best_pair(first: np.ndarray, second: np.ndarray, descriptors: np.ndarray, pixels: np.ndarray, heads: tuple[int, int],
@@ -78,6 +81,36 @@ def best_pair(first: np.ndarray, second: np.ndarray, descriptors: np.ndarray, pi
             values = np.where(apart, values, -np.inf)
     best = int(np.argmax(values))
     return int(i[best]), int(j[best]), float(values[best])
+
+
+def select_action(logits: np.ndarray, q: np.ndarray, descriptors: np.ndarray, pixels: np.ndarray, backend: ScoringBackend,
+                  config: PolicyConfig, rng: np.random.Generator, valid: np.ndarray | None = None) -> dict:
+    """The most likely primitive and, unless Done, its best candidate pair over ``N`` locations
+    (points or pixels).
+
+    Args:
+        logits: ``(4,)`` primitive logits.
+        q: ``(4, N)`` per-head Q; ``descriptors``: ``(4, N, 11)``; ``pixels``: ``(N, 2)``.
+        valid: Optional ``(N,)`` bool: where candidates may lie.
+
+    Returns:
+        ``primitive``, ``probabilities``, ``value`` (``None`` for Done), ``index`` ``(i, j)`` of
+        the pair's locations (``(-1, -1)`` for Done) and placeholders ``p1``/``p2`` (pixels) and
+        ``p1_xyz``/``p2_xyz`` that the caller fills.
+    """
+    logits = np.asarray(logits, dtype=np.float64)
+    probabilities = np.exp(logits - logits.max())
+    probabilities /= probabilities.sum()
+    primitive = PRIMITIVE_NAMES[int(np.argmax(logits))]
+    decision = {"primitive": primitive, "probabilities": probabilities.tolist(), "value": None,
+                "p1": (0.0, 0.0), "p2": (0.0, 0.0), "p1_xyz": None, "p2_xyz": None, "index": (-1, -1)}
+    if primitive != "done":
+        heads = PAIR_HEADS[primitive]
+        first = choose_candidates(q[heads[0]], config, rng, valid)
+        second = choose_candidates(q[heads[1]], config, rng, valid)
+        i, j, value = best_pair(first, second, descriptors, pixels, heads, backend, config.min_separation)
+        decision.update(index=(i, j), value=value)
+    return decision
 
 
 class SelectingPolicy:
@@ -103,19 +136,11 @@ class SelectingPolicy:
         scores = self.backend.scores(points, colors, pixels)
         out = []
         for b in range(len(points)):
-            logits = np.asarray(scores["logits"][b], dtype=np.float64)
-            probabilities = np.exp(logits - logits.max())
-            probabilities /= probabilities.sum()
-            primitive = PRIMITIVE_NAMES[int(np.argmax(logits))]
-            decision = {"primitive": primitive, "probabilities": probabilities.tolist(), "value": None,
-                        "p1": (0.0, 0.0), "p2": (0.0, 0.0), "p1_xyz": None, "p2_xyz": None, "index": (-1, -1)}
-            if primitive != "done":
-                heads = PAIR_HEADS[primitive]
-                q, d = scores["q"][b], scores["descriptors"][b]
-                first = choose_candidates(q[heads[0]], self.config, self.rng)
-                second = choose_candidates(q[heads[1]], self.config, self.rng)
-                i, j, value = best_pair(first, second, d, pixels[b], heads, self.backend, self.config.min_separation)
-                decision.update(p1=tuple(map(float, pixels[b][i])), p2=tuple(map(float, pixels[b][j])), index=(i, j), value=value,
+            decision = select_action(scores["logits"][b], scores["q"][b], scores["descriptors"][b], pixels[b], self.backend,
+                                     self.config, self.rng)
+            if decision["primitive"] != "done":
+                i, j = decision["index"]
+                decision.update(p1=tuple(map(float, pixels[b][i])), p2=tuple(map(float, pixels[b][j])),
                                 p1_xyz=tuple(map(float, points[b][i])), p2_xyz=tuple(map(float, points[b][j])))
             out.append(decision)
         return out
@@ -139,3 +164,58 @@ class SelectingPolicy:
         if len({len(p) for p in points}) != 1:
             raise ValueError("observations of one batch must have equal point counts; set PolicyConfig.num_points")
         return np.stack(points), np.stack(colors), np.stack(pixels)
+
+
+class ImageScoringBackend(Protocol):
+    """What an image back end (Sim-SF) computes for a batch of observations."""
+
+    def scores_images(self, rgb: np.ndarray, depth: np.ndarray, mask: np.ndarray) -> dict[str, np.ndarray]:
+        """``rgb (B, S, S, 3)`` uint8, ``depth (B, S, S)`` metres, ``mask (B, S, S)`` bool ->
+        ``logits (B, 4)``, per pixel (``N = S * S``, row-major) ``q (B, 4, N)`` and ``descriptors
+        (B, 4, N, 11)``."""
+
+    def pair_values(self, first: np.ndarray, second: np.ndarray) -> np.ndarray:
+        """Descriptor pairs ``(P, 11)``, ``(P, 11)`` -> NN_Q values ``(P,)``."""
+
+
+def pixel_centres(size: int) -> np.ndarray:
+    """``(S * S, 2)`` continuous ``(u, v)`` of the pixel centres, row-major (as
+    :func:`fcbv.models.sim_sf.pixel_centres`)."""
+    v, u = np.meshgrid(np.arange(size, dtype=np.float32) + 0.5, np.arange(size, dtype=np.float32) + 0.5, indexing="ij")
+    return np.stack([u.ravel(), v.ravel()], axis=-1)
+
+
+class ImageSelectingPolicy(SelectingPolicy):
+    """``act(observation) -> Action`` for a network that scores the observation's images pixel by
+    pixel (Sim-SF): the same primitive choice, candidates and NN_Q argmax as
+    :class:`SelectingPolicy`, candidates only on the garment mask's pixels. A chosen pixel's 3D
+    point is the observed cloud's point nearest to it on the image (the cloud is the
+    observation's ray hits, so this is the surface the pixel sees).
+
+    Args:
+        backend: Scores images (:class:`ImageScoringBackend`).
+        config: Candidate and pair settings (``num_points`` is not used: images are whole).
+    """
+
+    name = "sim-sf"
+
+    def decide(self, observations: Sequence) -> list[dict]:
+        """As :meth:`SelectingPolicy.decide`; ``index`` holds flat pixel indices ``v * S + u``."""
+        rgb, depth, mask = (np.stack([np.asarray(getattr(o, key)) for o in observations]) for key in ("rgb", "depth", "mask"))
+        if rgb.ndim != 4 or rgb.shape[1] != rgb.shape[2] or rgb.shape[-1] != 3:
+            raise ValueError(f"observation images must be square (S, S, 3) RGB, got {rgb.shape[1:]}")
+        mask = mask.astype(bool)
+        scores = self.backend.scores_images(rgb, depth, mask)
+        pixels = pixel_centres(rgb.shape[1])
+        out = []
+        for b, obs in enumerate(observations):
+            decision = select_action(scores["logits"][b], scores["q"][b], scores["descriptors"][b], pixels, self.backend,
+                                     self.config, self.rng, mask[b].ravel())
+            if decision["primitive"] != "done":
+                cloud_pixels, points = np.asarray(obs.pixels, np.float32), np.asarray(obs.points, np.float32)
+                for key, flat in zip(("p1", "p2"), decision["index"]):
+                    nearest = int(np.argmin(np.square(cloud_pixels - pixels[flat]).sum(-1)))
+                    decision[key] = tuple(map(float, pixels[flat]))
+                    decision[f"{key}_xyz"] = tuple(map(float, points[nearest]))
+            out.append(decision)
+        return out

@@ -1,4 +1,5 @@
-"""The torch back end: a trained :class:`~fcbv.models.fcbv_net.FCBVNet` scoring clouds."""
+"""The torch back ends: a trained :class:`~fcbv.models.fcbv_net.FCBVNet` scoring clouds, and a
+trained :class:`~fcbv.models.sim_sf.SimSF` scoring images."""
 
 from __future__ import annotations
 
@@ -7,7 +8,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from fcbv.policy.select import PolicyConfig, SelectingPolicy
+from fcbv.policy.select import ImageSelectingPolicy, PolicyConfig, SelectingPolicy
 
 
 class TorchBackend:
@@ -36,6 +37,26 @@ def torch_policy(checkpoint: str | Path, config: PolicyConfig | None = None, dev
     return SelectingPolicy(TorchBackend(FCBVNet.load_checkpoint(checkpoint), device), config)
 
 
+class ImageTorchBackend(TorchBackend):
+    """Scores observation images with a SimSF in eval mode on ``device``."""
+
+    @torch.no_grad()
+    def scores_images(self, rgb: np.ndarray, depth: np.ndarray, mask: np.ndarray) -> dict[str, np.ndarray]:
+        """``rgb (B, S, S, 3)`` uint8, ``depth (B, S, S)`` metres, ``mask (B, S, S)`` ->
+        ``logits (B, 4)``, ``q (B, 4, S * S)``, ``descriptors (B, 4, S * S, 11)``."""
+        rgb_t = torch.from_numpy(np.ascontiguousarray(rgb)).to(self.device).permute(0, 3, 1, 2).float() / 255.0
+        depth_t, mask_t = (torch.from_numpy(np.ascontiguousarray(a, dtype=np.float32))[:, None].to(self.device) for a in (depth, mask))
+        out = self.model(rgb_t, depth_t, mask_t)
+        return {k: out[k].cpu().numpy() for k in ("logits", "q", "descriptors")}
+
+
+def sim_sf_policy(checkpoint: str | Path, config: PolicyConfig | None = None, device: str = "cpu") -> ImageSelectingPolicy:
+    """The Sim-SF baseline's policy of a checkpoint (loaded with ``weights_only``)."""
+    from fcbv.models.sim_sf import SimSF
+
+    return ImageSelectingPolicy(ImageTorchBackend(SimSF.load_checkpoint(checkpoint), device), config)
+
+
 class ModelCollectPolicy:
     """A policy as the collector runs it (``act(env, observations)``), for the self-supervised
     rounds of the iterative recipe."""
@@ -45,6 +66,7 @@ class ModelCollectPolicy:
 
     def __init__(self, policy: SelectingPolicy) -> None:
         self.policy = policy
+        self.name = policy.name
 
     def act(self, env, observations):
         return self.policy.act_batch(observations)
