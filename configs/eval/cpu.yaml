@@ -5,6 +5,7 @@
 # at CPU scale (our choice, for time); configs/eval/paper.yaml runs both conditions.
 methods:
   - {name: FCBV-Net (CPU scale), policy: fcbv, checkpoint: runs/fcbv-cpu/round2.ckpt, selection: {num_points: 1024}}
+  - {name: Sim-SF (CPU scale), policy: sim_sf, checkpoint: runs/sim-sf-cpu/sim-sf.ckpt}   # configs/sim-sf-cpu.yaml
   - {name: UGM-PolicyTransfer (CPU F_feat), policy: ugm, features: runs/f_feat-cpu.pt, selection: {num_points: 1024}}
   - {name: Random, policy: random}
   - {name: Oracle, policy: oracle}
