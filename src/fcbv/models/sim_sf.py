@@ -17,6 +17,7 @@ with the policy.
 from __future__ import annotations
 
 from dataclasses import asdict, dataclass, field
+from pathlib import Path
 
 import torch
 from torch import Tensor, nn
@@ -269,7 +270,7 @@ class SimSF(BimanualValueTask):
         return self.pixels.expand(len(batch["mask"]), -1, -1), batch["mask"].flatten(1) > 0.5
 
     @classmethod
-    def load_checkpoint(cls, path, map_location: str | torch.device = "cpu") -> "SimSF":
+    def load_checkpoint(cls, path: str | Path, map_location: str | torch.device = "cpu") -> "SimSF":
         """A trained SimSF from a Lightning checkpoint, read with ``weights_only`` (no code runs
         on load) and in eval mode; errors name the file."""
         hparams, state = read_lightning_checkpoint(path, "SimSF", map_location)
