@@ -6,7 +6,9 @@
 A paper-scale FCBV-Net (random weights: speed does not depend on them) is saved, exported with
 ``fcbv.policy.export``, and both policies decide on the same observation (one cloud): sampling,
 F_feat, value decoder, primitive head, candidates and NN_Q over all candidate pairs. ``--repeat``
-decisions after ``--warmup`` are timed; prints one JSON line per back end.
+decisions after ``--warmup`` are timed, the back ends taking turns decision by decision, so a
+load that comes and goes on a shared machine weighs on both alike; prints one JSON line per back
+end (mean and median) and the speed-up of the medians.
 """
 
 from __future__ import annotations
@@ -59,26 +61,29 @@ def main() -> None:
         config = PolicyConfig()
         backends = {"torch eager": TorchBackend(FCBVNet.load_checkpoint(tmp / "m.ckpt"), args.device)}
         providers = ["CUDAExecutionProvider", "CPUExecutionProvider"] if args.device.startswith("cuda") else None
-        backends["onnxruntime"] = OnnxBackend(tmp / "onnx", providers)
-        for name, backend in backends.items():
-            policy = SelectingPolicy(backend, config)
-            for _ in range(args.warmup):
+        threads = {"threads": args.threads} if args.threads else {}  # (trees before the option had none)
+        backends["onnxruntime"] = OnnxBackend(tmp / "onnx", providers, **threads)
+        policies = {name: SelectingPolicy(backend, config) for name, backend in backends.items()}
+        for _ in range(args.warmup):
+            for policy in policies.values():
                 policy.decide([obs])
-            times = []
-            for _ in range(args.repeat):
+        times = {name: [] for name in policies}
+        for _ in range(args.repeat):
+            for name, policy in policies.items():  # turns: one decision each
                 t = time.perf_counter()
                 policy.decide([obs])
                 if args.device.startswith("cuda"):
                     torch.cuda.synchronize()
-                times.append(time.perf_counter() - t)
-            device = torch.cuda.get_device_name(0) if args.device.startswith("cuda") else "cpu"
+                times[name].append(time.perf_counter() - t)
+        device = torch.cuda.get_device_name(0) if args.device.startswith("cuda") else "cpu"
+        for name, backend in backends.items():
             extra = {"providers": backend.sessions["scores"].get_providers()} if name == "onnxruntime" else {}
-            row = {"backend": name, "device": device, "points": args.points, "ms_mean": round(1000 * float(np.mean(times)), 1),
-                   "ms_median": round(1000 * float(np.median(times)), 1), "export_s": round(export_s, 1), **extra}
+            row = {"backend": name, "device": device, "points": args.points, "ms_mean": round(1000 * float(np.mean(times[name])), 1),
+                   "ms_median": round(1000 * float(np.median(times[name])), 1), "export_s": round(export_s, 1), **extra}
             rows.append(row)
             print(json.dumps(row), flush=True)
     if len(rows) == 2:
-        print(json.dumps({"speedup_onnx_over_torch": round(rows[0]["ms_mean"] / rows[1]["ms_mean"], 2)}))
+        print(json.dumps({"speedup_onnx_over_torch": round(rows[0]["ms_median"] / rows[1]["ms_median"], 2)}))
     if args.out:
         Path(args.out).write_text("".join(json.dumps(r) + "\n" for r in rows))
 

@@ -99,3 +99,43 @@ def test_pointnet2_config_errors_name_the_problem() -> None:
     with pytest.raises(ValueError, match="must decrease"):
         PointNet2Config(set_abstractions=[dict(samples=8, radius=0.1, neighbours=4, mlp=[8]), dict(samples=16, radius=0.1, neighbours=4, mlp=[8])],
                         global_mlp=None, propagations=[dict(k=3, mlp=[8]), dict(k=3, mlp=[8])])
+
+
+def test_gather_points_equals_torch_gather(clouds) -> None:
+    index = torch.randint(0, clouds.shape[1], (clouds.shape[0], 7, 5), generator=torch.Generator().manual_seed(1))
+    expected = torch.gather(clouds, 1, index.reshape(len(clouds), -1, 1).expand(-1, -1, 3)).reshape(*index.shape, 3)
+    assert torch.equal(gather_points(clouds, index), expected)
+
+
+def test_squared_distances_match_the_definition(clouds) -> None:
+    from fcbv.models.ops import squared_distances
+
+    a, b = clouds[:, :40], clouds[:, 40:]
+    assert torch.allclose(squared_distances(a, b), (a[:, :, None] - b[:, None]).square().sum(-1), atol=1e-6)
+
+
+@pytest.mark.parametrize("norm", ["batch_norm", None])
+def test_dense_grouping_equals_message_passing(clouds, norm) -> None:
+    """The export's dense set abstraction (first layer per point, BatchNorm folded) computes what
+    PyG's PointNetConv computes, in eval mode with non-trivial BatchNorm statistics and in
+    training mode (batch statistics, gradients)."""
+    from fcbv.models.pointnet2 import set_grouping
+
+    torch.manual_seed(0)
+    config = tiny_network(in_channels=6)
+    config.norm = norm
+    net = PointNet2(config)
+    pos = clouds - clouds.mean(1, keepdim=True)
+    x = torch.cat([pos, torch.rand_like(pos)], -1)
+    net.train()
+    net(x, pos)  # running statistics away from (0, 1)
+    for mode in (False, True):
+        net.train(mode)
+        torch.manual_seed(1)
+        reference = net(x, pos)
+        torch.manual_seed(1)
+        dense = set_grouping(net, "dense")(x, pos)
+        set_grouping(net, "message_passing")
+        assert torch.allclose(dense, reference, atol=1e-5), mode
+    with pytest.raises(ValueError, match="grouping must be one of"):
+        set_grouping(net, "sparse")

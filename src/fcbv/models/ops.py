@@ -41,17 +41,29 @@ def farthest_point_sample(pos: Tensor, num_samples: int) -> Tensor:
 
 
 def gather_points(values: Tensor, index: Tensor) -> Tensor:
-    """``values`` ``(B, N, C)`` at ``index`` ``(B, ...)`` -> ``(B, ..., C)``."""
-    batch = values.shape[0]
-    flat = index.reshape(batch, -1)
-    out = torch.gather(values, 1, flat[..., None].expand(-1, -1, values.shape[-1]))
-    return out.reshape(*index.shape, values.shape[-1])
+    """``values`` ``(B, N, C)`` at ``index`` ``(B, ...)`` -> ``(B, ..., C)``.
+
+    Rows of the flattened ``(B * N, C)`` values at ``index + b * N`` (``index_select``, ONNX
+    ``Gather``) rather than ``torch.gather`` on an index expanded over C, which ONNX exports as
+    an ``Expand`` that materialises C int64 per gathered row (and is slower in torch too).
+    """
+    batch, count, channels = values.shape
+    offset = (torch.arange(batch, device=index.device) * count).reshape(batch, *([1] * (index.ndim - 1)))
+    rows = values.reshape(batch * count, channels).index_select(0, (index + offset).reshape(-1))
+    return rows.reshape(*index.shape, channels)
 
 
 def squared_distances(a: Tensor, b: Tensor) -> Tensor:
-    """``(B, M, 3)``, ``(B, N, 3)`` -> ``(B, M, N)`` squared Euclidean distances (clamped >= 0)."""
-    d = a.square().sum(-1)[..., :, None] + b.square().sum(-1)[..., None, :] - 2.0 * a @ b.transpose(1, 2)
-    return d.clamp_min(0.0)
+    """``(B, M, 3)``, ``(B, N, 3)`` -> ``(B, M, N)`` squared Euclidean distances (clamped >= 0).
+
+    One batched matrix product of augmented coordinates, ``[-2a, |a|^2, 1] . [b, 1, |b|^2]``,
+    so the ``(M, N)`` result is written once instead of by a product, two broadcast sums and a
+    difference.
+    """
+    ones_a, ones_b = a.new_ones(a.shape[:-1] + (1,)), b.new_ones(b.shape[:-1] + (1,))
+    left = torch.cat([-2.0 * a, a.square().sum(-1, keepdim=True), ones_a], dim=-1)
+    right = torch.cat([b, ones_b, b.square().sum(-1, keepdim=True)], dim=-1)
+    return (left @ right.transpose(1, 2)).clamp_min(0.0)
 
 
 def ball_query(pos: Tensor, centres: Tensor, radius: float, max_neighbours: int) -> Tensor:

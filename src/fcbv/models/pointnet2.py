@@ -15,6 +15,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import torch
+import torch.nn.functional as F
 from torch import Tensor, nn
 from torch_geometric.nn import MLP, PointNetConv
 
@@ -71,13 +72,38 @@ class PointNet2Config:
         return self.head[-1]
 
 
-class SetAbstraction(nn.Module):
-    """``(x (B, N, C) | None, pos (B, N, 3))`` -> ``(x (B, S, C'), pos (B, S, 3))``."""
+#: How a set abstraction aggregates its neighbourhoods: PyG message passing (``PointNetConv`` on
+#: a flat ``edge_index``, a scatter-max) or the same computation on the dense ``(B, S, K)``
+#: neighbour block (gather, the conv's MLP, a max over K), which exports to ONNX without
+#: ScatterElements.
+GROUPINGS = ("message_passing", "dense")
 
-    def __init__(self, in_channels: int, config: SetAbstractionConfig, norm: str | None = "batch_norm") -> None:
+
+class SetAbstraction(nn.Module):
+    """``(x (B, N, C) | None, pos (B, N, 3))`` -> ``(x (B, S, C'), pos (B, S, 3))``.
+
+    ``grouping`` (one of :data:`GROUPINGS`) changes how, not what, is computed: both apply the
+    conv's MLP to ``[x_j, pos_j - pos_i]`` of the same neighbours and take the max (outputs
+    agree to float rounding). Every centre has K neighbours (the ball query repeats the nearest),
+    so the dense max sees exactly the message-passing edges.
+    """
+
+    def __init__(self, in_channels: int, config: SetAbstractionConfig, norm: str | None = "batch_norm",
+                 grouping: str = "message_passing") -> None:
         super().__init__()
         self.config = config
         self.conv = PointNetConv(MLP([in_channels + 3, *config.mlp], norm=norm), add_self_loops=False)
+        self.grouping = grouping
+
+    @property
+    def grouping(self) -> str:
+        return self._grouping
+
+    @grouping.setter
+    def grouping(self, value: str) -> None:
+        if value not in GROUPINGS:
+            raise ValueError(f"grouping must be one of {', '.join(GROUPINGS)}, got {value!r}")
+        self._grouping = value
 
     def forward(self, x: Tensor | None, pos: Tensor, sample_index: Tensor | None = None) -> tuple[Tensor, Tensor]:
         cfg = self.config
@@ -86,10 +112,79 @@ class SetAbstraction(nn.Module):
             sample_index = farthest_point_sample(pos, min(cfg.samples, count))
         centres = gather_points(pos, sample_index)
         neighbours = ball_query(pos, centres, cfg.radius, cfg.neighbours)
+        if self.grouping == "dense":
+            return self._dense(x, pos, centres, neighbours), centres
         edge_index = flat_edge_index(neighbours, count)
         source = None if x is None else x.reshape(batch * count, -1)
         out = self.conv((source, None), (pos.reshape(-1, 3), centres.reshape(-1, 3)), edge_index)
         return out.reshape(batch, centres.shape[1], -1), centres
+
+    def _dense(self, x: Tensor | None, pos: Tensor, centres: Tensor, neighbours: Tensor) -> Tensor:
+        """``PointNetConv``'s message (``local_nn([x_j, pos_j - pos_i])``) and max aggregation on
+        the ``(B, S, K)`` neighbour block. The MLP's first linear layer (with its eval-mode
+        BatchNorm folded in, :func:`first_layer_affine`) is split over the concatenation,
+        ``W [x_j, pos_j - pos_i] + b = (W_x x + W_p pos + b)_j - W_p pos_i``, so it runs once per
+        point (N rows) instead of once per edge (S * K rows), and only its output is gathered."""
+        batch, centre_count, k = neighbours.shape
+        mlp = self.conv.local_nn
+        weight, bias, folded = first_layer_affine(mlp)
+        w_x, w_pos = weight[:, :-3], weight[:, -3:]
+        per_point = pos @ w_pos.T + bias
+        if x is not None:
+            per_point = per_point + x @ w_x.T
+        h = gather_points(per_point, neighbours) - (centres @ w_pos.T)[:, :, None, :]  # (B, S, K, H)
+        h = mlp_after_first_linear(mlp, h.reshape(batch * centre_count * k, -1), folded)
+        out = h.reshape(batch, centre_count, k, -1).amax(dim=2)
+        return out if self.conv.global_nn is None else self.conv.global_nn(out)
+
+
+def first_layer_affine(mlp: MLP) -> tuple[Tensor, Tensor, bool]:
+    """``(weight, bias, folded)`` of ``mlp.lins[0]``; in eval mode a BatchNorm right after it
+    (PyG's order linear, norm, activation) is an affine map and is folded in
+    (``scale * (W m + b - mean) + beta``, ``scale = gamma / sqrt(var + eps)``)."""
+    first = mlp.lins[0]
+    weight = first.weight
+    bias = first.bias if first.bias is not None else weight.new_zeros(weight.shape[0])
+    norm = mlp.norms[0] if len(mlp.norms) else None
+    bn = getattr(norm, "module", norm)
+    if mlp.training or mlp.act_first or not isinstance(bn, nn.BatchNorm1d) or bn.running_mean is None:
+        return weight, bias, False
+    scale = torch.rsqrt(bn.running_var + bn.eps)
+    shift = -bn.running_mean * scale
+    if bn.affine:
+        scale, shift = scale * bn.weight, shift * bn.weight + bn.bias
+    return weight * scale[:, None], bias * scale + shift, True
+
+
+def mlp_after_first_linear(mlp: MLP, h: Tensor, norm_applied: bool = False) -> Tensor:
+    """PyG ``MLP.forward`` on ``h``, the output of ``mlp.lins[0]`` (the same layer order: linear,
+    activation/norm as configured, dropout; the last linear plain when ``plain_last``);
+    ``norm_applied``: the first norm is folded into ``h`` already."""
+    if mlp.supports_norm_batch:
+        raise ValueError("mlp_after_first_linear does not take batch-aware norms (graph_norm, ...)")
+    for i, (lin, norm) in enumerate(zip(mlp.lins, mlp.norms)):
+        if i > 0:
+            h = lin(h)
+        if mlp.act is not None and mlp.act_first:
+            h = mlp.act(h)
+        if i > 0 or not norm_applied:
+            h = norm(h)
+        if mlp.act is not None and not mlp.act_first:
+            h = mlp.act(h)
+        h = F.dropout(h, p=mlp.dropout[i], training=mlp.training)
+    if mlp.plain_last:
+        if len(mlp.lins) > 1:
+            h = mlp.lins[-1](h)
+        h = F.dropout(h, p=mlp.dropout[-1], training=mlp.training)
+    return h
+
+
+def set_grouping(module: nn.Module, grouping: str) -> nn.Module:
+    """Every :class:`SetAbstraction` inside ``module`` aggregates by ``grouping``; returns ``module``."""
+    for m in module.modules():
+        if isinstance(m, SetAbstraction):
+            m.grouping = grouping
+    return module
 
 
 class GlobalSetAbstraction(nn.Module):

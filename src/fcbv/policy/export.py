@@ -19,6 +19,7 @@ import json
 import os
 import tempfile
 from pathlib import Path
+from typing import Sequence
 
 import numpy as np
 import torch
@@ -26,20 +27,27 @@ from torch import Tensor, nn
 
 from fcbv.data.shards import atomic_write_bytes
 from fcbv.models.fcbv_net import FCBVNet
+from fcbv.models.pointnet2 import set_grouping
 from fcbv.policy.onnx import EXPORT_FORMAT
-from fcbv.policy.sampling import graph_samples
+from fcbv.policy.sampling import graph_samples, level_names
 
 
 class ScoresGraph(nn.Module):
-    """FCBVNet's observation-to-scores path with the samples fed in."""
+    """FCBVNet's observation-to-scores path with the samples fed in, one input per distinct
+    level (:func:`sample_inputs`), so that the levels F_feat and the decoder share are one graph
+    input and ONNX Runtime's common-subexpression elimination computes their neighbourhoods
+    once. Set abstractions group densely (:data:`~fcbv.models.pointnet2.GROUPINGS`): the same
+    arithmetic as PyG's scatter-max, without ScatterElements."""
 
     def __init__(self, model: FCBVNet) -> None:
         super().__init__()
-        self.model = model
+        self.model = set_grouping(model, "dense")
+        _, self.slots = sample_inputs(*sample_counts(model))
         self.feature_levels = len(model.features.extractor.network.abstractions)
 
     def forward(self, points: Tensor, colors: Tensor, pixels: Tensor, *samples: Tensor):
-        out = self.model(points, colors, pixels, list(samples[: self.feature_levels]), list(samples[self.feature_levels :]))
+        levels = [samples[k] for k in self.slots]
+        out = self.model(points, colors, pixels, levels[: self.feature_levels], levels[self.feature_levels :])
         return out["logits"], out["q"], out["descriptors"]
 
 
@@ -55,6 +63,22 @@ class PairGraph(nn.Module):
 def sample_counts(model: FCBVNet) -> tuple[list[int], list[int]]:
     return ([sa.config.samples for sa in model.features.extractor.network.abstractions],
             [sa.config.samples for sa in model.decoder.trunk.abstractions])
+
+
+def sample_inputs(feature_samples: Sequence[int], decoder_samples: Sequence[int]) -> tuple[list[str], list[int]]:
+    """The graph's sample inputs, one per distinct level, and for every level (F_feat's, then the
+    decoder's) the index of the input it reads. A decoder level whose sample counts up to it
+    equal F_feat's is the same set of points (:func:`fcbv.policy.sampling.level_samples`) and
+    reads F_feat's input."""
+    keys = [tuple(feature_samples[: k + 1]) for k in range(len(feature_samples))]
+    keys += [tuple(decoder_samples[: k + 1]) for k in range(len(decoder_samples))]
+    names, slots, known = [], [], {}
+    for name, key in zip(level_names(feature_samples, decoder_samples), keys):
+        if key not in known:
+            known[key] = len(names)
+            names.append(name)
+        slots.append(known[key])
+    return names, slots
 
 
 def example_inputs(num_points: int, image_size: int, batch: int = 2, seed: int = 0) -> tuple[np.ndarray, ...]:
@@ -79,8 +103,9 @@ def export_onnx(checkpoint: str | Path, out: str | Path, num_points: int, camera
         raise ValueError(f"num_points {num_points} is below the first set abstraction's {max(feature_samples + decoder_samples)} samples")
     size = model.net_config.image_size
     points, colors, pixels = example_inputs(num_points, size)
-    samples = graph_samples(points, feature_samples, decoder_samples)
-    sample_names = [f"feature_level_{k}" for k in range(len(feature_samples))] + [f"decoder_level_{k}" for k in range(len(decoder_samples))]
+    every_level = dict(zip(level_names(feature_samples, decoder_samples), graph_samples(points, feature_samples, decoder_samples)))
+    sample_names, _ = sample_inputs(feature_samples, decoder_samples)
+    samples = [every_level[name] for name in sample_names]
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     batch = Dim("batch", min=1, max=1024)

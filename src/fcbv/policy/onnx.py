@@ -12,7 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
-from fcbv.policy.sampling import graph_samples
+from fcbv.policy.sampling import graph_samples, level_names
 from fcbv.policy.select import PolicyConfig, SelectingPolicy
 
 #: ``policy.json``'s format tag, written by :mod:`fcbv.policy.export`.
@@ -20,9 +20,17 @@ EXPORT_FORMAT = "fcbv-onnx/1"
 
 
 class OnnxBackend:
-    """Scores clouds with ``scores.onnx`` and pairs with ``pair_value.onnx`` from an export folder."""
+    """Scores clouds with ``scores.onnx`` and pairs with ``pair_value.onnx`` from an export folder.
 
-    def __init__(self, folder: str | Path, providers: list[str] | None = None) -> None:
+    Args:
+        folder: An export folder (``fcbv export``).
+        providers: ONNX Runtime execution providers (default: CPU).
+        threads: Intra-op threads per session; 0 lets ONNX Runtime choose (one per physical
+            core). Sessions run with every graph optimisation and sequential execution: the
+            graphs are one chain of large kernels, so parallel branches gain nothing.
+    """
+
+    def __init__(self, folder: str | Path, providers: list[str] | None = None, threads: int = 0) -> None:
         import onnx
         import onnxruntime as ort
 
@@ -33,7 +41,12 @@ class OnnxBackend:
         self.spec = json.loads(spec_path.read_text())
         if self.spec.get("format") != EXPORT_FORMAT:
             raise ValueError(f"{spec_path}: format {self.spec.get('format')!r}, expected {EXPORT_FORMAT!r}")
+        if threads < 0:
+            raise ValueError(f"threads must be >= 0 (0: ONNX Runtime's default), got {threads}")
         options = ort.SessionOptions()
+        options.graph_optimization_level = ort.GraphOptimizationLevel.ORT_ENABLE_ALL
+        options.execution_mode = ort.ExecutionMode.ORT_SEQUENTIAL
+        options.intra_op_num_threads = threads
         providers = providers or ["CPUExecutionProvider"]
         self.sessions = {}
         for name in ("scores", "pair_value"):
@@ -48,9 +61,10 @@ class OnnxBackend:
     def scores(self, points: np.ndarray, colors: np.ndarray, pixels: np.ndarray) -> dict[str, np.ndarray]:
         if points.shape[1] != self.num_points:
             raise ValueError(f"the graphs take {self.num_points} points, got {points.shape[1]}; set PolicyConfig.num_points")
-        samples = graph_samples(points, self.spec["feature_samples"], self.spec["decoder_samples"])
+        features, decoder = self.spec["feature_samples"], self.spec["decoder_samples"]
+        samples = dict(zip(level_names(features, decoder), graph_samples(points, features, decoder)))
         feed = {"points": points.astype(np.float32), "colors": colors.astype(np.float32), "pixels": pixels.astype(np.float32)}
-        feed.update(zip(self.spec["inputs"][3:], samples))
+        feed.update((name, samples[name]) for name in self.spec["inputs"][3:])  # levels shared by both networks: one input
         logits, q, descriptors = self.sessions["scores"].run(None, feed)
         return {"logits": logits, "q": q, "descriptors": descriptors}
 

@@ -53,6 +53,12 @@ def level_samples(pos: np.ndarray, samples: Sequence[int], known: dict | None = 
     return out
 
 
+def level_names(feature_samples: Sequence[int], decoder_samples: Sequence[int]) -> list[str]:
+    """The name of every level's samples in :func:`graph_samples`' order: ``feature_level_k``,
+    then ``decoder_level_k`` (an exported graph's inputs)."""
+    return [f"feature_level_{k}" for k in range(len(feature_samples))] + [f"decoder_level_{k}" for k in range(len(decoder_samples))]
+
+
 def graph_samples(points: np.ndarray, feature_samples: Sequence[int], decoder_samples: Sequence[int]) -> list[np.ndarray]:
     """The samples an exported scores graph takes: F_feat's levels, then the value decoder's,
     from the centred clouds (both networks centre theirs), shared levels sampled once.
