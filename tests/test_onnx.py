@@ -114,3 +114,32 @@ def test_infer_prints_the_action_and_rejects_bad_clouds(exported, tmp_path: Path
         assert main(["infer", str(tmp_path / name), "--model", str(folder)]) == 2
         assert re.search(messages[name], capsys.readouterr().err), name
     assert main(["infer", str(tmp_path / "cloud.npz"), "--model", "no-such-model"]) == 2
+
+
+def test_demo_runs_the_onnx_policy_without_torch(exported, tmp_path: Path) -> None:
+    """``fcbv demo`` on an export folder at tiny scale (coarse garment, 300 observed points
+    resampled to the graphs' 100, 2 actions): coverage per step, the strip and the GIF, and the
+    process never imports torch."""
+    import json
+
+    from PIL import Image
+
+    from test_cli import FAST
+
+    _, folder = exported
+    out = tmp_path / "demo"
+    code = (
+        "import sys\n"
+        "from fcbv.cli import main\n"
+        f"rc = main(['demo', '--model', {str(folder)!r}, '--max_actions', '2', '--out', {str(out)!r}, *{FAST!r}])\n"
+        "assert rc == 0, rc\n"
+        "assert 'torch' not in sys.modules, 'torch was imported'\n"
+    )
+    result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert result.returncode == 0, (result.stdout + result.stderr)[-3000:]
+    assert "step 0  crumpled" in result.stdout and "ONNX Runtime" in result.stdout
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["policy"] == str(folder) and 2 <= len(summary["steps"]) <= 3
+    assert all(0.0 <= s["coverage"] <= 1.0 for s in summary["steps"])
+    with Image.open(out / "strip.png") as strip, Image.open(out / "demo.gif") as gif:
+        assert strip.size[1] == 64 and gif.n_frames == len(summary["steps"])

@@ -45,7 +45,7 @@ class Subcommand:
     help: str
     add_arguments: Callable[[ArgumentParser], None]
     run: Callable[[Namespace], int]
-    config_group: str = "sim"  # the dataclass group that --config FILE loads
+    config_group: str | None = "sim"  # the dataclass group that --config FILE loads (None: --config is the subcommand's own)
 
 
 # ----------------------------------------------------------------------------- arguments
@@ -63,8 +63,15 @@ def _add_garment_arguments(parser: ArgumentParser, default: int) -> None:
     parser.add_argument("--seed", type=int, default=0, help="Crumpling seed")
 
 
+#: ``fcbv demo --policy`` choices: the zoo's FCBV-Net on ONNX Runtime, or the scripted baseline.
+DEMO_POLICIES = ("fcbv", "scripted")
+
+
 def _demo_arguments(parser: ArgumentParser) -> None:
     _add_garment_arguments(parser, default=460)
+    parser.add_argument("--policy", type=str, default="fcbv", help=f"One of {', '.join(DEMO_POLICIES)}: the zoo model on ONNX Runtime, or the scripted baseline")
+    parser.add_argument("--model", type=str | None, default=None,
+                        help="--policy fcbv: a zoo model name or an export folder (fcbv export); default: the zoo's default model")
     parser.add_argument("--max_actions", type=int, default=8, help="Action budget (the paper evaluates with 8)")
     parser.add_argument("--out", type=str, default="outputs/demo", help="Folder for strip.png, demo.gif, summary.json")
     _add_sim_arguments(parser)
@@ -119,6 +126,29 @@ def _scripted_action(primitive: str, obs, policy_config=None):
     return Action(primitive, *fling_pixels(obs.mask, c.inset_px, c.min_grasp_separation_px))
 
 
+def _onnx_model(model: str | None) -> tuple[Path, str]:
+    """An export folder and its label from a folder path, a zoo name or ``None`` (the zoo's
+    default model), downloaded and verified once."""
+    from fcbv.zoo import ZooError, default_model, onnx_folder
+
+    if model is not None and Path(model).is_dir():
+        return Path(model), str(model)
+    try:
+        name = model or default_model()
+        return onnx_folder(name), name
+    except ZooError as error:
+        raise UsageError(f"--model {model}: not an export folder, and {error}" if model else str(error)) from None
+
+
+def _onnx_policy(folder: Path):
+    from fcbv.policy.onnx import onnx_policy
+
+    try:
+        return onnx_policy(folder)
+    except (FileNotFoundError, ValueError) as error:
+        raise UsageError(str(error)) from None
+
+
 # ----------------------------------------------------------------------------- handlers
 def run_demo(cfg: Namespace) -> int:
     from rich.console import Console
@@ -130,19 +160,26 @@ def run_demo(cfg: Namespace) -> int:
 
     if cfg.max_actions < 0:
         raise UsageError(f"--max_actions must be >= 0, got {cfg.max_actions}")
+    if cfg.policy not in DEMO_POLICIES:
+        raise UsageError(f"--policy {cfg.policy!r} is not one of {', '.join(DEMO_POLICIES)}")
     out = show.check_writable(cfg.out)
     _check_device(cfg.device)
     sim_config = cfg.sim
     spec = _garment(cfg, sim_config)
     console = Console(soft_wrap=True)
     start = time.perf_counter()
+    if cfg.policy == "fcbv":
+        folder, model_label = _onnx_model(cfg.model)
+        policy = _onnx_policy(folder)
+        title = f"FCBV-Net ({model_label}, ONNX Runtime) smoothing"
+    else:
+        policy, model_label, title = ScriptedPolicy(), "scripted", "scripted smoothing"
     env = GarmentEnv(sim_config, device=cfg.device)
-    console.print(f"[bold]fcbv demo[/]: garment {_describe(env, spec)}, seed {cfg.seed}, device {cfg.device}")
+    console.print(f"[bold]fcbv demo[/]: garment {_describe(env, spec)}, seed {cfg.seed}, device {cfg.device}, policy {model_label}")
     with console.status("building the cloth model, compiling kernels (first run) and crumpling ..."):
         obs = env.reset(spec, seed=cfg.seed)
     coverage = float(env.coverage[0])
-    policy = ScriptedPolicy()
-    table = Table(title="scripted smoothing", show_lines=False)
+    table = Table(title=title, show_lines=False)
     for column in ("step", "action", "coverage", "reward", "sim s"):
         table.add_column(column, justify="right")
     table.add_row("0", "crumpled", f"{coverage:.3f}", "", f"{time.perf_counter() - start:.1f}")
@@ -168,7 +205,7 @@ def run_demo(cfg: Namespace) -> int:
     frames.append(show.caption(obs.rgb, f"final: cov {coverage:.2f}"))
     strip_path = show.save_image(show.strip(frames), out / "strip.png")
     gif_path = show.save_gif(frames, out / "demo.gif")
-    summary = {"garment": env.batch.garments[0].name, "seed": cfg.seed, "steps": records,
+    summary = {"garment": env.batch.garments[0].name, "seed": cfg.seed, "policy": model_label, "steps": records,
                "final_coverage": coverage, "wall_seconds": time.perf_counter() - start}
     show.atomic_write(out / "summary.json", lambda f: f.write(json.dumps(summary, indent=2).encode()))
     console.print(table)
@@ -331,10 +368,11 @@ def _zoo_list_arguments(parser: ArgumentParser) -> None:
 
 
 def run_zoo_list(cfg: Namespace) -> int:
-    from fcbv.zoo import ZooError, list_models
+    from fcbv.zoo import ZooError, default_model, list_models
 
     try:
         entries = list_models(cfg.manifest)
+        default = default_model(cfg.manifest) if entries else None
     except ZooError as error:
         raise UsageError(str(error)) from None
     if not entries:
@@ -342,7 +380,8 @@ def run_zoo_list(cfg: Namespace) -> int:
     for e in entries:
         size = sum(f.size for f in e.files) / 1e6
         metrics = ", ".join(f"{k} {v}" for k, v in e.metrics.items())
-        print(f"{e.name}  v{e.version}  {size:.1f} MB  {e.description}" + (f"  [{metrics}]" if metrics else ""))
+        mark = "  (default)" if e.name == default else ""
+        print(f"{e.name}  v{e.version}{mark}  {size:.1f} MB  {e.description}" + (f"  [{metrics}]" if metrics else ""))
     return 0
 
 
@@ -360,6 +399,35 @@ def run_zoo_download(cfg: Namespace) -> int:
         raise UsageError(str(error)) from None
     for name, path in files.items():
         print(f"{name}: {path} (sha256 verified)")
+    return 0
+
+
+def _zoo_add_arguments(parser: ArgumentParser) -> None:
+    parser.add_argument("--ckpt", type=str, required=True, help="The FCBV-Net checkpoint (.ckpt) to ship")
+    parser.add_argument("--name", type=str, required=True, help="Zoo name (lower-case, e.g. fcbv-cpu)")
+    parser.add_argument("--config", type=str, required=True, help="The config that trained it (copied as config.yaml)")
+    parser.add_argument("--metrics", type=str | None, default=None, help="results.json of fcbv evaluate with a method that ran this checkpoint")
+    parser.add_argument("--method", type=str | None, default=None, help="That method's name, if the checkpoint's file name does not identify it")
+    parser.add_argument("--num_points", type=int | None, default=None, help="N of the ONNX graphs (default: the evaluated method's selection.num_points)")
+    parser.add_argument("--version", type=str | None, default=None, help="Default: the entry's version + 1 (1 for a new name)")
+    parser.add_argument("--description", type=str, default="", help="One line for fcbv zoo list")
+    parser.add_argument("--features", type=str | None, default=None, help="An F_feat export to ship beside it (the checkpoint already holds F_feat)")
+    parser.add_argument("--default", type=bool | None, default=None, help="Make it the default model (fcbv demo); default: if the zoo has none")
+    _zoo_list_arguments(parser)
+
+
+def run_zoo_add(cfg: Namespace) -> int:
+    from fcbv.zoo import ZooError
+    from fcbv.zoo.ship import add_model
+
+    try:
+        entry = add_model(cfg.ckpt, cfg.name, cfg.config, cfg.metrics, method=cfg.method, num_points=cfg.num_points, version=cfg.version,
+                          description=cfg.description, features=cfg.features, manifest=cfg.manifest, default=cfg.default)
+    except (ZooError, FileNotFoundError, ValueError) as error:
+        raise UsageError(str(error)) from None
+    size = sum(f["size"] for f in entry["files"]) / 1e6
+    print(f"{entry['name']} v{entry['version']}: {len(entry['files'])} files, {size:.1f} MB -> "
+          f"{', '.join(f['url'] for f in entry['files'])}; manifest updated")
     return 0
 
 
@@ -394,16 +462,8 @@ def run_infer(cfg: Namespace) -> int:
     from fcbv.policy.onnx import onnx_policy
     from fcbv.sim.camera import Camera, CameraConfig
 
+    folder, _ = _onnx_model(cfg.model)
     try:
-        folder = Path(cfg.model)
-        if not folder.is_dir():
-            from fcbv.zoo import ZooError, download
-
-            try:
-                files = download(cfg.model)
-            except ZooError as error:
-                raise UsageError(f"--model {cfg.model}: not an export folder, and {error}") from None
-            folder = next(p.parent for n, p in files.items() if n == "scores.onnx")
         policy = onnx_policy(folder)
         points, colors = load_cloud(cfg.cloud)
         camera = Camera(CameraConfig(**policy.backend.spec.get("camera", {})))
@@ -416,7 +476,7 @@ def run_infer(cfg: Namespace) -> int:
 
 
 SUBCOMMANDS: dict[str, Subcommand] = {
-    "demo": Subcommand("Crumple an unseen garment and smooth it with the scripted policy", _demo_arguments, run_demo),
+    "demo": Subcommand("Crumple an unseen garment and smooth it with the zoo's FCBV-Net on ONNX Runtime (or --policy scripted)", _demo_arguments, run_demo),
     "sim show": Subcommand("Render flat, crumpled and after-one-action images side by side", _show_arguments, run_sim_show),
     "collect": Subcommand("Run a policy in batched environments and record transitions as shards", _collect_arguments, run_collect, "collect"),
     "data relabel": Subcommand("Oracle re-labels of a share of a self-supervised dataset's states", _relabel_arguments, run_relabel, "relabel"),
@@ -425,6 +485,7 @@ SUBCOMMANDS: dict[str, Subcommand] = {
     "export": Subcommand("ONNX graphs of an FCBV-Net checkpoint for torch-free inference", _export_arguments, run_export),
     "infer": Subcommand("The action for a point-cloud file (.ply/.obj/.npz) from an ONNX export or zoo model, as JSON", _infer_arguments, run_infer),
     "zoo list": Subcommand("Pretrained models of the zoo with their metrics", _zoo_list_arguments, run_zoo_list),
+    "zoo add": Subcommand("Export a checkpoint and register it in the zoo manifest with its config and evaluated metrics", _zoo_add_arguments, run_zoo_add, None),
     "zoo download": Subcommand("Download a zoo model into $FCBV_HOME (default ~/.cache/fcbv), verified by sha256", _zoo_download_arguments, run_zoo_download),
     "features export": Subcommand("Write F_feat alone from a pre-training checkpoint, to be loaded frozen", _features_export_arguments, run_features_export),
     "features eval": Subcommand("Correspondence accuracy of F_feat on a deformation pool, against references, and the PCA figure", _features_eval_arguments, run_features_eval, "features"),
@@ -443,8 +504,9 @@ def build_parser(name: str) -> ArgumentParser:
     sub = SUBCOMMANDS[name]
     parser = ArgumentParser(
         prog=f"fcbv {name}",
-        description=sub.help + ". --config FILE loads a SimConfig YAML (same as --sim FILE); dotted "
-        "flags such as --sim.cloth.substeps 8 override single fields, later flags winning.",
+        description=sub.help + (". --config FILE loads a SimConfig YAML (same as --sim FILE); dotted "
+                                "flags such as --sim.cloth.substeps 8 override single fields, later flags winning."
+                                if sub.config_group is not None else "."),
         exit_on_error=False,
     )
     sub.add_arguments(parser)
@@ -476,6 +538,8 @@ def _rewrite_config_flags(name: str, args: list[str]) -> list[str]:
     dataclass group, ``--sim`` for most); the demo gets ``--sim configs/sim/demo.yaml`` first
     unless a config is given."""
     group = SUBCOMMANDS[name].config_group
+    if group is None:
+        return list(args)
     out = []
     for arg in args:
         if arg == "--config":

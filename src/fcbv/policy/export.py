@@ -140,12 +140,21 @@ def export_onnx(checkpoint: str | Path, out: str | Path, num_points: int, camera
 
 
 def _export(module: nn.Module, args: tuple, path: Path, inputs: list[str], outputs: list[str], dynamic: dict) -> None:
-    """``torch.onnx.export`` (dynamo) into a temporary file, renamed once complete."""
+    """``torch.onnx.export`` (dynamo) into a temporary file, renamed once complete. The
+    exporter's per-node debug metadata (module paths, FX nodes: a fifth of the file) is dropped."""
+    import onnx
+
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
     os.close(fd)
     try:
         torch.onnx.export(module, args, tmp, dynamo=True, input_names=inputs, output_names=outputs, dynamic_shapes=dynamic,
                           external_data=False, verbose=False)
+        graph = onnx.load(tmp)
+        for node in graph.graph.node:
+            del node.metadata_props[:]
+            node.doc_string = ""
+        onnx.save(graph, tmp)
+        os.chmod(tmp, 0o644)  # mkstemp's 0600 would make a shipped file private
         os.replace(tmp, path)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)

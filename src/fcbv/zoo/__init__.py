@@ -119,11 +119,46 @@ def download(name: str, manifest: str | Path | None = None, cache: str | Path | 
     return out
 
 
-def load(name: str, manifest: str | Path | None = None, cache: str | Path | None = None):
-    """Download (once) and load a zoo model: an FCBV-Net checkpoint as a torch
-    :class:`~fcbv.models.fcbv_net.FCBVNet` (read with ``weights_only``), an F_feat export
-    frozen."""
+def default_model(manifest: str | Path | None = None) -> str:
+    """The manifest's ``default`` model (what ``fcbv demo`` runs; ``fcbv zoo add`` sets it)."""
+    path = Path(manifest) if manifest is not None else manifest_path()
+    entries = read_manifest(path)
+    name = json.loads(path.read_text()).get("default")
+    if name is None:
+        if not entries:
+            raise ZooError(f"{path}: the zoo lists no models yet (fcbv zoo add puts one in)")
+        name = entries[0].name
+    return name
+
+
+def onnx_folder(name: str, manifest: str | Path | None = None, cache: str | Path | None = None) -> Path:
+    """The folder of a zoo model's ONNX export (downloaded and verified once), for
+    :func:`fcbv.policy.onnx.onnx_policy`."""
+    files = download(name, manifest, cache)
+    missing = [f for f in ("scores.onnx", "pair_value.onnx", "policy.json") if f not in files]
+    if missing:
+        raise ZooError(f"{name}: the entry has no ONNX export (missing {', '.join(missing)})")
+    return files["scores.onnx"].parent
+
+
+#: What :func:`load` returns per back end.
+BACKENDS = ("torch", "onnx")
+
+
+def load(name: str, manifest: str | Path | None = None, cache: str | Path | None = None, backend: str = "torch"):
+    """Download (once) and load a zoo model. ``backend="torch"``: an FCBV-Net checkpoint as a
+    :class:`~fcbv.models.fcbv_net.FCBVNet` (read with ``weights_only``), an F_feat export frozen;
+    ``backend="onnx"``: the FCBV-Net policy on ONNX Runtime
+    (:func:`fcbv.policy.onnx.onnx_policy`, torch is never imported)."""
+    if backend not in BACKENDS:
+        raise ZooError(f"backend must be one of {', '.join(BACKENDS)}, got {backend!r}")
     entry = get_entry(name, manifest)
+    if backend == "onnx":
+        if entry.kind != "fcbv":
+            raise ZooError(f"{name}: a {entry.kind} entry has no ONNX policy")
+        from fcbv.policy.onnx import onnx_policy
+
+        return onnx_policy(onnx_folder(name, manifest, cache))
     files = download(name, manifest, cache)
     if entry.kind == "features":
         from fcbv.models.features import load_frozen_features

@@ -1,0 +1,207 @@
+"""``fcbv zoo add``: put a trained FCBV-Net into the zoo, reproducibly, in one command.
+
+From a Lightning checkpoint, the config that trained it and the ``results.json`` of
+``fcbv evaluate`` that measured it, :func:`add_model` writes into
+``<manifest folder>/NAME/VERSION/``:
+
+- ``scores.onnx``, ``pair_value.onnx``, ``policy.json``: the ONNX export (:mod:`fcbv.policy.export`)
+  that ``fcbv demo``, ``fcbv infer`` and ``fcbv.zoo.load(NAME, backend="onnx")`` run on;
+- ``NAME.ckpt``: the checkpoint's weights and hyper-parameters (optimizer, scheduler and loop
+  states are left out: they only resume training). It holds F_feat's weights and config too, so
+  it loads without the F_feat export;
+- ``config.yaml``: a copy of the training config;
+- optionally the F_feat export itself (``--features``), for users who want the frozen features.
+
+then adds or replaces the manifest entry (name, version, files with sha256 and size, config,
+metrics of the evaluated method, the evaluation's settings). Files go into a staging folder that
+is renamed once complete; the manifest is rewritten atomically last, and the previous version's
+folder is removed only after it, so the manifest never names a missing or half-written file.
+"""
+
+from __future__ import annotations
+
+import json
+import re
+import shutil
+import tempfile
+from pathlib import Path
+
+from fcbv.data.shards import atomic_write_bytes
+from fcbv.zoo import ZooError, file_entry, manifest_path
+
+#: Zoo names are folder and cache names: lower-case letters, digits, dots, dashes, underscores.
+NAME_PATTERN = re.compile(r"[a-z0-9][a-z0-9._-]*")
+#: Checkpoint keys a shipped checkpoint keeps (what FCBVNet.load_checkpoint and Lightning's
+#: load_from_checkpoint read).
+KEPT_CHECKPOINT_KEYS = ("state_dict", "hyper_parameters", "hparams_name", "pytorch-lightning_version", "epoch", "global_step")
+#: Metrics copied per evaluated condition from fcbv evaluate's summary.
+CONDITION_METRICS = ("steps80", "steps80_ci95", "never_reached_80", "final_cov_h5", "final_cov_h5_ci95", "trials")
+#: Shipped files are readable by everyone (temporary files and folders are created private).
+SHIPPED_FILE_MODE, SHIPPED_FOLDER_MODE = 0o644, 0o755
+#: Decimals kept of each metric (our choice: the 95 % intervals are in the second decimal).
+METRIC_DECIMALS = 4
+
+
+def evaluated_method(results_path: str | Path, checkpoint: str | Path, method: str | None = None) -> tuple[str, dict, dict]:
+    """``(method name, its per-condition results, the evaluation config)`` from ``fcbv evaluate``'s
+    ``results.json``: the named method, else the one method that ran ``checkpoint`` (matched by
+    file name)."""
+    results_path = Path(results_path)
+    try:
+        results = json.loads(results_path.read_text())
+        methods, config = results["methods"], results["config"]
+    except FileNotFoundError:
+        raise ZooError(f"{results_path}: no such results file (fcbv evaluate writes results.json)") from None
+    except (json.JSONDecodeError, KeyError, TypeError) as error:
+        raise ZooError(f"{results_path}: not a results.json of fcbv evaluate ({error})") from None
+    if method is None:
+        ran = [m["name"] for m in config.get("methods", []) if m.get("checkpoint") and Path(m["checkpoint"]).name == Path(checkpoint).name]
+        if len(ran) != 1:
+            raise ZooError(f"{results_path}: {len(ran)} methods ran {Path(checkpoint).name}; pick one with --method "
+                           f"(methods: {', '.join(methods)})")
+        method = ran[0]
+    if method not in methods:
+        raise ZooError(f"{results_path}: no method {method!r}; methods: {', '.join(methods)}")
+    return method, methods[method], config
+
+
+def entry_metrics(per_condition: dict) -> dict:
+    """Flat metrics of a method: ``CONDITION_METRIC`` per evaluated condition, and ``drop80``."""
+    out = {}
+    for condition, summary in per_condition.items():
+        if condition == "drop80":
+            out["drop80"] = round(float(summary), METRIC_DECIMALS)
+            continue
+        for key in CONDITION_METRICS:
+            if key in summary:
+                value = summary[key]
+                out[f"{condition}_{key}"] = int(value) if key in ("never_reached_80", "trials") else round(float(value), METRIC_DECIMALS)
+    return out
+
+
+def slim_checkpoint(source: str | Path, target: Path) -> Path:
+    """The checkpoint's :data:`KEPT_CHECKPOINT_KEYS` into ``target`` (read and written with
+    ``weights_only`` data only), atomically."""
+    import torch
+
+    checkpoint = torch.load(source, map_location="cpu", weights_only=True)
+    missing = [k for k in ("state_dict", "hyper_parameters") if k not in checkpoint]
+    if missing:
+        raise ZooError(f"{source}: not a Lightning checkpoint (no {', '.join(missing)})")
+    kept = {k: checkpoint[k] for k in KEPT_CHECKPOINT_KEYS if k in checkpoint}
+    atomic_write_bytes(target, lambda f: torch.save(kept, f))
+    return target
+
+
+def add_model(checkpoint: str | Path, name: str, config: str | Path, metrics: str | Path | None = None, *,
+              method: str | None = None, num_points: int | None = None, version: str | None = None,
+              description: str = "", features: str | Path | None = None, manifest: str | Path | None = None,
+              default: bool | None = None) -> dict:
+    """Export, copy and register a model; returns the manifest entry written.
+
+    Args:
+        checkpoint: The FCBV-Net Lightning checkpoint.
+        name: The zoo name (:data:`NAME_PATTERN`).
+        config: The config that trained it (copied as ``config.yaml``; its path is recorded).
+        metrics: ``results.json`` of ``fcbv evaluate`` with a method that ran this checkpoint.
+        method: That method's name, when the checkpoint's file name does not identify it.
+        num_points: N of the ONNX graphs; default: the evaluated method's ``selection.num_points``.
+        version: Default: one more than the entry's current version (``1`` for a new name).
+        description: One line for ``fcbv zoo list``.
+        features: An F_feat export (``fcbv features export``) to ship beside it.
+        manifest: Default: :func:`fcbv.zoo.manifest_path`.
+        default: Make it the zoo's default model (``fcbv demo`` runs it); default: only if the
+            manifest names none yet.
+    """
+    from dataclasses import asdict
+
+    from fcbv.policy.export import export_onnx
+    from fcbv.sim.camera import CameraConfig
+
+    if not NAME_PATTERN.fullmatch(name):
+        raise ZooError(f"zoo name {name!r}: use lower-case letters, digits, '.', '-', '_' (e.g. fcbv-cpu)")
+    checkpoint, config = Path(checkpoint), Path(config)
+    for label, path in (("checkpoint", checkpoint), ("config", config), ("features", features)):
+        if path is not None and not Path(path).is_file():
+            raise ZooError(f"{label} {path}: no such file")
+    manifest = Path(manifest) if manifest is not None else manifest_path()
+    data = _read_raw(manifest)
+    entries = data.setdefault("models", [])
+    previous = next((e for e in entries if e.get("name") == name), None)
+    if version is None:
+        version = str(int(previous["version"]) + 1) if previous is not None and str(previous["version"]).isdigit() else "1"
+    if not NAME_PATTERN.fullmatch(str(version)):
+        raise ZooError(f"version {version!r}: use letters, digits, '.', '-', '_'")
+    evaluation, entry_metrics_ = {}, {}
+    if metrics is not None:
+        method_name, per_condition, eval_config = evaluated_method(metrics, checkpoint, method)
+        entry_metrics_ = entry_metrics(per_condition)
+        selection = next((m.get("selection") or {} for m in eval_config.get("methods", []) if m.get("name") == method_name), {})
+        sim = eval_config.get("sim", {})
+        evaluation = {"results": str(metrics), "method": method_name, "conditions": eval_config.get("conditions"),
+                      "trials": eval_config.get("trials"), "max_actions": eval_config.get("max_actions"), "seed": eval_config.get("seed"),
+                      "observation_points": sim.get("camera", {}).get("num_points"), "edge_length": sim.get("garments", {}).get("edge_length")}
+        num_points = num_points or selection.get("num_points")
+    if not num_points:
+        raise ZooError("num_points: give --num_points (N of the ONNX graphs), or --metrics from a run whose method set selection.num_points")
+
+    folder = manifest.parent / name
+    folder.mkdir(parents=True, exist_ok=True)
+    target = folder / str(version)
+    if target.exists() and (previous is None or str(previous["version"]) != str(version)):
+        raise ZooError(f"{target} exists but the manifest does not name it; remove it or pick another --version")
+    staging = Path(tempfile.mkdtemp(prefix=f".{version}.", suffix=".staging", dir=folder))
+    try:
+        export_onnx(checkpoint, staging, int(num_points), camera=asdict(CameraConfig()))
+        slim_checkpoint(checkpoint, staging / f"{name}.ckpt")
+        shutil.copyfile(config, staging / "config.yaml")
+        if features is not None:
+            shutil.copyfile(features, staging / Path(features).name)
+        for path in staging.iterdir():
+            path.chmod(SHIPPED_FILE_MODE)
+        staging.chmod(SHIPPED_FOLDER_MODE)
+        files = [file_entry(p, url=f"{name}/{version}/{p.name}") for p in sorted(staging.iterdir())]
+        entry = {"name": name, "version": str(version), "kind": "fcbv", "description": description, "config": str(config),
+                 "num_points": int(num_points), "metrics": entry_metrics_, "evaluation": evaluation,
+                 "source_checkpoint": checkpoint.name, "files": files}
+        replaced = None
+        if target.exists():  # the same version re-shipped: keep the old folder until the manifest is written
+            replaced = target.with_name(f".{version}.replaced")
+            shutil.rmtree(replaced, ignore_errors=True)
+            target.rename(replaced)
+        staging.rename(target)
+    except BaseException:
+        shutil.rmtree(staging, ignore_errors=True)
+        if previous is None and not any(folder.iterdir()):
+            folder.rmdir()
+        raise
+    data["models"] = [entry if e.get("name") == name else e for e in entries] if previous is not None else [*entries, entry]
+    if default or (default is None and not data.get("default")):
+        data["default"] = name
+    try:
+        atomic_write_bytes(manifest, lambda f: f.write((json.dumps(data, indent=1) + "\n").encode()))
+        manifest.chmod(SHIPPED_FILE_MODE)
+    except BaseException:
+        shutil.rmtree(target, ignore_errors=True)
+        if replaced is not None:
+            replaced.rename(target)
+        elif not any(folder.iterdir()):
+            folder.rmdir()  # a new name leaves no empty folder behind
+        raise
+    if replaced is not None:
+        shutil.rmtree(replaced, ignore_errors=True)
+    if previous is not None and str(previous["version"]) != str(version):
+        shutil.rmtree(folder / str(previous["version"]), ignore_errors=True)  # the manifest no longer names it
+    return entry
+
+
+def _read_raw(manifest: Path) -> dict:
+    if not manifest.exists():
+        return {"models": []}
+    try:
+        data = json.loads(manifest.read_text())
+        if not isinstance(data.get("models"), list):
+            raise ValueError("no 'models' list")
+    except (json.JSONDecodeError, ValueError, AttributeError) as error:
+        raise ZooError(f"{manifest}: not a valid model-zoo manifest ({error})") from None
+    return data

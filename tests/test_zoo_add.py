@@ -1,0 +1,127 @@
+"""``fcbv zoo add``: export + copy + manifest entry, verified round trip, atomic manifest updates."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from fcbv import zoo
+from fcbv.zoo import ship
+from test_fcbv_net import features_file, trained_checkpoint  # noqa: F401  (fixture)
+
+N = 100  # points of the tiny graphs
+
+
+@pytest.fixture(scope="module")
+def shipped(features_file, tmp_path_factory):  # noqa: F811
+    """A tiny checkpoint, a results.json naming it (as fcbv evaluate writes one), and a zoo
+    folder with the model added once."""
+    tmp = tmp_path_factory.mktemp("zoo")
+    checkpoint = tmp / "tiny.ckpt"
+    trained_checkpoint(features_file, checkpoint, steps=2, batch_size=2)
+    config = tmp / "train.yaml"
+    config.write_text("model: {class_path: fcbv.models.fcbv_net.FCBVNet}\n")
+    summary = {"trials": 4, "steps80": 5.5, "steps80_ci95": 0.61234, "never_reached_80": 3, "final_cov_h5": 0.61234567,
+               "final_cov_h5_ci95": 0.05, "coverage_mean": [0.5, 0.6]}
+    results = {"config": {"methods": [{"name": "tiny net", "policy": "fcbv", "checkpoint": f"runs/x/{checkpoint.name}",
+                                       "selection": {"num_points": N}},
+                                      {"name": "Random", "policy": "random", "checkpoint": None, "selection": {"num_points": None}}],
+                          "conditions": ["unseen"], "trials": 4, "max_actions": 5, "seed": 0,
+                          "sim": {"camera": {"num_points": 300}, "garments": {"edge_length": 0.05}}},
+               "methods": {"tiny net": {"unseen": summary}, "Random": {"unseen": summary}}}
+    (tmp / "results.json").write_text(json.dumps(results))
+    manifest = tmp / "checkpoints" / "manifest.json"
+    manifest.parent.mkdir()
+    manifest.write_text(json.dumps({"models": []}))
+    entry = ship.add_model(checkpoint, "tiny", config, tmp / "results.json", description="a test model", manifest=manifest)
+    return checkpoint, config, tmp / "results.json", manifest, entry
+
+
+def test_zoo_add_writes_verifiable_files_and_the_entry(shipped, tmp_path: Path, monkeypatch) -> None:
+    checkpoint, config, _, manifest, entry = shipped
+    folder = manifest.parent / "tiny" / "1"
+    assert sorted(p.name for p in folder.iterdir()) == ["config.yaml", "pair_value.onnx", "policy.json", "scores.onnx", "tiny.ckpt"]
+    for f in entry["files"]:
+        local = manifest.parent / f["url"]
+        assert zoo.file_entry(local)["sha256"] == f["sha256"] and local.stat().st_size == f["size"]
+    assert entry["metrics"] == {"unseen_steps80": 5.5, "unseen_steps80_ci95": 0.6123, "unseen_never_reached_80": 3,
+                                "unseen_final_cov_h5": 0.6123, "unseen_final_cov_h5_ci95": 0.05, "unseen_trials": 4}
+    assert entry["evaluation"]["method"] == "tiny net" and entry["num_points"] == N and entry["config"] == str(config)
+    assert json.loads(manifest.read_text())["default"] == "tiny" and zoo.default_model(manifest) == "tiny"
+    assert not [p for p in manifest.parent.rglob(".*")], "staging or temporary files left"
+    # the slim checkpoint (no optimizer state) loads as the same network
+    import torch
+
+    from fcbv.models.fcbv_net import FCBVNet
+
+    monkeypatch.setenv("FCBV_HOME", str(tmp_path / "home"))
+    model = zoo.load("tiny", manifest)
+    reference = FCBVNet.load_checkpoint(checkpoint)
+    assert all(torch.equal(a, b) for a, b in zip(model.state_dict().values(), reference.state_dict().values()))
+    assert "optimizer_states" not in torch.load(folder / "tiny.ckpt", weights_only=True)
+    policy = zoo.load("tiny", manifest, backend="onnx")
+    assert policy.backend.num_points == N and policy.config.num_points == N
+    with pytest.raises(zoo.ZooError, match="backend must be one of"):
+        zoo.load("tiny", manifest, backend="tensorflow")
+
+
+def test_zoo_add_again_bumps_the_version_and_removes_the_old_files(shipped) -> None:
+    checkpoint, config, results, manifest, _ = shipped
+    entry = ship.add_model(checkpoint, "tiny", config, results, manifest=manifest)
+    assert entry["version"] == "2"
+    assert not (manifest.parent / "tiny" / "1").exists() and (manifest.parent / "tiny" / "2" / "scores.onnx").is_file()
+    assert [e.version for e in zoo.list_models(manifest)] == ["2"]
+
+
+def test_a_failed_zoo_add_leaves_the_manifest_and_files_as_they_were(shipped, monkeypatch) -> None:
+    checkpoint, config, results, manifest, _ = shipped
+    before = manifest.read_bytes()
+    tree = sorted(str(p.relative_to(manifest.parent)) for p in manifest.parent.rglob("*"))
+
+    def broken_export(*args, **kwargs):
+        raise RuntimeError("export interrupted")
+
+    import fcbv.policy.export
+
+    monkeypatch.setattr(fcbv.policy.export, "export_onnx", broken_export)
+    with pytest.raises(RuntimeError, match="export interrupted"):
+        ship.add_model(checkpoint, "tiny", config, results, manifest=manifest)
+    monkeypatch.undo()
+
+    real_write = ship.atomic_write_bytes
+
+    def write_then_fail(path, write):  # the manifest write dies half-way
+        if Path(path) == manifest:
+            def half(f):
+                f.write(b'{"models": [')
+                raise OSError("disk full")
+            return real_write(path, half)
+        return real_write(path, write)
+
+    monkeypatch.setattr(ship, "atomic_write_bytes", write_then_fail)
+    with pytest.raises(OSError, match="disk full"):
+        ship.add_model(checkpoint, "tiny", config, results, manifest=manifest)
+    assert manifest.read_bytes() == before
+    assert sorted(str(p.relative_to(manifest.parent)) for p in manifest.parent.rglob("*")) == tree
+
+
+def test_zoo_add_command_and_bad_input(shipped, capsys) -> None:
+    from fcbv.cli import main
+
+    checkpoint, config, results, manifest, _ = shipped
+    assert main(["zoo", "list", "--manifest", str(manifest)]) == 0
+    assert "tiny  v" in capsys.readouterr().out
+    args = ["zoo", "add", "--ckpt", str(checkpoint), "--config", str(config), "--manifest", str(manifest)]
+    assert main([*args, "--name", "Bad Name"]) == 2
+    assert "zoo name 'Bad Name'" in capsys.readouterr().err
+    assert main([*args, "--name", "other", "--metrics", str(results), "--method", "nope"]) == 2
+    assert "no method 'nope'" in capsys.readouterr().err
+    assert main([*args, "--name", "other"]) == 2  # neither --num_points nor metrics that give N
+    assert "num_points" in capsys.readouterr().err
+    assert main(["zoo", "add", "--ckpt", "missing.ckpt", "--name", "x", "--config", str(config), "--manifest", str(manifest)]) == 2
+    assert "no such file" in capsys.readouterr().err
+    assert not (manifest.parent / "other").exists()
+    assert np.array_equal([e.name for e in zoo.list_models(manifest)], ["tiny"])
