@@ -1,6 +1,7 @@
 # fcbv demo: only what differs from configs/sim/default.yaml (the SimConfig defaults), so the
 # whole demo (Warp kernel compilation included) finishes well under 3 minutes on 2 CPU cores
-# (measured: about 35 s with a cold kernel cache).
+# (measured with a cold kernel cache: about 35 s with --policy scripted, 55 s with the zoo's
+# FCBV-Net on ONNX Runtime, 8 actions, while other jobs shared the cores).
 garments:
   # 2.5 cm edges instead of 2 cm: ~2.1k instead of ~3.3k vertices per top, and the solver's cost
   # grows with the particle count. Coarser still (3.5 cm, ~1.1k vertices) is faster but the
