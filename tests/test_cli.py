@@ -46,6 +46,8 @@ def test_sim_show_writes_three_panels(tmp_path: Path, capsys) -> None:
         (["sim", "show", "--garment", "-1"], "garment id -1 is out of range"),
         (["sim", "show", "--mesh", "/nonexistent/top.obj"], "no such garment file"),
         (["demo", "--garment", "1000"], "valid ids are 0..498"),
+        (["demo", "--policy", "ugm"], "--policy 'ugm' is not one of fcbv, scripted"),
+        (["demo", "--model", "no-such-model"], "no model 'no-such-model' in the zoo"),
         (["sim", "show", "--action", "twirl"], "--action 'twirl'"),
         (["sim", "show", "--sim.cloth.substepz", "3"], "sim.cloth.substepz"),
         (["sim", "show", "--sim.cloth.substeps", "many"], "sim.cloth.substeps"),

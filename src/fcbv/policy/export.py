@@ -1,15 +1,18 @@
 """``fcbv export``: FCBV-Net as two ONNX graphs for torch-free inference.
 
 - ``scores.onnx``: ``points (B, N, 3)``, ``colors (B, N, 3)``, ``pixels (B, N, 2)`` and the
-  farthest-point samples of every set-abstraction level of F_feat and of the value decoder
-  (``feature_level_k``, ``decoder_level_k``, ``(B, S_k)`` int64, computed outside the graph by
-  :mod:`fcbv.policy.sampling`: an FPS loop would unroll into thousands of nodes) ->
+  farthest-point samples of every distinct set-abstraction level of F_feat and of the value
+  decoder (``feature_level_k``, ``decoder_level_k``, ``(B, S_k)`` int64, computed outside the
+  graph by :mod:`fcbv.policy.sampling`: an FPS loop would unroll into thousands of nodes; a
+  decoder level equal to F_feat's is not a second input, :func:`sample_inputs`) ->
   ``logits (B, 4)``, ``q (B, 4, N)``, ``descriptors (B, 4, N, 11)``. F_feat + ValueDecoderPN++ +
   the primitive head.
 - ``pair_value.onnx``: NN_Q, ``first (P, 11)``, ``second (P, 11)`` -> ``value (P,)``.
 
-Batch and pair axes are dynamic; N is fixed at export. ``policy.json`` says what the graphs
-expect: N, the sample counts, the camera the pixels come from, the normalisation.
+Batch and pair axes are dynamic; N is fixed at export. The set abstractions are exported with
+dense grouping (:func:`fcbv.models.pointnet2.set_grouping`; docs/inference.md says why).
+``policy.json`` says what the graphs expect: N, the sample counts, the graph's inputs, the
+camera the pixels come from, the normalisation.
 PyG's ``PointNetConv`` exports only with the dynamo exporter (opset 18).
 """
 
