@@ -1,15 +1,18 @@
 """``fcbv export``: FCBV-Net as two ONNX graphs for torch-free inference.
 
 - ``scores.onnx``: ``points (B, N, 3)``, ``colors (B, N, 3)``, ``pixels (B, N, 2)`` and the
-  farthest-point samples of every set-abstraction level of F_feat and of the value decoder
-  (``feature_level_k``, ``decoder_level_k``, ``(B, S_k)`` int64, computed outside the graph by
-  :mod:`fcbv.policy.sampling`: an FPS loop would unroll into thousands of nodes) ->
+  farthest-point samples of every distinct set-abstraction level of F_feat and of the value
+  decoder (``feature_level_k``, ``decoder_level_k``, ``(B, S_k)`` int64, computed outside the
+  graph by :mod:`fcbv.policy.sampling`: an FPS loop would unroll into thousands of nodes; a
+  decoder level equal to F_feat's is not a second input, :func:`sample_inputs`) ->
   ``logits (B, 4)``, ``q (B, 4, N)``, ``descriptors (B, 4, N, 11)``. F_feat + ValueDecoderPN++ +
   the primitive head.
 - ``pair_value.onnx``: NN_Q, ``first (P, 11)``, ``second (P, 11)`` -> ``value (P,)``.
 
-Batch and pair axes are dynamic; N is fixed at export. ``policy.json`` says what the graphs
-expect: N, the sample counts, the camera the pixels come from, the normalisation.
+Batch and pair axes are dynamic; N is fixed at export. The set abstractions are exported with
+dense grouping (:func:`fcbv.models.pointnet2.set_grouping`; docs/inference.md says why).
+``policy.json`` says what the graphs expect: N, the sample counts, the graph's inputs, the
+camera the pixels come from, the normalisation.
 PyG's ``PointNetConv`` exports only with the dynamo exporter (opset 18).
 """
 
@@ -19,6 +22,7 @@ import json
 import os
 import tempfile
 from pathlib import Path
+from typing import Sequence
 
 import numpy as np
 import torch
@@ -26,20 +30,27 @@ from torch import Tensor, nn
 
 from fcbv.data.shards import atomic_write_bytes
 from fcbv.models.fcbv_net import FCBVNet
+from fcbv.models.pointnet2 import set_grouping
 from fcbv.policy.onnx import EXPORT_FORMAT
-from fcbv.policy.sampling import graph_samples
+from fcbv.policy.sampling import graph_samples, level_names
 
 
 class ScoresGraph(nn.Module):
-    """FCBVNet's observation-to-scores path with the samples fed in."""
+    """FCBVNet's observation-to-scores path with the samples fed in, one input per distinct
+    level (:func:`sample_inputs`), so that the levels F_feat and the decoder share are one graph
+    input and ONNX Runtime's common-subexpression elimination computes their neighbourhoods
+    once. Set abstractions group densely (:data:`~fcbv.models.pointnet2.GROUPINGS`): the same
+    arithmetic as PyG's scatter-max, without ScatterElements."""
 
     def __init__(self, model: FCBVNet) -> None:
         super().__init__()
-        self.model = model
+        self.model = set_grouping(model, "dense")
+        _, self.slots = sample_inputs(*sample_counts(model))
         self.feature_levels = len(model.features.extractor.network.abstractions)
 
     def forward(self, points: Tensor, colors: Tensor, pixels: Tensor, *samples: Tensor):
-        out = self.model(points, colors, pixels, list(samples[: self.feature_levels]), list(samples[self.feature_levels :]))
+        levels = [samples[k] for k in self.slots]
+        out = self.model(points, colors, pixels, levels[: self.feature_levels], levels[self.feature_levels :])
         return out["logits"], out["q"], out["descriptors"]
 
 
@@ -55,6 +66,22 @@ class PairGraph(nn.Module):
 def sample_counts(model: FCBVNet) -> tuple[list[int], list[int]]:
     return ([sa.config.samples for sa in model.features.extractor.network.abstractions],
             [sa.config.samples for sa in model.decoder.trunk.abstractions])
+
+
+def sample_inputs(feature_samples: Sequence[int], decoder_samples: Sequence[int]) -> tuple[list[str], list[int]]:
+    """The graph's sample inputs, one per distinct level, and for every level (F_feat's, then the
+    decoder's) the index of the input it reads. A decoder level whose sample counts up to it
+    equal F_feat's is the same set of points (:func:`fcbv.policy.sampling.level_samples`) and
+    reads F_feat's input."""
+    keys = [tuple(feature_samples[: k + 1]) for k in range(len(feature_samples))]
+    keys += [tuple(decoder_samples[: k + 1]) for k in range(len(decoder_samples))]
+    names, slots, known = [], [], {}
+    for name, key in zip(level_names(feature_samples, decoder_samples), keys):
+        if key not in known:
+            known[key] = len(names)
+            names.append(name)
+        slots.append(known[key])
+    return names, slots
 
 
 def example_inputs(num_points: int, image_size: int, batch: int = 2, seed: int = 0) -> tuple[np.ndarray, ...]:
@@ -79,8 +106,9 @@ def export_onnx(checkpoint: str | Path, out: str | Path, num_points: int, camera
         raise ValueError(f"num_points {num_points} is below the first set abstraction's {max(feature_samples + decoder_samples)} samples")
     size = model.net_config.image_size
     points, colors, pixels = example_inputs(num_points, size)
-    samples = graph_samples(points, feature_samples, decoder_samples)
-    sample_names = [f"feature_level_{k}" for k in range(len(feature_samples))] + [f"decoder_level_{k}" for k in range(len(decoder_samples))]
+    every_level = dict(zip(level_names(feature_samples, decoder_samples), graph_samples(points, feature_samples, decoder_samples)))
+    sample_names, _ = sample_inputs(feature_samples, decoder_samples)
+    samples = [every_level[name] for name in sample_names]
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     batch = Dim("batch", min=1, max=1024)
@@ -115,12 +143,21 @@ def export_onnx(checkpoint: str | Path, out: str | Path, num_points: int, camera
 
 
 def _export(module: nn.Module, args: tuple, path: Path, inputs: list[str], outputs: list[str], dynamic: dict) -> None:
-    """``torch.onnx.export`` (dynamo) into a temporary file, renamed once complete."""
+    """``torch.onnx.export`` (dynamo) into a temporary file, renamed once complete. The
+    exporter's per-node debug metadata (module paths, FX nodes: a fifth of the file) is dropped."""
+    import onnx
+
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
     os.close(fd)
     try:
         torch.onnx.export(module, args, tmp, dynamo=True, input_names=inputs, output_names=outputs, dynamic_shapes=dynamic,
                           external_data=False, verbose=False)
+        graph = onnx.load(tmp)
+        for node in graph.graph.node:
+            del node.metadata_props[:]
+            node.doc_string = ""
+        onnx.save(graph, tmp)
+        os.chmod(tmp, 0o644)  # mkstemp's 0600 would make a shipped file private
         os.replace(tmp, path)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
