@@ -20,6 +20,7 @@ model:
   class_path: fcbv.models.fcbv_net.FCBVNet
   init_args:
     features: runs/f_feat.pt  # D = 512 (configs/pretrain.yaml, then fcbv features export)
+    lambda_heatmap: [2500.0, 2500.0, 2500.0, 2500.0]   # our choice (the paper names no lambda_h): as lambda_v
     lambda_value: 2500.0     # paper
     lambda_class: 80.0       # paper
     lr: 0.0004               # paper

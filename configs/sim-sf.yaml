@@ -30,6 +30,7 @@ model:
       image_size: 192          # paper: 192x192
       table_depth: 2.0         # the camera height of the sim config (metres)
       depth_scale: 0.1         # our choice: 10 cm above the table -> 1
+    lambda_heatmap: [2500.0, 2500.0, 2500.0, 2500.0]   # our choice (the paper names no lambda_h): as lambda_v
     lambda_value: 2500.0     # paper
     lambda_class: 80.0       # paper
     lr: 0.0004               # paper

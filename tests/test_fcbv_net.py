@@ -145,7 +145,7 @@ def test_value_and_class_terms_match_their_formulas(features_file) -> None:
     ce = F.cross_entropy(out["logits"], batch["primitive"], reduction="none")
     expected_class = (ce[0] * 1.0 + ce[1] * 0.01 + ce[2] * 1.0 + ce[3] * 0.01) / 4
     torch.testing.assert_close(terms["class"], expected_class)
-    total = sum(terms[f"heatmap_{h}"] for h in HEADS) + 2500 * terms["value"] + 80 * terms["class"]
+    total = 2500 * sum(terms[f"heatmap_{h}"] for h in HEADS) + 2500 * terms["value"] + 80 * terms["class"]
     torch.testing.assert_close(terms["loss"], total)
 
 
@@ -205,3 +205,51 @@ def test_one_training_step_runs_from_the_cpu_yaml_config(tmp_path: Path, monkeyp
     assert main(args) == 0
     checkpoints = list(tmp_path.rglob("last.ckpt"))
     assert checkpoints and FCBVNet.load_checkpoint(checkpoints[0]).hparams["lambda_value"] == 2500.0
+
+
+def _fling_batch(count: int = 4, n: int = 100) -> dict[str, torch.Tensor]:
+    """Fling transitions (annotated, r = 1) whose targets are Gaussians at two cloud points,
+    the only red points of otherwise grey clouds (so the target is learnable from the input)."""
+    from fcbv.data.datamodule import gaussian_heatmap
+
+    batch = fake_batch(count, n, seed=1)
+    batch["colors"] = torch.full((count, n, 3), 0.5)
+    batch["colors"][:, [3, 40]] = torch.tensor([1.0, 0.0, 0.0])
+    batch["primitive"] = torch.zeros(count, dtype=torch.long)
+    batch["reward"] = torch.ones(count)
+    batch["annotated"] = torch.ones(count, dtype=torch.bool)
+    batch["heatmap_valid"] = torch.zeros(count, len(HEADS), dtype=torch.bool)
+    batch["heatmap_valid"][:, 0] = True
+    batch["heatmaps"] = torch.zeros(count, len(HEADS), SIZE, SIZE)
+    for i in range(count):
+        centres = [batch["p1"][i].numpy(), batch["p2"][i].numpy()]
+        batch["heatmaps"][i, 0] = torch.from_numpy(gaussian_heatmap(centres, SIZE, 1.5))
+    return batch
+
+
+def _top_q_distance(model: FCBVNet, batch: dict[str, torch.Tensor], top: int = 3) -> float:
+    """Mean pixel distance from the ``top`` highest-Q Fling points to the nearer target."""
+    with torch.no_grad():
+        q = model(batch["points"], batch["colors"], batch["pixels"])["q"][:, 0]
+    targets = torch.stack([batch["p1"], batch["p2"]], dim=1)  # (B, 2, 2)
+    distance = torch.cdist(batch["pixels"], targets).min(-1).values  # (B, N)
+    return distance.gather(1, q.topk(top, dim=-1).indices).mean().item()
+
+
+def test_training_moves_the_highest_q_points_onto_the_grasp_points(features_file) -> None:
+    """The whole loss with its default weights trains the Q maps through their image-plane
+    projection: a few steps on four Fling transitions move the highest-Q points onto the
+    annotated grasp points."""
+    torch.manual_seed(0)
+    model = FCBVNet(str(features_file), net=tiny_net())
+    batch = _fling_batch()
+    before = _top_q_distance(model.eval(), batch)
+    optimizer = model.configure_optimizers()["optimizer"]
+    model.train()
+    for _ in range(60):
+        terms, _ = model.losses(batch)
+        optimizer.zero_grad()
+        terms["loss"].backward()
+        optimizer.step()
+    after = _top_q_distance(model.eval(), batch)
+    assert after < 0.35 * before and after < 3.0, (before, after)

@@ -155,7 +155,7 @@ def test_loss_terms_match_fcbv_nets_functions(model: SimSF) -> None:
     torch.testing.assert_close(terms["class"], (ce[0] + 0.01 * ce[1] + ce[2] + 0.01 * ce[3]) / 4)
     torch.testing.assert_close(terms["class"], class_loss(out["logits"], batch["primitive"], batch["reward"], annotated,
                                                           (1.0,) * 4, 0.3, 0.01))
-    total = sum(terms[f"heatmap_{h}"] for h in HEADS) + 2500 * terms["value"] + 80 * terms["class"]
+    total = 2500 * sum(terms[f"heatmap_{h}"] for h in HEADS) + 2500 * terms["value"] + 80 * terms["class"]
     torch.testing.assert_close(terms["loss"], total)
     assert all(math.isfinite(float(v)) for v in terms.values())
 

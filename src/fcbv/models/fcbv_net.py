@@ -368,7 +368,9 @@ class FCBVNet(BimanualValueTask):
             :meth:`load_checkpoint` needs no file.
         features_network, features_use_rgb: F_feat's config; filled from the export.
         net: Network sizes.
-        lambda_heatmap: Per-head weights lambda_h (Fling, Pick, Place, Drag); our choice 1 each.
+        lambda_heatmap: Per-head weights lambda_h (Fling, Pick, Place, Drag); the paper names
+            no value. Our choice: 2500 each, as lambda_v: with 1 the value term outweighs the
+            heatmaps ~300x and the Q maps do not even fit 8 transitions (docs/training.md).
         lambda_value: Paper: 2500.
         lambda_class: Paper: 80.
         class_reward_threshold: Paper: the class loss only where r > 0.3.
@@ -388,7 +390,7 @@ class FCBVNet(BimanualValueTask):
         self,
         features: str | None = None,
         net: FCBVConfig = FCBVConfig(),
-        lambda_heatmap: tuple[float, float, float, float] = (1.0, 1.0, 1.0, 1.0),
+        lambda_heatmap: tuple[float, float, float, float] = (2500.0, 2500.0, 2500.0, 2500.0),
         lambda_value: float = 2500.0,
         lambda_class: float = 80.0,
         class_reward_threshold: float = 0.3,

@@ -190,7 +190,7 @@ class SimSF(BimanualValueTask):
     def __init__(
         self,
         net: SimSFConfig = SimSFConfig(),
-        lambda_heatmap: tuple[float, float, float, float] = (1.0, 1.0, 1.0, 1.0),
+        lambda_heatmap: tuple[float, float, float, float] = (2500.0, 2500.0, 2500.0, 2500.0),
         lambda_value: float = 2500.0,
         lambda_class: float = 80.0,
         class_reward_threshold: float = 0.3,
