@@ -35,6 +35,7 @@ model:
       primitive_mlp: [128, 64]
       pair_mlp: [64, 64]
       image_size: 192        # paper: 192x192
+    lambda_heatmap: [2500.0, 2500.0, 2500.0, 2500.0]   # our choice (the paper names no lambda_h): as lambda_v
     lambda_value: 2500.0     # paper
     lambda_class: 80.0       # paper
     lr: 0.0004               # paper
