@@ -253,3 +253,35 @@ def test_training_moves_the_highest_q_points_onto_the_grasp_points(features_file
         optimizer.step()
     after = _top_q_distance(model.eval(), batch)
     assert after < 0.35 * before and after < 3.0, (before, after)
+
+
+def test_loss_settings_are_declared_once_and_reach_both_networks(features_file) -> None:
+    """FCBV-Net and Sim-SF take the loss settings of their base class: the same names and
+    defaults land in both networks' hyper-parameters, a value passed to one is used, and a
+    misspelt one is an error rather than a silent default."""
+    import inspect
+
+    from fcbv.models.fcbv_net import BimanualValueTask
+    from fcbv.models.sim_sf import SimSF
+    from test_sim_sf import tiny_net as tiny_sim_sf_net
+
+    base = {name: p.default for name, p in inspect.signature(BimanualValueTask.__init__).parameters.items() if name != "self"}
+    assert {"lambda_heatmap", "lambda_value", "lr"} <= set(base)
+    for model, changed in ((SimSF(net=tiny_sim_sf_net(), lambda_value=3.0), {"lambda_value": 3.0}),
+                           (FCBVNet(str(features_file), net=tiny_net(), lr=1e-3), {"lr": 1e-3})):
+        assert {k: model.hparams[k] for k in base} == {**base, **changed}
+    with pytest.raises(TypeError, match="lambda_valu"):
+        SimSF(net=tiny_sim_sf_net(), lambda_valu=3.0)
+
+
+def test_the_shipped_zoo_checkpoint_loads_with_every_hyper_parameter() -> None:
+    """checkpoints/fcbv-cpu (written before the loss settings moved to the base class) loads
+    and keeps each stored hyper-parameter."""
+    checkpoint = next((Path(__file__).parents[1] / "checkpoints" / "fcbv-cpu").glob("*/fcbv-cpu.ckpt"))
+    stored = torch.load(checkpoint, weights_only=True)["hyper_parameters"]
+    model = FCBVNet.load_checkpoint(checkpoint)
+    for key, value in stored.items():
+        if not key.startswith("_") and key != "features":
+            loaded = model.hparams[key]
+            assert (list(loaded) if isinstance(loaded, (list, tuple)) else loaded) == (
+                list(value) if isinstance(value, (list, tuple)) else value), key

@@ -13,7 +13,7 @@ from torch.utils.data import DataLoader, Dataset
 
 from fcbv.models.pointnet2 import PointNet2Config
 from fcbv.models.features import (
-    FeatureExtractor, FeaturePretrainer, export_features, info_nce, load_frozen_features, match_accuracy,
+    FeatureExtractor, FeaturePretrainer, export_features, info_nce, info_nce_dense, load_frozen_features, match_accuracy,
     sample_correspondences,
 )
 from test_models_ops import tiny_network
@@ -30,6 +30,19 @@ def test_info_nce_equals_its_closed_form() -> None:
     # with every negative valid the identical one counts too
     expected_all = -math.log(math.exp(1.2) / (math.exp(1.2) + 1.0 + math.exp(-2.0) + math.exp(2.0)))
     assert info_nce(a, p, n, torch.ones(1, 3, dtype=torch.bool), t).item() == pytest.approx(expected_all, rel=1e-6)
+
+
+def test_dense_info_nce_equals_its_closed_form_over_every_point_of_b() -> None:
+    anchor = torch.tensor([[[1.0, 0.0]]])
+    features_b = torch.tensor([[[0.6, 0.8], [0.0, 1.0], [-1.0, 0.0], [1.0, 0.0]]])
+    positive = torch.tensor([[0]])
+    valid = torch.tensor([[[True, True, True, False]]])  # the fourth is too near the anchor canonically
+    t = 0.5
+    expected = -math.log(math.exp(0.6 / t) / (math.exp(0.6 / t) + math.exp(0.0 / t) + math.exp(-1.0 / t)))
+    assert info_nce_dense(anchor, features_b, positive, valid, t).item() == pytest.approx(expected, rel=1e-6)
+    # the positive is the numerator once, even where the mask would also count it as a negative
+    assert info_nce_dense(anchor, features_b, positive, valid, t).item() == pytest.approx(
+        info_nce(anchor[0], features_b[0, :1], features_b[0, 1:3][None], torch.ones(1, 2, dtype=torch.bool), t).item(), rel=1e-6)
 
 
 def test_correspondences_follow_canonical_coordinates() -> None:
@@ -116,16 +129,19 @@ class SheetPairs(Dataset):
         return out
 
 
-def test_pretraining_overfits_a_tiny_pool() -> None:
+@pytest.mark.parametrize("negatives", [32, None], ids=["sampled", "every-point"])
+def test_pretraining_overfits_a_tiny_pool(negatives: int | None) -> None:
     """Correspondence accuracy goes from chance to near 1 on two deformations of a sheet:
-    within 10 % of its size (5 cm) and within 3 cm (about one point spacing)."""
+    within 10 % of its size (5 cm) and within 3 cm (about one point spacing), with sampled
+    negatives and with every point of the other cloud as a negative."""
     L.seed_everything(0)
     network = PointNet2Config(
         in_channels=3,
         set_abstractions=[dict(samples=32, radius=0.3, neighbours=8, mlp=[32, 32]), dict(samples=8, radius=0.6, neighbours=8, mlp=[32, 64])],
         global_mlp=[64, 64], propagations=[dict(k=1, mlp=[64]), dict(k=3, mlp=[64]), dict(k=3, mlp=[32])], head=[32, 16],
     )
-    model = FeaturePretrainer(network=network, anchors=64, negatives=32, lr=3e-3, match_max_distance=0.05, negative_min_distance=0.03)
+    model = FeaturePretrainer(network=network, anchors=64, negatives=negatives, lr=3e-3, match_max_distance=0.05,
+                              negative_min_distance=0.03)
     data = SheetPairs()
     batch = next(iter(DataLoader(data, batch_size=len(data))))
     c = sample_correspondences(batch["canonical_a"], batch["canonical_b"], 128, 1, 0.05, 0.1, 1.0, torch.Generator().manual_seed(1))

@@ -262,3 +262,4 @@ def test_one_trial_evaluation_of_sim_sf(tmp_path: Path) -> None:
     config = EvalConfig(methods=[{"name": "S", "policy": "sim_sf"}])
     with pytest.raises(ValueError, match="policy sim_sf needs checkpoint"):
         make_method(config.methods[0], config)
+

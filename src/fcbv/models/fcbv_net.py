@@ -262,11 +262,11 @@ class BimanualValueTask(L.LightningModule):
     """The loss, optimiser and logging of a per-head value network trained on
     ``GarmentDataModule(mode="transitions")``: FCBV-Net and the Sim-SF baseline.
 
-    A subclass builds its network, calls ``save_hyperparameters`` with the loss settings that
-    :class:`FCBVNet` documents (``lambda_*``, ``class_*``, ``*_weights``, ``negative_pairs``,
-    ``mixed_pairs``, ``pair_min_pixels``, ``lr``, ``weight_decay``, ``lr_gamma``,
-    ``logged_heatmaps``), keeps ``pair_head`` (NN_Q) and ``net_config`` (with ``image_size``)
-    and implements three hooks:
+    The loss and optimiser settings are this class's arguments, in one place for both
+    networks; a subclass takes its own arguments plus ``**loss_settings``, passes those on to
+    ``super().__init__`` (LightningCLI and the checkpoints see one flat list of arguments either
+    way), lists in ``hparams_ignore`` its arguments that it stores itself as plain data, keeps
+    ``pair_head`` (NN_Q) and ``net_config`` (with ``image_size``) and implements three hooks:
 
     - :meth:`forward_batch`: ``logits (B, 4)``, ``q (B, 4, N)``, ``descriptors (B, 4, N, 11)``
       of a batch, over ``N`` locations (points or pixels);
@@ -274,10 +274,49 @@ class BimanualValueTask(L.LightningModule):
       are defined ``(B, 4, S, S)``;
     - :meth:`pair_locations`: the locations' pixels ``(B, N, 2)`` and where random pairs may be
       drawn (``(B, N)`` bool or ``None`` for everywhere).
+
+    Args:
+        lambda_heatmap: Per-head weights lambda_h (Fling, Pick, Place, Drag); the paper names
+            no value. Our choice: 2500 each, as lambda_v: with 1 the value term outweighs the
+            heatmaps ~300x and the Q maps do not even fit 8 transitions (docs/training.md).
+        lambda_value: Paper: 2500.
+        lambda_class: Paper: 80.
+        class_reward_threshold: Paper: the class loss only where r > 0.3.
+        self_supervised_class_weight: Paper: self-supervised class terms x 0.01.
+        class_weights: CE weights per primitive (Fling, Drag, PickPlace, Done); our choice 1 each.
+        annotated_weights: Paper: W_dyn range [w_min, w_max] = [0.5, 1] for annotated labels.
+        self_supervised_weights: Paper: [0.04, 1].
+        negative_pairs: Random point pairs per sample with value target 0; our choice.
+        mixed_pairs: Pairs of one executed point and one random point, target 0; our choice.
+        pair_min_pixels: Random points are at least this far (pixels) from the executed ones;
+            our choice (three heatmap sigmas).
+        lr, weight_decay, lr_gamma: Paper: Adam 4e-4, 1e-6, ExponentialLR 0.97 per epoch.
+        logged_heatmaps: Validation heatmaps logged as images (W&B) per epoch.
     """
 
-    def __init__(self) -> None:
+    hparams_ignore: tuple[str, ...] = ()
+
+    def __init__(
+        self,
+        lambda_heatmap: tuple[float, float, float, float] = (2500.0, 2500.0, 2500.0, 2500.0),
+        lambda_value: float = 2500.0,
+        lambda_class: float = 80.0,
+        class_reward_threshold: float = 0.3,
+        self_supervised_class_weight: float = 0.01,
+        class_weights: tuple[float, float, float, float] = (1.0, 1.0, 1.0, 1.0),
+        annotated_weights: tuple[float, float] = (0.5, 1.0),
+        self_supervised_weights: tuple[float, float] = (0.04, 1.0),
+        negative_pairs: int = 4,
+        mixed_pairs: int = 4,
+        pair_min_pixels: float = 12.0,
+        lr: float = 4e-4,
+        weight_decay: float = 1e-6,
+        lr_gamma: float = 0.97,
+        logged_heatmaps: int = 4,
+    ) -> None:
         super().__init__()
+        # collects the subclass's arguments too (Lightning walks the __init__ frames up)
+        self.save_hyperparameters(ignore=list(self.hparams_ignore))
         # heads of each primitive's two points, by primitive index (Done: unused, masked)
         pairs = [[HEADS.index(h) for h in PRIMITIVE_HEADS.get(p, ("fling", "fling"))] for p in PRIMITIVES]
         self.register_buffer("pair_heads", torch.tensor(pairs), persistent=False)
@@ -368,54 +407,26 @@ class FCBVNet(BimanualValueTask):
             :meth:`load_checkpoint` needs no file.
         features_network, features_use_rgb: F_feat's config; filled from the export.
         net: Network sizes.
-        lambda_heatmap: Per-head weights lambda_h (Fling, Pick, Place, Drag); the paper names
-            no value. Our choice: 2500 each, as lambda_v: with 1 the value term outweighs the
-            heatmaps ~300x and the Q maps do not even fit 8 transitions (docs/training.md).
-        lambda_value: Paper: 2500.
-        lambda_class: Paper: 80.
-        class_reward_threshold: Paper: the class loss only where r > 0.3.
-        self_supervised_class_weight: Paper: self-supervised class terms x 0.01.
-        class_weights: CE weights per primitive (Fling, Drag, PickPlace, Done); our choice 1 each.
-        annotated_weights: Paper: W_dyn range [w_min, w_max] = [0.5, 1] for annotated labels.
-        self_supervised_weights: Paper: [0.04, 1].
-        negative_pairs: Random point pairs per sample with value target 0; our choice.
-        mixed_pairs: Pairs of one executed point and one random point, target 0; our choice.
-        pair_min_pixels: Random points are at least this far (pixels) from the executed ones;
-            our choice (three heatmap sigmas).
-        lr, weight_decay, lr_gamma: Paper: Adam 4e-4, 1e-6, ExponentialLR 0.97 per epoch.
-        logged_heatmaps: Validation heatmaps logged as images (W&B) per epoch.
+        loss_settings: The loss and optimiser settings of :class:`BimanualValueTask`.
     """
+
+    hparams_ignore = ("net", "features_network", "features_use_rgb")
 
     def __init__(
         self,
         features: str | None = None,
         net: FCBVConfig = FCBVConfig(),
-        lambda_heatmap: tuple[float, float, float, float] = (2500.0, 2500.0, 2500.0, 2500.0),
-        lambda_value: float = 2500.0,
-        lambda_class: float = 80.0,
-        class_reward_threshold: float = 0.3,
-        self_supervised_class_weight: float = 0.01,
-        class_weights: tuple[float, float, float, float] = (1.0, 1.0, 1.0, 1.0),
-        annotated_weights: tuple[float, float] = (0.5, 1.0),
-        self_supervised_weights: tuple[float, float] = (0.04, 1.0),
-        negative_pairs: int = 4,
-        mixed_pairs: int = 4,
-        pair_min_pixels: float = 12.0,
-        lr: float = 4e-4,
-        weight_decay: float = 1e-6,
-        lr_gamma: float = 0.97,
-        logged_heatmaps: int = 4,
         features_network: dict | None = None,
         features_use_rgb: bool = False,
+        **loss_settings,
     ) -> None:
-        super().__init__()
+        super().__init__(**loss_settings)
         if features is not None:
             self.features = load_frozen_features(features)
         elif features_network is not None:  # rebuilt from a checkpoint; its weights follow
             self.features = FrozenFeatures(FeatureExtractor(PointNet2Config(**features_network), features_use_rgb))
         else:
             raise ValueError("FCBVNet needs features: the path of a frozen F_feat export (fcbv features export)")
-        self.save_hyperparameters(ignore=["net", "features_network", "features_use_rgb"])
         # plain data only, so that checkpoints load with weights_only
         self.hparams["net"] = asdict(net)
         self.hparams["features_network"] = asdict(self.features.extractor.network_config)

@@ -77,6 +77,28 @@ def info_nce(anchor: Tensor, positive: Tensor, negatives: Tensor, negative_valid
     return -torch.log_softmax(logits, dim=-1)[:, 0]
 
 
+def info_nce_dense(anchor: Tensor, features_b: Tensor, positive: Tensor, negative_valid: Tensor, temperature: float) -> Tensor:
+    """Per-anchor InfoNCE against every point of the other cloud:
+    ``-log(e^{a.p/t} / (e^{a.p/t} + sum_valid e^{a.n/t}))`` with ``n`` over all of B.
+
+    Args:
+        anchor: ``(B, Q, D)`` anchor features.
+        features_b: ``(B, N, D)``.
+        positive: ``(B, Q)`` index into B of each anchor's correspondence.
+        negative_valid: ``(B, Q, N)`` bool: points of B that count as negatives (the positive's
+            own entry is ignored: it is the numerator).
+        temperature: ``t``.
+
+    Returns:
+        ``(B, Q)`` losses.
+    """
+    logits = torch.einsum("bqd,bnd->bqn", anchor, features_b) / temperature
+    pos = logits.gather(-1, positive[..., None])
+    is_positive = torch.zeros_like(negative_valid).scatter_(-1, positive[..., None], True)
+    neg = logits.masked_fill(~negative_valid | is_positive, float("-inf"))
+    return torch.logsumexp(torch.cat([pos, neg], dim=-1), dim=-1) - pos[..., 0]
+
+
 def canonical_distances(a: Tensor, b: Tensor, side_weight: float) -> Tensor:
     """``(B, Q, 3)``, ``(B, N, 3)`` canonical ``(u, v, side)`` -> ``(B, Q, N)`` distances, the
     side axis scaled by ``side_weight``."""
@@ -85,7 +107,7 @@ def canonical_distances(a: Tensor, b: Tensor, side_weight: float) -> Tensor:
 
 
 def sample_correspondences(
-    canonical_a: Tensor, canonical_b: Tensor, anchors: int, negatives: int, match_max_distance: float,
+    canonical_a: Tensor, canonical_b: Tensor, anchors: int, negatives: int | None, match_max_distance: float,
     negative_min_distance: float, side_weight: float, generator: torch.Generator | None = None,
 ) -> dict[str, Tensor]:
     """Anchors in cloud A, their correspondences and negatives in cloud B.
@@ -94,14 +116,19 @@ def sample_correspondences(
     canonical coordinates), ``anchor_valid`` ``(B, Q)`` (the correspondence lies within
     ``match_max_distance``: the anchor's part is visible in B), ``negative`` ``(B, Q, M)`` into B
     and ``negative_valid`` ``(B, Q, M)`` (farther than ``negative_min_distance`` from the
-    anchor's canonical coordinates).
+    anchor's canonical coordinates). With ``negatives=None`` every point of B is a candidate
+    negative: no ``negative`` is drawn and ``negative_valid`` is ``(B, Q, N)``.
     """
     batch, count_a, _ = canonical_a.shape
     count_b = canonical_b.shape[1]
     device = canonical_a.device
     anchor = torch.randint(count_a, (batch, anchors), generator=generator, device="cpu").to(device)
     anchor_canonical = gather_points(canonical_a, anchor)
-    distance, positive = canonical_distances(anchor_canonical, canonical_b, side_weight).min(dim=-1)
+    distances = canonical_distances(anchor_canonical, canonical_b, side_weight)
+    distance, positive = distances.min(dim=-1)
+    if negatives is None:  # every point of B
+        return {"anchor": anchor, "positive": positive, "anchor_valid": distance <= match_max_distance,
+                "negative_valid": distances > negative_min_distance}
     negative = torch.randint(count_b, (batch, anchors, negatives), generator=generator, device="cpu").to(device)
     negative_canonical = gather_points(canonical_b, negative)
     scale = canonical_a.new_tensor([1.0, 1.0, side_weight])
@@ -144,7 +171,9 @@ class FeaturePretrainer(L.LightningModule):
         network: The PointNet++ of F_feat (its head's last width is D).
         use_rgb: Feed rgb beside xyz.
         temperature: InfoNCE tau; our choice 0.1 (as UniGarmentManip; the paper gives none).
-        negatives: Negatives per anchor, M - 1; our choice 150 (as UniGarmentManip).
+        negatives: Negatives per anchor, M - 1, drawn at random from the other cloud; ``None``:
+            every point of the other cloud (the matching task the evaluation poses). Default 150
+            as UniGarmentManip; the configs say which they use.
         anchors: Anchor points per pair and step; our choice.
         lambda_cd, lambda_co: Weights of L_CD and L_CO; our choice 1, 1.
         match_max_distance: Canonical distance within which a correspondence counts as visible
@@ -160,7 +189,7 @@ class FeaturePretrainer(L.LightningModule):
         network: PointNet2Config = PointNet2Config(),
         use_rgb: bool = False,
         temperature: float = 0.1,
-        negatives: int = 150,
+        negatives: int | None = 150,
         anchors: int = 256,
         lambda_cd: float = 1.0,
         lambda_co: float = 1.0,
@@ -194,13 +223,16 @@ class FeaturePretrainer(L.LightningModule):
             h.negative_min_distance, h.side_weight,
         )
         anchor = gather_points(fa, c["anchor"])
-        positive = gather_points(fb, c["positive"])
-        negatives = gather_points(fb, c["negative"])
         size = batch["points_a"].shape[0]
-        per_anchor = info_nce(
-            anchor.reshape(-1, fa.shape[-1]), positive.reshape(-1, fa.shape[-1]),
-            negatives.reshape(-1, h.negatives, fa.shape[-1]), c["negative_valid"].reshape(-1, h.negatives), h.temperature,
-        ).reshape(size, h.anchors)
+        if h.negatives is None:
+            per_anchor = info_nce_dense(anchor, fb, c["positive"], c["negative_valid"], h.temperature)
+        else:
+            positive = gather_points(fb, c["positive"])
+            negatives = gather_points(fb, c["negative"])
+            per_anchor = info_nce(
+                anchor.reshape(-1, fa.shape[-1]), positive.reshape(-1, fa.shape[-1]),
+                negatives.reshape(-1, h.negatives, fa.shape[-1]), c["negative_valid"].reshape(-1, h.negatives), h.temperature,
+            ).reshape(size, h.anchors)
         valid = c["anchor_valid"]
         same = batch["same_garment"].bool()
         terms = {}

@@ -183,31 +183,18 @@ class SimSF(BimanualValueTask):
 
     Args:
         net: Network sizes (:class:`SimSFConfig`).
-        lambda_heatmap ... logged_heatmaps: FCBV-Net's loss and optimiser settings, with the
-            same defaults and meaning (:class:`~fcbv.models.fcbv_net.FCBVNet`).
+        loss_settings: FCBV-Net's loss and optimiser settings
+            (:class:`~fcbv.models.fcbv_net.BimanualValueTask`).
     """
+
+    hparams_ignore = ("net",)
 
     def __init__(
         self,
         net: SimSFConfig = SimSFConfig(),
-        lambda_heatmap: tuple[float, float, float, float] = (2500.0, 2500.0, 2500.0, 2500.0),
-        lambda_value: float = 2500.0,
-        lambda_class: float = 80.0,
-        class_reward_threshold: float = 0.3,
-        self_supervised_class_weight: float = 0.01,
-        class_weights: tuple[float, float, float, float] = (1.0, 1.0, 1.0, 1.0),
-        annotated_weights: tuple[float, float] = (0.5, 1.0),
-        self_supervised_weights: tuple[float, float] = (0.04, 1.0),
-        negative_pairs: int = 4,
-        mixed_pairs: int = 4,
-        pair_min_pixels: float = 12.0,
-        lr: float = 4e-4,
-        weight_decay: float = 1e-6,
-        lr_gamma: float = 0.97,
-        logged_heatmaps: int = 4,
+        **loss_settings,
     ) -> None:
-        super().__init__()
-        self.save_hyperparameters(ignore=["net"])
+        super().__init__(**loss_settings)
         self.hparams["net"] = asdict(net)  # plain data only, so that checkpoints load with weights_only
         self.net_config = net
         self.encoder = ResNeXtEncoder(IMAGE_CHANNELS)
