@@ -156,3 +156,18 @@ def test_scripted_policy_flings_then_places_then_stops() -> None:
     assert policy.act(_Obs(small)).primitive is Primitive.FLING  # fell below 85 % of the best
     kinds = [policy.act(_Obs(large)).primitive for _ in range(4)]
     assert Primitive.DONE in kinds
+
+
+@pytest.mark.parametrize("path", sorted((Path(__file__).parents[1] / "configs" / "data").glob("pools-*.yaml")), ids=lambda p: p.stem)
+def test_shipped_pool_configs_parse_into_their_settings(path: Path) -> None:
+    """Every shipped pool config loads through `fcbv data pools` into a PoolConfig whose values
+    are the file's (nested primitive weights included)."""
+    from fcbv.cli import _rewrite_config_flags, build_parser
+
+    parser = build_parser("data pools")
+    pools = parser.instantiate(parser.parse_args(_rewrite_config_flags("data pools", ["--config", str(path)]))).pools
+    text = yaml.safe_load(path.read_text())
+    assert pools.out == text["out"] and pools.split == text["split"] and pools.states == text["states"]
+    assert pools.chain == text.get("chain", False)
+    if "actions" in text:
+        assert list(pools.actions.primitive_weights) == text["actions"]["primitive_weights"]

@@ -162,6 +162,22 @@ def test_pretraining_overfits_a_tiny_pool(negatives: int | None) -> None:
     assert after[0] > 0.9 and after[1] > 0.7, (before, after)
 
 
+def test_pretraining_can_start_from_an_export(tmp_path: Path) -> None:
+    """``init_features`` starts from an exported F_feat's weights (a curriculum stage) and
+    refuses one of another network."""
+    torch.manual_seed(0)
+    first = FeaturePretrainer(network=tiny_network())
+    path = export_features(first, tmp_path / "stage1.pt")
+    torch.manual_seed(1)
+    second = FeaturePretrainer(network=tiny_network(), init_features=str(path))
+    pts = torch.rand(2, 64, 3)
+    first.eval(), second.eval()
+    torch.testing.assert_close(second(pts), first(pts))
+    assert all(p.requires_grad for p in second.parameters())  # it trains on, unlike a frozen F_feat
+    with pytest.raises(ValueError, match="differs from this pre-trainer"):
+        FeaturePretrainer(network=tiny_network(out=8), init_features=str(path))
+
+
 def test_exported_features_load_frozen(tmp_path: Path) -> None:
     torch.manual_seed(0)
     model = FeaturePretrainer(network=tiny_network())

@@ -199,6 +199,20 @@ def test_chain_pools_continue_each_state_from_the_previous_one(tmp_path: Path) -
         PoolConfig(chain=True)
 
 
+def test_pool_actions_set_the_random_primitives(tmp_path: Path) -> None:
+    """``actions.primitive_weights`` reaches the random policy (Done only: the chain never
+    moves) and is part of the pool's identity."""
+    from fcbv.data.collect import RandomPolicyConfig
+
+    sim = coarse_sim_config(camera=CameraConfig(num_points=300))
+    config = PoolConfig(out=str(tmp_path), garments=1, states=3, random_actions=1, crumpled=False, chain=True, batch_size=1,
+                        actions=RandomPolicyConfig(primitive_weights=(0.0, 0.0, 0.0, 1.0)), sim=sim)
+    manifest = build_pools(config, progress=False)
+    assert manifest["settings"]["primitive_weights"] == [0.0, 0.0, 0.0, 1.0]
+    q = DeformationPool(tmp_path, GarmentEnv(sim)).positions(0)
+    np.testing.assert_allclose(q[2], q[0], atol=1e-6)
+
+
 class _FakePool:
     garment_ids = [0, 1, 2]
 

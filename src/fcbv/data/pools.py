@@ -13,6 +13,7 @@ deformations. With ``chain: true`` (and ``crumpled: false``) state k is state k 
 ``random_actions`` random primitives: a self-play trajectory from the flat garment, as
 UniGarmentManip's deformation sequences, so neighbouring states differ by one action and far
 apart ones by many (the pre-trainer's curriculum draws pairs by their distance along it).
+``actions.primitive_weights`` sets the mix of random primitives (e.g. drags only: no flips).
 """
 
 from __future__ import annotations
@@ -24,6 +25,7 @@ from typing import Sequence
 
 import numpy as np
 
+from fcbv.data.collect import RandomPolicy, RandomPolicyConfig
 from fcbv.data.shards import ShardError, atomic_write_bytes, sha256_of
 from fcbv.sim.batch import GarmentBatch
 from fcbv.sim.camera import Observation
@@ -44,6 +46,7 @@ class PoolConfig:
     batch_size: int = 8  # garments simulated together
     seed: int = 0
     device: str = "cpu"
+    actions: RandomPolicyConfig = field(default_factory=RandomPolicyConfig)  # the random primitives' mix
     sim: SimConfig = field(default_factory=SimConfig)
 
     def __post_init__(self) -> None:
@@ -55,8 +58,6 @@ class PoolConfig:
 
 def build_pools(config: PoolConfig, progress: bool = True) -> dict:
     """Simulate and store the pool; garments already in the manifest are skipped (resumable)."""
-    from fcbv.data.collect import RandomPolicy
-
     root = Path(config.out)
     root.mkdir(parents=True, exist_ok=True)
     manifest = _read_or_new_manifest(root, config)
@@ -64,7 +65,7 @@ def build_pools(config: PoolConfig, progress: bool = True) -> dict:
     ids = list(env.registry.train_ids if config.split == "train" else env.registry.unseen_ids)
     ids = ids[: config.garments] if config.garments is not None else ids
     todo = [g for g in ids if str(g) not in manifest["garments"]]
-    policy = RandomPolicy(config.seed)
+    policy = RandomPolicy(config.seed, config.actions)
     for start in range(0, len(todo), config.batch_size):
         chunk = todo[start : start + config.batch_size]
         states = [[] for _ in chunk]
@@ -97,6 +98,8 @@ def _read_or_new_manifest(root: Path, config: PoolConfig) -> dict:
         settings["crumpled"] = False
     if config.chain:
         settings["chain"] = True
+    if config.actions != RandomPolicyConfig():  # pools written before this setting existed stay readable
+        settings["primitive_weights"] = list(config.actions.primitive_weights)
     path = root / POOL_MANIFEST
     if not path.exists():
         return {"settings": settings, "garments": {}}

@@ -182,6 +182,9 @@ class FeaturePretrainer(L.LightningModule):
         side_weight: Scale of the front/back canonical axis; 1 keeps the layers apart.
         accuracy_distance: Validation: a match within this many metres is correct (issue: 3 cm).
         lr, weight_decay: Adam; our choice (the paper gives the policy's, not the pre-trainer's).
+        init_features: An F_feat export (``fcbv features export``) to start from instead of
+            random weights (a later curriculum stage, e.g. drag-only pools first); its network
+            must equal ``network``.
     """
 
     def __init__(
@@ -199,12 +202,19 @@ class FeaturePretrainer(L.LightningModule):
         accuracy_distance: float = 0.03,
         lr: float = 1e-3,
         weight_decay: float = 1e-6,
+        init_features: str | None = None,
     ) -> None:
         super().__init__()
         # the network config is stored as plain data so that checkpoints load with weights_only
         self.save_hyperparameters(ignore=["network"])
         self.hparams["network"] = asdict(network)
         self.features = FeatureExtractor(network, use_rgb)
+        if init_features is not None:
+            start = load_frozen_features(init_features).extractor
+            if (asdict(start.network_config), start.use_rgb) != (asdict(network), use_rgb):
+                raise ValueError(f"{init_features}: its F_feat network (use_rgb={start.use_rgb}, {start.network_config}) "
+                                 f"differs from this pre-trainer's (use_rgb={use_rgb}, {network})")
+            self.features.load_state_dict(start.state_dict())
 
     def forward(self, points: Tensor, colors: Tensor | None = None) -> Tensor:
         return self.features(points, colors)
@@ -326,6 +336,7 @@ def load_pretrainer(path: str | Path) -> FeaturePretrainer:
     network = hparams.pop("network", None)
     if isinstance(network, dict):
         network = PointNet2Config(**network)
+    hparams.pop("init_features", None)  # the checkpoint's own weights follow
     model = FeaturePretrainer(network=network or PointNet2Config(), **hparams)
     model.load_state_dict(state)
     return model
