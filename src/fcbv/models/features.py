@@ -130,9 +130,7 @@ def sample_correspondences(
         return {"anchor": anchor, "positive": positive, "anchor_valid": distance <= match_max_distance,
                 "negative_valid": distances > negative_min_distance}
     negative = torch.randint(count_b, (batch, anchors, negatives), generator=generator, device="cpu").to(device)
-    negative_canonical = gather_points(canonical_b, negative)
-    scale = canonical_a.new_tensor([1.0, 1.0, side_weight])
-    apart = ((negative_canonical - anchor_canonical[:, :, None]) * scale).norm(dim=-1)
+    apart = distances.gather(-1, negative)  # the anchor-to-B distances are already at hand
     return {
         "anchor": anchor,
         "positive": positive,
