@@ -105,6 +105,22 @@ def test_lightning_subcommands_go_to_lightning_cli(capsys) -> None:
     assert "whatever.yaml" in capsys.readouterr().err
 
 
+@pytest.mark.parametrize("base, stage", [("pretrain-cpu", "pretrain-cpu-drag"), ("pretrain", "pretrain-drag")])
+def test_curriculum_stage_configs_overlay_their_base(base: str, stage: str, capsys) -> None:
+    """A stage config changes the pool and the run folder and keeps the rest of its base."""
+    root = Path(__file__).resolve().parents[1] / "configs"
+    assert main(["fit", "--config", str(root / f"{base}.yaml"), "--print_config"]) == 0
+    alone = yaml.safe_load(capsys.readouterr().out)
+    assert main(["fit", "--config", str(root / f"{base}.yaml"), "--config", str(root / f"{stage}.yaml"), "--print_config"]) == 0
+    staged = yaml.safe_load(capsys.readouterr().out)
+    overlay = yaml.safe_load((root / f"{stage}.yaml").read_text())
+    assert staged["data"]["init_args"]["roots"] == overlay["data"]["init_args"]["roots"] != alone["data"]["init_args"]["roots"]
+    assert staged["trainer"]["default_root_dir"] == overlay["trainer"]["default_root_dir"]
+    assert staged["model"] == alone["model"]
+    assert {k: v for k, v in staged["data"]["init_args"].items() if k != "roots"} == \
+        {k: v for k, v in alone["data"]["init_args"].items() if k != "roots"}
+
+
 def test_default_yaml_equals_dataclass_defaults() -> None:
     """configs/sim/default.yaml is the SimConfig defaults: one source of truth, no drift."""
     assert yaml.safe_load(DEFAULT_YAML.read_text()) == plain(SimConfig())

@@ -127,12 +127,18 @@ def test_features_eval_scores_matchers_and_writes_its_outputs(pool: DeformationP
     args = ["features", "eval", "--features.features", str(features), "--features.pool", str(pool.root),
             "--features.out", str(out), "--features.pairs", "2", "--features.queries", "32",
             "--features.figure_states", "2", "--features.sim.garments.edge_length", str(pool.env.config.garments.edge_length),
-            "--features.sim.camera.num_points", "800", "--features.sim.primitives.grasp_radius", "0.04"]
+            "--features.sim.camera.num_points", "800", "--features.sim.primitives.grasp_radius", "0.04",
+            "--features.state_gaps", "[0, 1]"]
     assert main(args) == 0
     import json
 
     results = json.loads((out / "results.json").read_text())
-    assert len(results["rows"]) == 3 * 4
+    assert len(results["rows"]) == 3 * 4 and [r["gap"] for r in results["gap_rows"]] == [0, 0, 0, 1, 1, 1]
+    # one state rendered twice: xyz is nearly right, a state later it is not
+    xyz = {r["gap"]: r["acc_size"] for r in results["gap_rows"] if r["method"] == "nearest normalised xyz"}
+    assert xyz[0] > 0.9 and xyz[1] < xyz[0]
+    assert all(0.0 <= r["acc_distance"] <= r["acc_size"] <= 1.0 for r in results["gap_rows"])
+    assert "states apart" in (out / "table.md").read_text()
     assert all(0.0 <= r["acc_distance"] <= r["acc_size"] <= 1.0 for r in results["rows"])
     assert (out / "features-pca.png").stat().st_size > 1000 and "| pretrained F_feat |" in (out / "table.md").read_text()
     assert main(["features", "eval", "--features.features", str(tmp_path / "none.pt")]) == 2
@@ -236,3 +242,16 @@ def test_state_gap_curriculum_bounds_and_grows_the_distance_between_paired_state
     assert gaps == {0: 1, 2: 3, 4: 5, 9: 5}
     with pytest.raises(ValueError, match="state_gap"):
         DeformationPairDataset(_FakePool(), pairs=1, state_gap=(0, 3))
+
+
+def test_exact_gap_pairs_states_a_fixed_distance_apart() -> None:
+    from fcbv.data.datamodule import DeformationPairDataset
+
+    dataset = DeformationPairDataset(_FakePool(), pairs=1, cross_garment_probability=0.0, exact_gap=3)
+    rng = np.random.default_rng(0)
+    pairs = [dataset._states(rng, 10, 10, cross=False) for _ in range(200)]
+    assert all(b - a == 3 and 0 <= a for a, b in pairs) and max(b for _, b in pairs) == 9
+    with pytest.raises(ValueError, match="garment 0 of the pool has 10"):
+        DeformationPairDataset(_FakePool(), pairs=1, cross_garment_probability=0.0, exact_gap=10)
+    with pytest.raises(ValueError, match="cross_garment_probability"):
+        DeformationPairDataset(_FakePool(), pairs=1, cross_garment_probability=0.5, exact_gap=1)

@@ -234,17 +234,28 @@ class DeformationPairDataset(Dataset):
             (a curriculum over a ``chain`` pool, whose neighbouring states differ by one action).
             ``None``: any two states.
         state_gap_epochs: Epochs over which the gap grows.
+        exact_gap: Pairs of one garment exactly this many states apart (0: one state rendered
+            twice), for evaluation by distance along a chain; needs ``cross_garment_probability``
+            0 and overrides ``state_gap``.
     """
 
     def __init__(self, pool, pairs: int, cross_garment_probability: float = 0.5, seed: int = 0,
                  augment: AugmentConfig | None = None, state_gap: tuple[int, int] | None = None,
-                 state_gap_epochs: int = 1) -> None:
+                 state_gap_epochs: int = 1, exact_gap: int | None = None) -> None:
         if len(pool.garment_ids) < 2 and cross_garment_probability > 0:
             raise ValueError("cross-garment pairs need a pool of at least two garments")
         if state_gap is not None and (len(state_gap) != 2 or min(state_gap) < 1):
             raise ValueError(f"state_gap must be two gaps >= 1 (first, last), got {state_gap}")
         if state_gap_epochs < 1:
             raise ValueError(f"state_gap_epochs must be >= 1, got {state_gap_epochs}")
+        if exact_gap is not None:
+            if cross_garment_probability > 0:
+                raise ValueError("exact_gap pairs two states of one garment: set cross_garment_probability to 0")
+            shortest = min(pool.garment_ids, key=pool.num_states)
+            if not 0 <= exact_gap < pool.num_states(shortest):
+                raise ValueError(f"exact_gap {exact_gap} needs 0 <= gap < the states per garment; "
+                                 f"garment {shortest} of the pool has {pool.num_states(shortest)}")
+        self.exact_gap = exact_gap
         self.pool, self.pairs, self.cross, self.seed, self.augment = pool, pairs, cross_garment_probability, seed, augment
         self.state_gap, self.state_gap_epochs = state_gap, state_gap_epochs
         self.epoch = 0
@@ -258,6 +269,9 @@ class DeformationPairDataset(Dataset):
         return int(round(first + (last - first) * min(1.0, self.epoch / self.state_gap_epochs)))
 
     def _states(self, rng: np.random.Generator, count_a: int, count_b: int, cross: bool) -> tuple[int, int]:
+        if self.exact_gap is not None:
+            a = int(rng.integers(count_a - self.exact_gap))
+            return a, a + self.exact_gap
         gap = self.max_gap
         if gap is None:
             a = int(rng.integers(count_a))

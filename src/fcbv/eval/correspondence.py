@@ -6,7 +6,8 @@ to the point of B with the most similar feature; the match is correct when it li
 ``distance`` metres, or within ``size_fraction`` of garment B's size (the longer side of its
 flat pattern), of the true correspondence. Pairs are of one garment in two states ("same") or
 of two garments ("cross"), with each cloud as it lies ("as placed") or turned and scaled by a
-random transform of its own ("turned"). References: the same network untrained, and the
+random transform of its own ("turned"); optionally also for pairs of one garment a fixed number of
+states apart along the pool's chain ("by gap"). References: the same network untrained, and the
 nearest neighbour in normalised xyz (each cloud centred and divided by its RMS radius).
 """
 
@@ -41,6 +42,7 @@ class CorrespondenceConfig:
     match_max_distance: float = 0.03  # canonical; as the pre-trainer
     side_weight: float = 1.0
     turn: AugmentConfig = field(default_factory=lambda: AugmentConfig(flip_probability=0.0))  # "turned" pairs
+    state_gaps: list[int] = field(default_factory=lambda: [1, 2, 4, 7])  # "by gap" table ([]: none); our choice
     figure_garment: int | None = None  # PCA figure garment (None: the pool's first)
     figure_states: int = 4
     batch_size: int = 8
@@ -91,8 +93,6 @@ def _xyz_matcher(batch: dict[str, Tensor], query: Tensor) -> Tensor:
 def evaluate_correspondence(config: CorrespondenceConfig, progress: bool = True) -> dict:
     """Run the evaluation; writes ``table.md``, ``results.json`` and ``features-pca.png`` under
     ``config.out`` and returns the results."""
-    from torch.utils.data import DataLoader
-
     from fcbv.data.datamodule import DeformationPairDataset
     from fcbv.data.pools import DeformationPool
     from fcbv.sim.env import GarmentEnv
@@ -107,34 +107,51 @@ def evaluate_correspondence(config: CorrespondenceConfig, progress: bool = True)
     }
     env = GarmentEnv(config.sim)
     pool = DeformationPool(config.pool, env)
+    gap_sets = {gap: DeformationPairDataset(pool, config.pairs, 0.0, config.seed, exact_gap=gap) for gap in config.state_gaps}
     generator = torch.Generator().manual_seed(config.seed)
     results: dict = {"config": _jsonable(asdict(config)), "rows": []}
     conditions = [(kind, orientation) for kind in ("same", "cross") for orientation in ("as placed", "turned")]
     for kind, orientation in conditions:
         dataset = DeformationPairDataset(pool, config.pairs, 0.0 if kind == "same" else 1.0, config.seed,
                                          config.turn if orientation == "turned" else None)
-        sums = {name: torch.zeros(2) for name in matchers}
-        for batch in DataLoader(dataset, batch_size=config.batch_size):
-            batch = {k: v.to(config.device) for k, v in batch.items()}
-            sizes = torch.tensor([env.registry[int(g)].size for g in batch["garment_ids"][:, 1]], dtype=torch.float32)
-            for name, acc in evaluate_pairs(batch, matchers, config, sizes.to(config.device), generator).items():
-                sums[name] += acc.sum(0).cpu()
-        for name in matchers:
-            acc = (sums[name] / len(dataset)).tolist()
+        for name, acc in _mean_accuracy(dataset, matchers, config, env, generator).items():
             results["rows"].append({"method": name, "pairs": kind, "orientation": orientation,
                                     "acc_distance": acc[0], "acc_size": acc[1]})
         if progress:
             print(f"{kind} garment, {orientation}: " + ", ".join(
                 f"{r['method']} {r['acc_distance']:.3f}" for r in results["rows"][-len(matchers):]), flush=True)
+    results["gap_rows"] = []
+    for gap, dataset in gap_sets.items():
+        for name, acc in _mean_accuracy(dataset, matchers, config, env, generator).items():
+            results["gap_rows"].append({"method": name, "gap": gap, "acc_distance": acc[0], "acc_size": acc[1]})
+        if progress:
+            print(f"same garment, {gap} states apart: " + ", ".join(
+                f"{r['method']} {r['acc_distance']:.3f}" for r in results["gap_rows"][-len(matchers):]), flush=True)
     out = Path(config.out)
     out.mkdir(parents=True, exist_ok=True)
     table = format_table(results["rows"], config)
+    if results["gap_rows"]:
+        table += "\n" + format_gap_table(results["gap_rows"], config)
     atomic_write_bytes(out / "table.md", lambda f: f.write(table.encode()))
     atomic_write_bytes(out / "results.json", lambda f: f.write(json.dumps(results, indent=1).encode()))
     figure = feature_pca_figure(frozen, pool, config)
     atomic_write_bytes(out / "features-pca.png", lambda f: f.write(figure))
     results["table"] = table
     return results
+
+
+def _mean_accuracy(dataset, matchers: dict[str, Callable], config: CorrespondenceConfig, env,
+                   generator: torch.Generator) -> dict[str, list[float]]:
+    """Per matcher, the two accuracies averaged over every pair of ``dataset``."""
+    from torch.utils.data import DataLoader
+
+    sums = {name: torch.zeros(2) for name in matchers}
+    for batch in DataLoader(dataset, batch_size=config.batch_size):
+        batch = {k: v.to(config.device) for k, v in batch.items()}
+        sizes = torch.tensor([env.registry[int(g)].size for g in batch["garment_ids"][:, 1]], dtype=torch.float32)
+        for name, acc in evaluate_pairs(batch, matchers, config, sizes.to(config.device), generator).items():
+            sums[name] += acc.sum(0).cpu()
+    return {name: (total / len(dataset)).tolist() for name, total in sums.items()}
 
 
 def format_table(rows: list[dict], config: CorrespondenceConfig) -> str:
@@ -148,6 +165,19 @@ def format_table(rows: list[dict], config: CorrespondenceConfig) -> str:
         for p, o in conditions:
             r = next(r for r in rows if r["method"] == method and r["pairs"] == p and r["orientation"] == o)
             cells.append(f"{r['acc_distance']:.3f} / {r['acc_size']:.3f}")
+        lines.append(f"| {method} | " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def format_gap_table(rows: list[dict], config: CorrespondenceConfig) -> str:
+    """Markdown: one row per method, a column per state gap (same garment, as placed)."""
+    gaps = list(dict.fromkeys(r["gap"] for r in rows))
+    head = (f"| same garment, as placed, states apart: ≤{100 * config.distance:g} cm / ≤{100 * config.size_fraction:g} % size | "
+            + " | ".join(str(g) for g in gaps) + " |")
+    lines = [head, "|---|" + "---:|" * len(gaps)]
+    for method in dict.fromkeys(r["method"] for r in rows):
+        cells = [next(f"{r['acc_distance']:.3f} / {r['acc_size']:.3f}" for r in rows if r["method"] == method and r["gap"] == g)
+                 for g in gaps]
         lines.append(f"| {method} | " + " | ".join(cells) + " |")
     return "\n".join(lines) + "\n"
 
