@@ -166,13 +166,22 @@ def test_gradients_reach_every_trainable_part_and_never_f_feat(features_file) ->
     assert not ids & {id(p) for p in model.features.parameters()}
 
 
-def test_checkpoint_round_trip_gives_identical_outputs(features_file, tmp_path: Path) -> None:
+@pytest.fixture(scope="module")
+def framed_features_file(tmp_path_factory) -> Path:
+    torch.manual_seed(0)
+    return export_features(FeatureExtractor(tiny_network(out=16), principal_frame=True), tmp_path_factory.mktemp("f") / "framed.pt")
+
+
+@pytest.mark.parametrize("features_fixture", ["features_file", "framed_features_file"])
+def test_checkpoint_round_trip_gives_identical_outputs(features_fixture: str, request, tmp_path: Path) -> None:
+    features_file = request.getfixturevalue(features_fixture)
     model, _ = trained_checkpoint(features_file, tmp_path / "m.ckpt")
     features_file.rename(features_file.with_suffix(".moved"))  # the checkpoint alone suffices
     try:
         loaded = FCBVNet.load_checkpoint(tmp_path / "m.ckpt")
     finally:
         features_file.with_suffix(".moved").rename(features_file)
+    assert loaded.features.extractor.principal_frame == model.features.extractor.principal_frame
     model.eval()
     batch = fake_batch()
     a = model(batch["points"], batch["colors"], batch["pixels"])

@@ -87,6 +87,26 @@ def test_feature_extractor_is_unit_norm_translation_invariant_and_checks_input()
         FeatureExtractor(tiny_network(in_channels=6), use_rgb=True)(pts)
 
 
+def test_principal_frame_features_ignore_the_garment_s_turn(tmp_path: Path) -> None:
+    from test_models_ops import turn_about_z
+
+    torch.manual_seed(0)
+    pts = torch.rand(2, 100, 3) * torch.tensor([0.6, 0.3, 0.02])
+    pts[..., 0] = pts[..., 0].square()  # skewed: a well-defined frame
+    framed = FeatureExtractor(tiny_network(), principal_frame=True).eval()
+    plain = FeatureExtractor(tiny_network()).eval()
+    plain.load_state_dict(framed.state_dict())
+    torch.testing.assert_close(framed(turn_about_z(pts, 1.9)), framed(pts), atol=1e-4, rtol=0)
+    assert (plain(turn_about_z(pts, 1.9)) - plain(pts)).abs().max() > 1e-2
+    loaded = load_frozen_features(export_features(framed, tmp_path / "framed.pt"))
+    assert loaded.extractor.principal_frame
+    torch.testing.assert_close(loaded(pts), framed(pts))
+    payload = torch.load(tmp_path / "framed.pt", weights_only=True)
+    del payload["principal_frame"]  # an export from before the option
+    torch.save(payload, tmp_path / "old.pt")
+    assert not load_frozen_features(tmp_path / "old.pt").extractor.principal_frame
+
+
 def l_sheet(count: int, rng: np.random.Generator) -> np.ndarray:
     """Canonical (u, v, 0) samples of an L-shaped sheet with unequal arms (no rotation maps it
     onto itself)."""

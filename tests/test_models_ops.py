@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 import torch
 
-from fcbv.models.ops import ball_query, farthest_point_sample, flat_edge_index, gather_points, knn, knn_interpolate
+from fcbv.models.ops import ball_query, farthest_point_sample, flat_edge_index, gather_points, knn, knn_interpolate, principal_turn
 from fcbv.models.pointnet2 import PointNet2, PointNet2Config
 
 
@@ -139,3 +139,28 @@ def test_dense_grouping_equals_message_passing(clouds, norm) -> None:
         assert torch.allclose(dense, reference, atol=1e-5), mode
     with pytest.raises(ValueError, match="grouping must be one of"):
         set_grouping(net, "sparse")
+
+
+def turn_about_z(points: torch.Tensor, angle: float) -> torch.Tensor:
+    c, s = np.cos(angle), np.sin(angle)
+    return points @ torch.tensor([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]], dtype=points.dtype).T
+
+
+def test_principal_turn_is_the_eigenframe_and_ignores_the_cloud_s_turn() -> None:
+    g = torch.Generator().manual_seed(0)
+    # anisotropic in xy and skewed along its minor axis only (symmetric along the major one)
+    pts = torch.randn(3, 400, 3, generator=g) * torch.tensor([0.4, 0.1, 0.01])
+    pts[..., 1] = pts[..., 1] + 0.5 * pts[..., 1].clamp_min(0)
+    pts = turn_about_z(pts - pts.mean(1, keepdim=True), 0.7)
+    rotation = principal_turn(pts)
+    torch.testing.assert_close(rotation @ rotation.transpose(1, 2), torch.eye(3).expand(3, 3, 3), atol=1e-5, rtol=0)
+    torch.testing.assert_close(torch.linalg.det(rotation), torch.ones(3))
+    for cloud, r in zip(pts, rotation):  # brute force: the major eigenvector of the xy covariance
+        xy = cloud[:, :2]
+        major = torch.linalg.eigh(xy.T @ xy / len(xy)).eigenvectors[:, -1]
+        assert abs(float(r[0, :2] @ major)) == pytest.approx(1.0, abs=1e-5)
+    framed = pts @ rotation.transpose(1, 2)
+    assert torch.all(framed[..., 1].pow(3).mean(-1) > 0)  # the skewed axis points to its long tail
+    for angle in (0.4, 2.0, -2.9, np.pi):
+        turned = turn_about_z(pts, angle)
+        torch.testing.assert_close(turned @ principal_turn(turned).transpose(1, 2), framed, atol=1e-4, rtol=0)

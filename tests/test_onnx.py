@@ -15,7 +15,7 @@ from fcbv.models.fcbv_net import FCBVNet
 from fcbv.models.ops import farthest_point_sample
 from fcbv.policy.sampling import farthest_point_sample as numpy_fps
 from fcbv.policy.select import PolicyConfig
-from test_fcbv_net import fake_batch, features_file, trained_checkpoint  # noqa: F401  (fixture)
+from test_fcbv_net import fake_batch, features_file, framed_features_file, trained_checkpoint  # noqa: F401  (fixtures)
 
 N = 100  # points of the fake clouds
 
@@ -55,6 +55,21 @@ def test_onnx_outputs_match_torch_and_pick_the_same_action(exported) -> None:
         obs = SimpleNamespace(points=args[0][i], colors=args[1][i], pixels=args[2][i])
         x, y = onnx_policy(folder, config).decide([obs])[0], torch_policy(checkpoint, config).decide([obs])[0]
         assert x["primitive"] == y["primitive"] and x["index"] == y["index"]
+
+
+def test_a_principal_frame_f_feat_exports_with_the_policy(framed_features_file, tmp_path: Path) -> None:  # noqa: F811
+    from fcbv.policy.export import export_onnx
+    from fcbv.policy.onnx import OnnxBackend
+    from fcbv.policy.torch_backend import TorchBackend
+
+    trained_checkpoint(framed_features_file, tmp_path / "m.ckpt", steps=1, batch_size=2)
+    folder = export_onnx(tmp_path / "m.ckpt", tmp_path / "export", num_points=N)
+    batch = fake_batch(seed=7)
+    args = [batch[k].numpy() for k in ("points", "colors", "pixels")]
+    onnx_scores = OnnxBackend(folder).scores(*args)
+    torch_scores = TorchBackend(FCBVNet.load_checkpoint(tmp_path / "m.ckpt")).scores(*args)
+    for key in ("logits", "q", "descriptors"):
+        assert np.abs(onnx_scores[key] - torch_scores[key]).max() <= 1e-4, key
 
 
 def test_the_onnx_policy_does_not_import_torch(exported) -> None:

@@ -405,12 +405,13 @@ class FCBVNet(BimanualValueTask):
         features: Path of the frozen F_feat export (``fcbv features export``). A checkpoint
             holds F_feat's weights and config too (``features_network``), so
             :meth:`load_checkpoint` needs no file.
-        features_network, features_use_rgb: F_feat's config; filled from the export.
+        features_network, features_use_rgb, features_principal_frame: F_feat's config; filled
+            from the export.
         net: Network sizes.
         loss_settings: The loss and optimiser settings of :class:`BimanualValueTask`.
     """
 
-    hparams_ignore = ("net", "features_network", "features_use_rgb")
+    hparams_ignore = ("net", "features_network", "features_use_rgb", "features_principal_frame")
 
     def __init__(
         self,
@@ -418,19 +419,22 @@ class FCBVNet(BimanualValueTask):
         net: FCBVConfig = FCBVConfig(),
         features_network: dict | None = None,
         features_use_rgb: bool = False,
+        features_principal_frame: bool = False,
         **loss_settings,
     ) -> None:
         super().__init__(**loss_settings)
         if features is not None:
             self.features = load_frozen_features(features)
         elif features_network is not None:  # rebuilt from a checkpoint; its weights follow
-            self.features = FrozenFeatures(FeatureExtractor(PointNet2Config(**features_network), features_use_rgb))
+            self.features = FrozenFeatures(FeatureExtractor(PointNet2Config(**features_network), features_use_rgb,
+                                                            features_principal_frame))
         else:
             raise ValueError("FCBVNet needs features: the path of a frozen F_feat export (fcbv features export)")
         # plain data only, so that checkpoints load with weights_only
         self.hparams["net"] = asdict(net)
         self.hparams["features_network"] = asdict(self.features.extractor.network_config)
         self.hparams["features_use_rgb"] = self.features.use_rgb
+        self.hparams["features_principal_frame"] = self.features.extractor.principal_frame
         self.net_config = net
         expected = 3 + self.features.dim
         if net.decoder.in_channels != expected:

@@ -21,7 +21,7 @@ import torch.nn.functional as F
 from torch import Tensor, nn
 
 from fcbv.data.shards import atomic_write_bytes
-from fcbv.models.ops import gather_points
+from fcbv.models.ops import gather_points, principal_turn
 from fcbv.models.pointnet2 import PointNet2, PointNet2Config
 
 
@@ -30,16 +30,19 @@ class FeatureExtractor(nn.Module):
     features.
 
     The cloud is centred on its mean, so features do not depend on where the garment lies on
-    the table; xyz (and rgb when ``use_rgb``) are the per-point input features.
+    the table; xyz (and rgb when ``use_rgb``) are the per-point input features. With
+    ``principal_frame`` the centred cloud is also turned about the table's normal into its xy
+    principal axes (:func:`~fcbv.models.ops.principal_turn`), so features do not depend on the
+    garment's turn either.
     """
 
-    def __init__(self, network: PointNet2Config | None = None, use_rgb: bool = False) -> None:
+    def __init__(self, network: PointNet2Config | None = None, use_rgb: bool = False, principal_frame: bool = False) -> None:
         super().__init__()
         network = network or PointNet2Config()
         expected = 6 if use_rgb else 3
         if network.in_channels != expected:
             raise ValueError(f"use_rgb={use_rgb} gives {expected} input channels but network.in_channels is {network.in_channels}")
-        self.network_config, self.use_rgb = network, use_rgb
+        self.network_config, self.use_rgb, self.principal_frame = network, use_rgb, principal_frame
         self.network = PointNet2(network)
 
     @property
@@ -50,6 +53,8 @@ class FeatureExtractor(nn.Module):
         if points.ndim != 3 or points.shape[-1] != 3:
             raise ValueError(f"points must be (B, N, 3), got {tuple(points.shape)}")
         pos = points - points.mean(dim=1, keepdim=True)
+        if self.principal_frame:
+            pos = pos @ principal_turn(pos).transpose(1, 2)
         x = pos
         if self.use_rgb:
             if colors is None:
@@ -168,6 +173,8 @@ class FeaturePretrainer(L.LightningModule):
     Args:
         network: The PointNet++ of F_feat (its head's last width is D).
         use_rgb: Feed rgb beside xyz.
+        principal_frame: Turn each cloud into its principal-axes frame first
+            (:class:`FeatureExtractor`); our choice, off by default.
         temperature: InfoNCE tau; our choice 0.1 (as UniGarmentManip; the paper gives none).
         negatives: Negatives per anchor, M - 1, drawn at random from the other cloud; ``None``:
             every point of the other cloud (the matching task the evaluation poses). Default 150
@@ -189,6 +196,7 @@ class FeaturePretrainer(L.LightningModule):
         self,
         network: PointNet2Config = PointNet2Config(),
         use_rgb: bool = False,
+        principal_frame: bool = False,
         temperature: float = 0.1,
         negatives: int | None = 150,
         anchors: int = 256,
@@ -206,12 +214,13 @@ class FeaturePretrainer(L.LightningModule):
         # the network config is stored as plain data so that checkpoints load with weights_only
         self.save_hyperparameters(ignore=["network"])
         self.hparams["network"] = asdict(network)
-        self.features = FeatureExtractor(network, use_rgb)
+        self.features = FeatureExtractor(network, use_rgb, principal_frame)
         if init_features is not None:
             start = load_frozen_features(init_features).extractor
-            if (asdict(start.network_config), start.use_rgb) != (asdict(network), use_rgb):
-                raise ValueError(f"{init_features}: its F_feat network (use_rgb={start.use_rgb}, {start.network_config}) "
-                                 f"differs from this pre-trainer's (use_rgb={use_rgb}, {network})")
+            if (asdict(start.network_config), start.use_rgb, start.principal_frame) != (asdict(network), use_rgb, principal_frame):
+                raise ValueError(f"{init_features}: its F_feat network (use_rgb={start.use_rgb}, principal_frame={start.principal_frame}, "
+                                 f"{start.network_config}) differs from this pre-trainer's (use_rgb={use_rgb}, "
+                                 f"principal_frame={principal_frame}, {network})")
             self.features.load_state_dict(start.state_dict())
 
     def forward(self, points: Tensor, colors: Tensor | None = None) -> Tensor:
@@ -277,6 +286,7 @@ def export_features(module: FeaturePretrainer | FeatureExtractor, path: str | Pa
         "format": "fcbv-features/1",
         "network": asdict(extractor.network_config),
         "use_rgb": extractor.use_rgb,
+        "principal_frame": extractor.principal_frame,
         "state_dict": {k: v.detach().cpu() for k, v in extractor.state_dict().items()},
     }
     path = Path(path)
@@ -351,7 +361,8 @@ def load_frozen_features(path: str | Path, map_location: str | torch.device = "c
         raise ValueError(f"{path}: not a readable F_feat export ({error})") from error
     if not isinstance(payload, dict) or payload.get("format") != "fcbv-features/1":
         raise ValueError(f"{path}: not an F_feat export (format {payload.get('format') if isinstance(payload, dict) else None!r})")
-    extractor = FeatureExtractor(PointNet2Config(**payload["network"]), payload["use_rgb"])
+    # exports written before principal frames existed have none
+    extractor = FeatureExtractor(PointNet2Config(**payload["network"]), payload["use_rgb"], payload.get("principal_frame", False))
     missing, unexpected = extractor.load_state_dict(payload["state_dict"], strict=False)
     if missing or unexpected:
         raise ValueError(f"{path}: weights do not fit its network (missing {missing[:3]}, unexpected {unexpected[:3]})")

@@ -131,3 +131,36 @@ def project_to_image(values: Tensor, pixels: Tensor, size: int) -> tuple[Tensor,
     image = image.scatter_reduce(1, flat, values.masked_fill(~inside, float("-inf")), reduce="amax", include_self=True)
     hits = values.new_zeros(batch, size * size).scatter_reduce(1, flat, inside.to(values.dtype), reduce="amax", include_self=True)
     return image.reshape(batch, size, size), hits.reshape(batch, size, size) > 0
+
+
+def principal_turn(pos: Tensor, eps: float = 1e-12) -> Tensor:
+    """Rotations about z that take each cloud's xy principal axes onto x (major) and y (minor).
+
+    The frame turns with the cloud, so ``pos @ R.T`` does not depend on how the cloud was turned
+    about the table's normal. An axis' sign is fixed by the third moment of the points along it:
+    of the two axes, the one with the larger normalised skew picks between the frame and the frame
+    turned by pi (never a mirror). Closed form, no eigensolver or atan2, so it exports to ONNX.
+
+    Args:
+        pos: ``(B, N, 3)`` clouds centred on their mean.
+        eps: Guard for isotropic clouds (whose frame is then arbitrary).
+
+    Returns:
+        ``(B, 3, 3)`` rotation matrices.
+    """
+    x, y = pos[..., 0], pos[..., 1]
+    cxx, cyy, cxy = x.square().mean(-1), y.square().mean(-1), (x * y).mean(-1)
+    spread = ((cxx - cyy).square() + 4 * cxy.square()).sqrt().clamp_min(eps)
+    cos_2a, sin_2a = (cxx - cyy) / spread, 2 * cxy / spread
+    cos_a = ((1 + cos_2a) / 2).clamp_min(0).sqrt()
+    sin_a = ((1 - cos_2a) / 2).clamp_min(0).sqrt() * torch.where(sin_2a < 0, -1.0, 1.0)
+    major = cos_a[:, None] * x + sin_a[:, None] * y
+    minor = cos_a[:, None] * y - sin_a[:, None] * x
+    skew_major = major.pow(3).mean(-1) / major.square().mean(-1).clamp_min(eps).pow(1.5)
+    skew_minor = minor.pow(3).mean(-1) / minor.square().mean(-1).clamp_min(eps).pow(1.5)
+    skew = torch.where(skew_major.abs() >= skew_minor.abs(), skew_major, skew_minor)
+    sign = torch.where(skew < 0, -1.0, 1.0)
+    cos_a, sin_a = sign * cos_a, sign * sin_a
+    zero, one = torch.zeros_like(cos_a), torch.ones_like(cos_a)
+    return torch.stack([torch.stack([cos_a, sin_a, zero], -1), torch.stack([-sin_a, cos_a, zero], -1),
+                        torch.stack([zero, zero, one], -1)], -2)
