@@ -121,6 +121,21 @@ def test_curriculum_stage_configs_overlay_their_base(base: str, stage: str, caps
         {k: v for k, v in alone["data"]["init_args"].items() if k != "roots"}
 
 
+def test_the_second_cpu_stage_starts_from_the_first_with_its_own_optimiser_settings(capsys) -> None:
+    root = Path(__file__).resolve().parents[1] / "configs"
+    stages = ["pretrain-cpu", "pretrain-cpu-drag"]
+    args = [a for stage in stages for a in ("--config", str(root / f"{stage}.yaml"))]
+    assert main(["fit", *args, "--print_config"]) == 0
+    first = yaml.safe_load(capsys.readouterr().out)
+    assert main(["fit", *args, "--config", str(root / "pretrain-cpu-drag-2.yaml"), "--print_config"]) == 0
+    second = yaml.safe_load(capsys.readouterr().out)
+    model = second["model"]["init_args"]
+    assert model["init_features"] == "runs/f_feat-cpu-drag.pt" and model["lr"] == 0.0003 and model["negatives"] is None
+    assert model["network"] == first["model"]["init_args"]["network"]  # stage 1's network, so its weights fit
+    assert second["data"]["init_args"]["state_gap"] == [7, 7]
+    assert second["data"]["init_args"]["roots"] == first["data"]["init_args"]["roots"]
+
+
 def test_default_yaml_equals_dataclass_defaults() -> None:
     """configs/sim/default.yaml is the SimConfig defaults: one source of truth, no drift."""
     assert yaml.safe_load(DEFAULT_YAML.read_text()) == plain(SimConfig())
