@@ -99,7 +99,7 @@ def evaluate_correspondence(config: CorrespondenceConfig, progress: bool = True)
 
     frozen = load_frozen_features(config.features, config.device)
     torch.manual_seed(config.seed)
-    untrained = FeatureExtractor(frozen.extractor.network_config, frozen.use_rgb, frozen.extractor.principal_frame).to(config.device).eval()
+    untrained = FeatureExtractor.from_settings(frozen.extractor.settings()).to(config.device).eval()
     matchers = {
         "pretrained F_feat": _feature_matcher(frozen, frozen.use_rgb),
         "random-init network": _feature_matcher(untrained, frozen.use_rgb),

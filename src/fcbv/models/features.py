@@ -49,6 +49,16 @@ class FeatureExtractor(nn.Module):
     def dim(self) -> int:
         return self.network_config.out_channels
 
+    def settings(self) -> dict:
+        """What builds this F_feat again, as plain data (:meth:`from_settings`)."""
+        return {"network": asdict(self.network_config), "use_rgb": self.use_rgb, "principal_frame": self.principal_frame}
+
+    @classmethod
+    def from_settings(cls, settings: dict) -> "FeatureExtractor":
+        """An untrained F_feat built from :meth:`settings` (or an export's payload)."""
+        # exports written before principal frames existed have none
+        return cls(PointNet2Config(**settings["network"]), settings["use_rgb"], settings.get("principal_frame", False))
+
     def forward(self, points: Tensor, colors: Tensor | None = None, sample_indices: list[Tensor] | None = None) -> Tensor:
         if points.ndim != 3 or points.shape[-1] != 3:
             raise ValueError(f"points must be (B, N, 3), got {tuple(points.shape)}")
@@ -217,10 +227,9 @@ class FeaturePretrainer(L.LightningModule):
         self.features = FeatureExtractor(network, use_rgb, principal_frame)
         if init_features is not None:
             start = load_frozen_features(init_features).extractor
-            if (asdict(start.network_config), start.use_rgb, start.principal_frame) != (asdict(network), use_rgb, principal_frame):
-                raise ValueError(f"{init_features}: its F_feat network (use_rgb={start.use_rgb}, principal_frame={start.principal_frame}, "
-                                 f"{start.network_config}) differs from this pre-trainer's (use_rgb={use_rgb}, "
-                                 f"principal_frame={principal_frame}, {network})")
+            if start.settings() != self.features.settings():
+                raise ValueError(f"{init_features}: its F_feat network ({start.settings()}) differs from this "
+                                 f"pre-trainer's ({self.features.settings()})")
             self.features.load_state_dict(start.state_dict())
 
     def forward(self, points: Tensor, colors: Tensor | None = None) -> Tensor:
@@ -284,9 +293,7 @@ def export_features(module: FeaturePretrainer | FeatureExtractor, path: str | Pa
     extractor = module.features if isinstance(module, FeaturePretrainer) else module
     payload = {
         "format": "fcbv-features/1",
-        "network": asdict(extractor.network_config),
-        "use_rgb": extractor.use_rgb,
-        "principal_frame": extractor.principal_frame,
+        **extractor.settings(),
         "state_dict": {k: v.detach().cpu() for k, v in extractor.state_dict().items()},
     }
     path = Path(path)
@@ -361,8 +368,7 @@ def load_frozen_features(path: str | Path, map_location: str | torch.device = "c
         raise ValueError(f"{path}: not a readable F_feat export ({error})") from error
     if not isinstance(payload, dict) or payload.get("format") != "fcbv-features/1":
         raise ValueError(f"{path}: not an F_feat export (format {payload.get('format') if isinstance(payload, dict) else None!r})")
-    # exports written before principal frames existed have none
-    extractor = FeatureExtractor(PointNet2Config(**payload["network"]), payload["use_rgb"], payload.get("principal_frame", False))
+    extractor = FeatureExtractor.from_settings(payload)
     missing, unexpected = extractor.load_state_dict(payload["state_dict"], strict=False)
     if missing or unexpected:
         raise ValueError(f"{path}: weights do not fit its network (missing {missing[:3]}, unexpected {unexpected[:3]})")
