@@ -3,7 +3,8 @@
 ``transitions`` mode: collected actions for FCBV-Net and its baselines.
 
 Each item holds the observation (points, colours, per-point pixels, images), the action and
-its reward, and per-head 2D Gaussian targets on the heatmap plane computed at load time after the
+its reward, the same points before the augmentation (``feature_points``: what a frozen F_feat
+reads, so that it sees clouds as the camera gives them), and per-head 2D Gaussian targets on the heatmap plane computed at load time after the
 augmentation, scaled by the reward as the paper does. Heads: Fling (both grasp points), Pick
 and Place (PickPlace's two points), Drag (both grasp points); ``heatmap_valid`` says which heads
 have a target (those of the executed primitive; none for Done).
@@ -102,6 +103,7 @@ def transition_item(
     rgb = torch.from_numpy(d["rgb"][i]).permute(2, 0, 1).float() / 255.0
     depth = torch.from_numpy(d["depth"][i].astype(np.float32))[None]
     mask = torch.from_numpy(d["mask"][i].astype(np.float32))[None]
+    observed = points  # F_feat's input: the cloud as the camera saw it, before the augmentation
     if augment is not None:
         matrix = sample_pixel_transform(rng, augment)
         size = cfg.heatmap_size
@@ -121,6 +123,7 @@ def transition_item(
         valid[k] = True
     return {
         "points": torch.from_numpy(np.ascontiguousarray(points, dtype=np.float32)),
+        "feature_points": torch.from_numpy(np.ascontiguousarray(observed, dtype=np.float32)),
         "colors": torch.from_numpy(np.ascontiguousarray(colors)),
         "pixels": torch.from_numpy(np.ascontiguousarray(pixels, dtype=np.float32)),
         "rgb": rgb,

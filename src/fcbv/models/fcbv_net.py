@@ -397,6 +397,29 @@ class BimanualValueTask(L.LightningModule):
         return {"optimizer": optimizer, "lr_scheduler": {"scheduler": scheduler, "interval": "epoch"}}
 
 
+class CoordinateFeatures(nn.Module):
+    """The ablation without F_feat: each point's centred coordinates stand where its features
+    would (``D = 3``), so the decoder sees geometry and colour only.
+
+    Shapes:
+        ``points (B, N, 3)`` -> ``(B, N, 3)``.
+    """
+
+    dim = 3
+    use_rgb = False
+
+    def forward(self, points: Tensor, colors: Tensor | None = None, sample_indices: list[Tensor] | None = None) -> Tensor:
+        return points - points.mean(dim=1, keepdim=True)
+
+
+#: What fills the feature channels of ``X_in``: the export's trained F_feat, the same network
+#: with freshly drawn weights (frozen too), or the points' coordinates.
+INPUT_FEATURES: tuple[str, ...] = ("f_feat", "random", "xyz")
+#: Which cloud F_feat reads in training: the one the camera gave (its per-point features then
+#: move with the augmented points), or the augmented one.
+FEATURE_FRAMES: tuple[str, ...] = ("observed", "augmented")
+
+
 class FCBVNet(BimanualValueTask):
     """FCBV-Net, with the loss of :class:`BimanualValueTask`, trained on
     ``GarmentDataModule(mode="transitions")``.
@@ -404,10 +427,20 @@ class FCBVNet(BimanualValueTask):
     Args:
         features: Path of the frozen F_feat export (``fcbv features export``). A checkpoint
             holds F_feat's weights and config too (``features_network``), so
-            :meth:`load_checkpoint` needs no file.
+            :meth:`load_checkpoint` needs no file. Not used with ``input_features="xyz"``.
         features_network, features_use_rgb, features_principal_frame: F_feat's config; filled
             from the export.
         net: Network sizes.
+        input_features: ``"f_feat"`` (the paper), or an ablation that measures what the
+            features are worth: ``"random"`` (the export's network with weights drawn afresh
+            from ``features_seed``, frozen) or ``"xyz"`` (centred coordinates in place of
+            features; ``net.decoder.in_channels`` is then 3 + 3).
+        features_frame: ``"observed"`` (our choice): F_feat reads the cloud as observed and
+            its per-point features travel with the augmented points, so the frozen network,
+            trained on clouds as the camera gives them, never sees a turned or mirrored
+            cloud; at inference the two frames are the same. ``"augmented"``: F_feat reads the
+            augmented cloud (our earlier choice).
+        features_seed: Seed of the ``"random"`` ablation's weights.
         loss_settings: The loss and optimiser settings of :class:`BimanualValueTask`.
     """
 
@@ -420,11 +453,25 @@ class FCBVNet(BimanualValueTask):
         features_network: dict | None = None,
         features_use_rgb: bool = False,
         features_principal_frame: bool = False,
+        input_features: str = "f_feat",
+        features_frame: str = "observed",
+        features_seed: int = 0,
         **loss_settings,
     ) -> None:
         super().__init__(**loss_settings)
-        if features is not None:
+        if input_features not in INPUT_FEATURES:
+            raise ValueError(f"input_features must be one of {INPUT_FEATURES}, got {input_features!r}")
+        if features_frame not in FEATURE_FRAMES:
+            raise ValueError(f"features_frame must be one of {FEATURE_FRAMES}, got {features_frame!r}")
+        if input_features == "xyz":
+            self.features = CoordinateFeatures()
+        elif features is not None:
             self.features = load_frozen_features(features)
+            if input_features == "random":
+                with torch.random.fork_rng():
+                    torch.manual_seed(features_seed)
+                    fresh = FeatureExtractor.from_settings(self.features.extractor.settings())
+                self.features = FrozenFeatures(fresh)
         elif features_network is not None:  # rebuilt from a checkpoint; its weights follow
             self.features = FrozenFeatures(FeatureExtractor(PointNet2Config(**features_network), features_use_rgb,
                                                             features_principal_frame))
@@ -432,9 +479,10 @@ class FCBVNet(BimanualValueTask):
             raise ValueError("FCBVNet needs features: the path of a frozen F_feat export (fcbv features export)")
         # plain data only, so that checkpoints load with weights_only
         self.hparams["net"] = asdict(net)
-        self.hparams["features_network"] = asdict(self.features.extractor.network_config)
+        extractor = getattr(self.features, "extractor", None)
+        self.hparams["features_network"] = None if extractor is None else asdict(extractor.network_config)
         self.hparams["features_use_rgb"] = self.features.use_rgb
-        self.hparams["features_principal_frame"] = self.features.extractor.principal_frame
+        self.hparams["features_principal_frame"] = extractor is not None and extractor.principal_frame
         self.net_config = net
         expected = 3 + self.features.dim
         if net.decoder.in_channels != expected:
@@ -445,17 +493,22 @@ class FCBVNet(BimanualValueTask):
 
     # ------------------------------------------------------------------ inference
     def forward(self, points: Tensor, colors: Tensor, pixels: Tensor, feature_samples: list[Tensor] | None = None,
-                decoder_samples: list[Tensor] | None = None) -> dict[str, Tensor]:
+                decoder_samples: list[Tensor] | None = None, feature_points: Tensor | None = None) -> dict[str, Tensor]:
         """``points``/``colors`` ``(B, N, 3)`` (colors in [0, 1]), ``pixels`` ``(B, N, 2)`` ->
         ``logits (B, 4)``, ``q (B, 4, N)``, ``embedding (B, 4, N, M_e)``, ``descriptors
         (B, 4, N, 11)``; heads in :data:`~fcbv.data.datamodule.HEADS` order. The farthest-point
         samples of F_feat's and the decoder's levels are drawn here unless given (an exported
-        graph takes them as inputs)."""
+        graph takes them as inputs). ``feature_points`` ``(B, N, 3)``: the same points in the
+        frame F_feat reads them in (training: before the augmentation); default ``points``."""
         if points.ndim != 3 or points.shape[-1] != 3 or colors.shape != points.shape or pixels.shape[:2] != points.shape[:2]:
             raise ValueError(f"expected points and colors (B, N, 3) and pixels (B, N, 2), got {tuple(points.shape)}, "
                              f"{tuple(colors.shape)}, {tuple(pixels.shape)}")
+        if feature_points is not None and feature_points.shape != points.shape:
+            raise ValueError(f"feature_points must match points {tuple(points.shape)}, got {tuple(feature_points.shape)}")
         cfg = self.net_config
-        f = self.features(points, colors, feature_samples)
+        if feature_points is None or isinstance(self.features, CoordinateFeatures):
+            feature_points = points  # the xyz ablation's coordinates are the decoder's geometry
+        f = self.features(feature_points, colors, feature_samples)
         x_in = torch.cat([(colors - cfg.rgb_mean) / cfg.rgb_std, f], dim=-1)
         q, embedding, (x_last, pos_last) = self.decoder(points, x_in, decoder_samples)
         return {
@@ -467,7 +520,8 @@ class FCBVNet(BimanualValueTask):
 
     # ------------------------------------------------------------------ loss hooks
     def forward_batch(self, batch: dict[str, Tensor]) -> dict[str, Tensor]:
-        return self(batch["points"], batch["colors"], batch["pixels"])
+        observed = batch.get("feature_points") if self.hparams.features_frame == "observed" else None
+        return self(batch["points"], batch["colors"], batch["pixels"], feature_points=observed)
 
     def heatmap_images(self, batch: dict[str, Tensor], out: dict[str, Tensor]) -> tuple[Tensor, Tensor]:
         """The per-point Q of every head projected onto the plane (the max where points share a
@@ -500,7 +554,7 @@ class FCBVNet(BimanualValueTask):
         """A trained FCBVNet from a Lightning checkpoint alone, read with ``weights_only`` (no
         code runs on load) and in eval mode; errors name the file."""
         hparams, state = read_lightning_checkpoint(path, "FCBVNet", map_location)
-        if "features_network" not in hparams or "net" not in hparams:
+        if "net" not in hparams or ("features_network" not in hparams and hparams.get("input_features") != "xyz"):
             raise ValueError(f"{path}: not an FCBVNet checkpoint (its hyper-parameters lack net/features_network)")
         hparams["features"] = None
         hparams["net"] = FCBVConfig(**hparams["net"])

@@ -101,6 +101,9 @@ def export_onnx(checkpoint: str | Path, out: str | Path, num_points: int, camera
     from torch.export import Dim
 
     model = FCBVNet.load_checkpoint(checkpoint)
+    if not hasattr(model.features, "extractor"):
+        raise ValueError(f"{checkpoint}: input_features {model.hparams.input_features!r} has no F_feat to export; "
+                         "the ONNX policy needs a model with F_feat (input_features f_feat or random)")
     feature_samples, decoder_samples = sample_counts(model)
     if num_points < max(feature_samples + decoder_samples):
         raise ValueError(f"num_points {num_points} is below the first set abstraction's {max(feature_samples + decoder_samples)} samples")

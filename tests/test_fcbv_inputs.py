@@ -1,0 +1,106 @@
+"""What fills FCBV-Net's feature channels: the frozen F_feat in the frame the camera gave, and
+the two ablations (random-init F_feat, coordinates only)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import lightning as L
+import numpy as np
+import pytest
+import torch
+
+from fcbv.data.augment import AugmentConfig
+from fcbv.data.datamodule import TransitionConfig, transition_item
+from fcbv.models.features import FeatureExtractor, export_features
+from fcbv.models.fcbv_net import CoordinateFeatures, FCBVNet
+from test_datamodule import camera_consistent_transitions
+from test_fcbv_net import fake_batch, tiny_net
+from test_models_ops import tiny_network
+
+SIZE = 192
+
+
+@pytest.fixture(scope="module")
+def features_file(tmp_path_factory) -> Path:
+    torch.manual_seed(0)
+    return export_features(FeatureExtractor(tiny_network(out=16)), tmp_path_factory.mktemp("f") / "f_feat.pt")
+
+
+def decoder_features(model: FCBVNet, batch: dict[str, torch.Tensor]) -> torch.Tensor:
+    """The per-point features that reach the decoder (``X_in`` past its colour channels)."""
+    seen = []
+    handle = model.features.register_forward_hook(lambda module, args, out: seen.append(out))
+    with torch.no_grad():
+        model.eval().forward_batch(batch)
+    handle.remove()
+    return seen[0]
+
+
+def item_pair(seed: int = 3) -> tuple[dict, dict]:
+    """One transition loaded with and without the augmentation (same subsample of points)."""
+    data = camera_consistent_transitions(4)
+    config = TransitionConfig(heatmap_size=SIZE, num_points=48)
+    augment = AugmentConfig(rotation=(1.0, 1.0), flip_probability=1.0)  # a turn of 1 rad and both mirrors
+    turned = transition_item(data, 0, config, augment, np.random.default_rng(seed))
+    plain = transition_item(data, 0, config, None, np.random.default_rng(seed))
+    batch = lambda item: {k: v[None] for k, v in item.items()}  # noqa: E731
+    return batch(turned), batch(plain)
+
+
+@pytest.mark.parametrize("frame", ["observed", "augmented"])
+def test_an_augmented_cloud_carries_the_features_of_the_observed_cloud(features_file, frame: str) -> None:
+    turned, plain = item_pair()
+    assert torch.allclose(turned["feature_points"], plain["points"])  # the observed cloud travels beside
+    assert not torch.allclose(turned["points"], plain["points"], atol=1e-3)  # and the cloud itself did turn
+    model = FCBVNet(str(features_file), net=tiny_net(), features_frame=frame)
+    f_turned, f_plain = decoder_features(model, turned), decoder_features(model, plain)
+    same = torch.allclose(f_turned, f_plain, atol=1e-5)
+    # observed: each point keeps its features under the turn; augmented: F_feat re-reads a turned cloud
+    assert same == (frame == "observed")
+
+
+def test_random_ablation_keeps_the_network_and_draws_new_weights(features_file) -> None:
+    trained = FCBVNet(str(features_file), net=tiny_net())
+    random = FCBVNet(str(features_file), net=tiny_net(), input_features="random", features_seed=1)
+    again = FCBVNet(str(features_file), net=tiny_net(), input_features="random", features_seed=1)
+    a, b, c = (dict(m.features.extractor.named_parameters()) for m in (trained, random, again))
+    assert a.keys() == b.keys()
+    assert any(not torch.equal(a[k], b[k]) for k in a)
+    assert all(torch.equal(b[k], c[k]) for k in b)  # seeded
+    assert not any(p.requires_grad for p in random.features.parameters())  # frozen like F_feat
+
+
+def test_xyz_ablation_feeds_centred_coordinates(tmp_path: Path) -> None:
+    model = FCBVNet(net=tiny_net(feature_dim=3), input_features="xyz")
+    assert isinstance(model.features, CoordinateFeatures)
+    batch = fake_batch()
+    f = decoder_features(model, batch)
+    assert torch.allclose(f, batch["points"] - batch["points"].mean(1, keepdim=True))
+    with pytest.raises(ValueError, match="in_channels must be 3 \\+ D = 6"):
+        FCBVNet(net=tiny_net(feature_dim=16), input_features="xyz")
+
+
+@pytest.mark.parametrize("mode", ["random", "xyz"])
+def test_ablation_checkpoints_load_alone(features_file, tmp_path: Path, mode: str) -> None:
+    torch.manual_seed(0)
+    net = tiny_net(feature_dim=3 if mode == "xyz" else 16)
+    model = FCBVNet(None if mode == "xyz" else str(features_file), net=net, input_features=mode)
+    trainer = L.Trainer(max_steps=1, accelerator="cpu", logger=False, enable_checkpointing=False,
+                        enable_progress_bar=False, enable_model_summary=False, limit_val_batches=0)
+    items = [{k: v[i] for k, v in fake_batch().items()} for i in range(4)]
+    trainer.fit(model, torch.utils.data.DataLoader(items, batch_size=4))
+    trainer.save_checkpoint(tmp_path / "m.ckpt")
+    loaded = FCBVNet.load_checkpoint(tmp_path / "m.ckpt")
+    assert loaded.hparams.input_features == mode
+    batch = fake_batch()
+    out_a = model.eval()(batch["points"], batch["colors"], batch["pixels"])
+    out_b = loaded(batch["points"], batch["colors"], batch["pixels"])
+    assert torch.allclose(out_a["q"], out_b["q"], atol=1e-5)
+
+
+def test_unknown_settings_are_clear_errors(features_file) -> None:
+    with pytest.raises(ValueError, match="input_features must be one of"):
+        FCBVNet(str(features_file), net=tiny_net(), input_features="pca")
+    with pytest.raises(ValueError, match="features_frame must be one of"):
+        FCBVNet(str(features_file), net=tiny_net(), features_frame="world")
