@@ -37,7 +37,7 @@ model:
 data:
   class_path: fcbv.data.datamodule.GarmentDataModule
   init_args:
-    roots: [data/cpu/oracle, data/cpu/self_supervised, data/cpu/relabelled]
+    roots: [data/cpu/oracle]   # the same transitions as configs/fcbv-cpu.yaml
     batch_size: 8            # paper
     val_fraction: 0.2        # paper: 80/20
     transitions: {heatmap_size: 192, heatmap_sigma: 4.0, num_points: 1024}   # the images are whole; points only subsampled as for FCBV-Net

@@ -1,21 +1,73 @@
 #!/usr/bin/env bash
-# The iterative recipe end to end at CPU scale (docs/training.md), from an F_feat export:
-#   oracle data -> train -> self-supervised collection with the model -> oracle re-labels -> retrain
-#   -> the Sim-SF baseline on the same data -> the results table of every method
-# Usage: bash examples/recipe_cpu.sh [F_FEAT]   (default runs/f_feat-cpu.pt)
+# The CPU-scale recipe end to end (docs/training.md). Every stage skips what is already done, so a
+# killed run, started again, continues where it stopped.
+#   features: F_feat on drag-only self-play pools, two pre-training stages   -> runs/f_feat-cpu.pt
+#   data:     oracle transitions (configs/collect/cpu-oracle.yaml)            -> data/cpu/oracle
+#   fit:      FCBV-Net, its two ablations (random-init F_feat, xyz only) and Sim-SF, all on the
+#             same transitions                                                -> runs/*/last.ckpt
+#   eval:     every method on identical seeded starts (configs/eval/cpu.yaml) -> runs/eval-cpu
+# Usage: [DEVICE=cpu|cuda:0] [STAGES="features data fit eval"] [JOBS=1] bash examples/recipe_cpu.sh
+#   DEVICE=cuda:0 runs the same CPU-scale models on one GPU (simulation and training); JOBS=4 fits
+#   the four models side by side (on a GPU they are launch-bound, so they overlap well).
+#   POOL_ARGS, PRETRAIN_ARGS, COLLECT_ARGS, FIT_ARGS, EVAL_ARGS (env) are appended to the stage's
+#   commands (e.g. COLLECT_ARGS="--collect.target 200" for a quick run).
 set -euo pipefail
-FEATURES=${1:-runs/f_feat-cpu.pt}
-fcbv collect --config configs/collect/cpu-oracle.yaml
-rm -rf runs/fcbv-cpu/checkpoints
-fcbv fit --config configs/fcbv-cpu.yaml --model.init_args.features "$FEATURES"
-cp runs/fcbv-cpu/checkpoints/last.ckpt runs/fcbv-cpu/round1.ckpt
-fcbv collect --config configs/collect/cpu-self-supervised.yaml
-fcbv data relabel --config configs/collect/cpu-relabel.yaml
-rm -rf runs/fcbv-cpu/checkpoints
-fcbv fit --config configs/fcbv-cpu.yaml --model.init_args.features "$FEATURES" \
-  --data.init_args.roots "[data/cpu/oracle, data/cpu/self_supervised, data/cpu/relabelled]"
-cp runs/fcbv-cpu/checkpoints/last.ckpt runs/fcbv-cpu/round2.ckpt
-rm -rf runs/sim-sf-cpu/checkpoints
-fcbv fit --config configs/sim-sf-cpu.yaml     # Sim-SF: images only, the same three folders as round 2
-cp runs/sim-sf-cpu/checkpoints/last.ckpt runs/sim-sf-cpu/sim-sf.ckpt
-fcbv evaluate --config configs/eval/cpu.yaml
+DEVICE=${DEVICE:-cpu}; FCBV=${FCBV:-fcbv}; STAGES=${STAGES:-features data fit eval}; JOBS=${JOBS:-1}
+if [ "$DEVICE" = cpu ]; then
+  TRAIN=(--trainer.accelerator cpu); POOL=(); COLLECT=(); EVAL=()
+else  # a GPU simulates many garments in one batch
+  TRAIN=(--trainer.accelerator gpu --trainer.devices 1 --trainer.enable_progress_bar false)
+  POOL=(--pools.batch_size 72); COLLECT=(--collect.batch_size 64); EVAL=(--evaluate.batch_size 20)
+fi
+read -ra POOL_ARGS <<< "${POOL_ARGS:-}"; read -ra PRETRAIN_ARGS <<< "${PRETRAIN_ARGS:-}"
+read -ra COLLECT_ARGS <<< "${COLLECT_ARGS:-}"; read -ra FIT_ARGS <<< "${FIT_ARGS:-}"; read -ra EVAL_ARGS <<< "${EVAL_ARGS:-}"
+has() { [[ " $STAGES " == *" $1 "* ]]; }
+last() { ls -t $(find "$1" -name last.ckpt) | head -1; }
+
+if has features && [ ! -f runs/f_feat-cpu.pt ]; then
+  [ -f data/pools-cpu-drag/train/pool.json ] || \
+    $FCBV data pools --config configs/data/pools-cpu-drag-train.yaml --pools.device "$DEVICE" "${POOL[@]}" "${POOL_ARGS[@]}"
+  if [ ! -f runs/f_feat-cpu-drag.pt ]; then
+    rm -rf runs/pretrain-cpu-drag
+    $FCBV fit --config configs/pretrain-cpu.yaml --config configs/pretrain-cpu-drag.yaml "${TRAIN[@]}" "${PRETRAIN_ARGS[@]}"
+    $FCBV features export --ckpt "$(last runs/pretrain-cpu-drag)" --out runs/f_feat-cpu-drag.pt
+  fi
+  rm -rf runs/pretrain-cpu-drag-2
+  $FCBV fit --config configs/pretrain-cpu.yaml --config configs/pretrain-cpu-drag.yaml \
+    --config configs/pretrain-cpu-drag-2.yaml "${TRAIN[@]}" "${PRETRAIN_ARGS[@]}"
+  $FCBV features export --ckpt "$(last runs/pretrain-cpu-drag-2)" --out runs/f_feat-cpu.pt
+fi
+
+if has data; then
+  $FCBV collect --config configs/collect/cpu-oracle.yaml --collect.device "$DEVICE" "${COLLECT[@]}" "${COLLECT_ARGS[@]}"
+  $FCBV data info data/cpu/oracle
+fi
+
+fit() {  # NAME CONFIG...: one model, unless its checkpoint exists (each config names its run folder)
+  local name=$1; shift
+  [ -f runs/$name/last.ckpt ] && return 0
+  rm -rf runs/$name/checkpoints
+  local configs=(); for c in "$@"; do configs+=(--config "$c"); done
+  $FCBV fit "${configs[@]}" "${TRAIN[@]}" "${FIT_ARGS[@]}" > runs/$name.log 2>&1 || { tail -20 runs/$name.log; return 1; }
+  cp runs/$name/checkpoints/last.ckpt runs/$name/last.ckpt
+}
+if has fit; then
+  mkdir -p runs
+  models=(
+    "fcbv-cpu configs/fcbv-cpu.yaml"
+    "fcbv-cpu-random configs/fcbv-cpu.yaml configs/fcbv-cpu-random.yaml"
+    "fcbv-cpu-xyz configs/fcbv-cpu.yaml configs/fcbv-cpu-xyz.yaml"
+    "sim-sf-cpu configs/sim-sf-cpu.yaml"
+  )
+  pids=()
+  for spec in "${models[@]}"; do
+    # shellcheck disable=SC2086
+    fit $spec & pids+=($!)
+    if [ "${#pids[@]}" -ge "$JOBS" ]; then wait "${pids[0]}"; pids=("${pids[@]:1}"); fi
+  done
+  for pid in "${pids[@]}"; do wait "$pid"; done
+fi
+
+if has eval; then
+  $FCBV evaluate --config configs/eval/cpu.yaml --evaluate.device "$DEVICE" --evaluate.model_device "$DEVICE" "${EVAL[@]}" "${EVAL_ARGS[@]}"
+fi

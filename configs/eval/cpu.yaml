@@ -1,17 +1,20 @@
-# The CPU-scale results table (docs/results.md, docs/training.md):
+# The CPU-scale results table (docs/results.md, docs/training.md), the last stage of
+# examples/recipe_cpu.sh:
 #   fcbv evaluate --config configs/eval/cpu.yaml
-# 20 trials per condition as the paper; at most 5 actions at CPU scale (our choice: FinalCovH5
-# needs 5; the paper allows 8, so Steps80 here counts a never-reaching trial as 6). Unseen only
-# at CPU scale (our choice, for time); configs/eval/paper.yaml runs both conditions.
+# 20 trials and at most 8 actions per trial, as the paper; unseen garments only at CPU scale (our
+# choice, for time; configs/eval/paper.yaml runs both conditions). Every method runs the same
+# seeded starts; the two FCBV-Net ablations measure what F_feat is worth at equal data.
 methods:
-  - {name: FCBV-Net (CPU scale), policy: fcbv, checkpoint: runs/fcbv-cpu/round2.ckpt, selection: {num_points: 1024}}
-  - {name: Sim-SF (CPU scale), policy: sim_sf, checkpoint: runs/sim-sf-cpu/sim-sf.ckpt}   # configs/sim-sf-cpu.yaml
+  - {name: FCBV-Net (CPU scale), policy: fcbv, checkpoint: runs/fcbv-cpu/last.ckpt, selection: {num_points: 1024}}
+  - {name: FCBV-Net random-init F_feat, policy: fcbv, checkpoint: runs/fcbv-cpu-random/last.ckpt, selection: {num_points: 1024}}
+  - {name: FCBV-Net xyz only, policy: fcbv, checkpoint: runs/fcbv-cpu-xyz/last.ckpt, selection: {num_points: 1024}}
+  - {name: Sim-SF (CPU scale), policy: sim_sf, checkpoint: runs/sim-sf-cpu/last.ckpt}   # configs/sim-sf-cpu.yaml
   - {name: UGM-PolicyTransfer (CPU F_feat), policy: ugm, features: runs/f_feat-cpu.pt, selection: {num_points: 1024}}
   - {name: Random, policy: random}
   - {name: Oracle, policy: oracle}
 conditions: [unseen]
 trials: 20
-max_actions: 5
+max_actions: 8
 seed: 0
 batch_size: 4
 out: runs/eval-cpu
