@@ -182,5 +182,9 @@ def test_a_grasp_off_the_garment_does_nothing(env) -> None:
     assert not obs.mask[:5, :5].any()  # the image corner shows the table
     _, reward, coverage, info = env.step(Action("fling", (2.5, 2.5), (4.5, 2.5)))
     assert info["grasped"] == [0, 0] and info["grasp_hit"] == [False, False]
+    points = np.asarray(info["grasp_points"])  # missed rays: the table points, 1 cm per pixel
+    assert points.shape == (2, 3) and np.allclose(points[:, 2], 0.0, atol=1e-5)
+    assert np.linalg.norm(points[0] - points[1]) == pytest.approx(0.02, abs=1e-3)
+    assert np.allclose(info["place_point"], points[1], atol=1e-5)  # p2's table point
     assert reward == 0.0
     np.testing.assert_array_equal(env.sim.positions(), q)  # nothing was held: nothing moved

@@ -132,9 +132,12 @@ class GarmentEnv:
 
         Returns ``(observation, reward, coverage, info)`` for a single action, else lists of
         observations and ``(B,)`` arrays of rewards and coverages plus one info dict per
-        environment. ``info`` holds the action, ``coverage_before``, ``grasped`` (particles held
-        per gripper; a grasp pixel off the garment holds none and the action does nothing),
-        ``done`` and ``steps``.
+        environment. ``info`` holds the action, ``coverage_before``, ``grasp_points`` (``(2, 3)``
+        metres: the ray-cast points behind ``p1`` and ``p2``, the table point where a ray misses
+        the garment), ``place_point`` (``(3,)``: the table point under ``p2``, PickPlace's
+        target), ``grasp_hit`` (whether each ray hit the garment), ``grasped`` (particles held
+        per gripper; a grasp that holds none makes the action do nothing), ``done`` and
+        ``steps``.
         """
         self._require_reset()
         single = isinstance(action, Action)
@@ -168,6 +171,8 @@ class GarmentEnv:
             {
                 "action": a.to_dict(),
                 "coverage_before": float(before[b]),
+                "grasp_points": grasp_points[b].tolist(),
+                "place_point": place_points[b].tolist(),
                 "grasped": result["grasped"][b].tolist(),
                 "grasp_hit": grasp_hit[b].tolist(),
                 "done": bool(self.done[b]),
