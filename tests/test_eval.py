@@ -1,4 +1,5 @@
-"""Smoothing metrics on hand-made trajectories, identical starts, and a one-trial evaluation."""
+"""Smoothing metrics on hand-made trajectories, identical starts, a one-trial evaluation, and the
+action diagnostics of a scripted policy."""
 
 from __future__ import annotations
 
@@ -54,6 +55,14 @@ def test_trial_starts_are_identical_across_methods(tmp_path: Path) -> None:
     assert "drop80" in results["methods"]["Oracle"]
     assert (out / "coverage.png").stat().st_size > 1000 and (out / "results.csv").read_text().count("\n") == 5
     assert "| Oracle |" in (out / "table.md").read_text()
+    for method in ("Oracle", "Random"):
+        for condition in ("seen", "unseen"):
+            per = results["methods"][method][condition]
+            d, log = per["diagnostics"], per["action_log"]
+            assert d["actions"] == sum(len(t) for t in log) == sum(p["count"] for p in d["primitives"].values())
+            executed = d["actions"] - d["primitives"]["done"]["count"]
+            assert executed == sum(len(t) - 1 for t in per["trajectories"])  # a coverage per non-Done action
+            assert f"| {method} | {condition} |" in (out / "diagnostics.md").read_text()
     assert main(args[:1] + ["--evaluate.conditions", "[elsewhere]"]) == 2
 
 
@@ -114,3 +123,79 @@ def test_a_folder_of_meshes_is_a_third_condition(tmp_path: Path) -> None:
     empty = tmp_path / "none"
     empty.mkdir()
     assert main(args[:7] + ["--evaluate.meshes", str(empty)] + args[9:]) == 2
+
+
+class ScriptedActions:
+    """Per step: a Fling on bare table 20 px apart; a PickPlace picked on bare table
+    (environment 0) or on the garment (environment 1), placed 38 px / 30 px to the right; a Drag
+    of the garment's leftmost and rightmost observed points (kept in ``meant``); Done."""
+
+    def __init__(self) -> None:
+        self.step, self.meant = 0, []
+
+    def act(self, env, observations):
+        from fcbv.sim.env import Action
+
+        step, self.step = self.step, self.step + 1
+        actions = []
+        for b, obs in enumerate(observations):
+            left, right = int(np.argmin(obs.pixels[:, 0])), int(np.argmax(obs.pixels[:, 0]))
+            if step == 0:
+                actions.append(Action("fling", (2.5, 2.5), (22.5, 2.5)))
+            elif step == 1:
+                pick = (2.5, 2.5) if b == 0 else tuple(obs.pixels[left])
+                actions.append(Action("pick_place", pick, (pick[0] + (38.0 if b == 0 else 30.0), pick[1])))
+            elif step == 2:
+                self.meant.append(obs.points[[left, right]])
+                actions.append(Action("drag", obs.pixels[left], obs.pixels[right]))
+            else:
+                actions.append(Action("done"))
+        return actions
+
+
+def test_diagnostics_of_a_scripted_policy() -> None:
+    """The camera sees 1 cm of table per pixel, so the bare-table Fling is 0.20 m wide and the
+    bare-table PickPlace carries 0.38 m; both hold nothing (two empty grippers, one), do nothing
+    (dCov 0) and count as missed. The Drag's width is that of the two observed points it meant;
+    the PickPlace on the garment holds cloth (its idle second gripper is not counted)."""
+    from conftest import coarse_sim_config
+    from fcbv.eval.diagnostics import format_diagnostics, grasp_width, pick_to_place, summarise_actions
+    from fcbv.eval.rollout import rollout_with_log
+    from fcbv.sim.camera import CameraConfig
+    from fcbv.sim.env import GarmentEnv
+
+    env = GarmentEnv(coarse_sim_config(camera=CameraConfig(num_points=300)))
+    policy = ScriptedActions()
+    trajectories, log = rollout_with_log(env, policy, [(0, 0), (3, 1)], max_actions=6, batch_size=2)
+    assert [[r["primitive"] for r in t] for t in log] == [["fling", "pick_place", "drag", "done"]] * 2
+    assert [len(t) for t in trajectories] == [4, 4]  # start + three actions before Done
+    d = summarise_actions(log)
+    p = d["primitives"]
+    assert d["actions"] == 8 and all(p[k]["count"] == 2 and p[k]["share"] == 0.25 for k in p)
+
+    assert p["fling"]["grasp_width"]["median"] == pytest.approx(0.20, abs=0.002)
+    assert (p["fling"]["grippers"], p["fling"]["empty_grippers"], p["fling"]["missed_actions"]) == (4, 4, 2)
+    assert p["fling"]["dcov_mean"] == 0.0
+
+    assert pick_to_place(log[0][1]) == pytest.approx(0.38, abs=0.002)
+    assert log[1][1]["grasped"][0] > 0 and log[1][1]["grasped"][1] == 0
+    assert pick_to_place(log[1][1]) == pytest.approx(0.30, abs=0.02)  # the picked cloth is above the table
+    assert (p["pick_place"]["grippers"], p["pick_place"]["empty_grippers"], p["pick_place"]["missed_actions"]) == (2, 1, 1)
+    assert p["pick_place"]["empty_rate"] == 0.5
+
+    for trial, meant in zip(log, policy.meant):
+        np.testing.assert_allclose(trial[2]["grasp_points"], meant, atol=1e-4)
+        assert min(trial[2]["grasped"]) >= 1
+    widths = [float(np.linalg.norm(m[0] - m[1])) for m in policy.meant]
+    assert [grasp_width(t[2]) for t in log] == pytest.approx(widths, abs=1e-4)
+    drag = p["drag"]
+    assert drag["grasp_width"]["median"] == pytest.approx(np.median(widths), abs=1e-4)
+    assert drag["grasp_width"]["q10"] == pytest.approx(np.quantile(widths, 0.1), abs=1e-4) and drag["grasp_width"]["q10"] < drag["grasp_width"]["median"]
+    assert (drag["grippers"], drag["empty_grippers"]) == (4, 0)
+    assert drag["dcov_mean"] == pytest.approx(np.mean([t[3] - t[2] for t in trajectories]))
+
+    assert (d["grippers"], d["empty_grippers"], d["empty_rate"]) == (10, 5, 0.5)
+    table = format_diagnostics({"methods": {"Scripted": {"unseen": {"diagnostics": d}}}}, ["unseen"])
+    row = table.splitlines()[2]
+    assert row.startswith("| Scripted | unseen | 8 | 2 (25 %) | 2 (25 %) | 2 (25 %) | 2 (25 %) | 0.200 |")
+    assert "| 50 % (5/10) | +0.000 (2) |" in row

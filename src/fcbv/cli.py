@@ -359,7 +359,7 @@ def run_evaluate(cfg: Namespace) -> int:
 
     results = _data_job(cfg.evaluate, evaluate)
     print(results["table"], end="")
-    print(f"-> {cfg.evaluate.out}/table.md, results.csv, results.json, coverage.png")
+    print(f"-> {cfg.evaluate.out}/table.md, diagnostics.md, results.csv, results.json, coverage.png")
     return 0
 
 

@@ -2,8 +2,9 @@
 
 Every method runs the same seeded crumpled starts per condition (seen: training garments,
 unseen: the held-out ones), at most ``max_actions`` actions, stopping on Done. Written under
-``out``: ``table.md``, ``results.csv``, ``results.json`` and ``coverage.png`` (mean +- std per
-action, one panel per condition, one line per method).
+``out``: ``table.md``, ``results.csv``, ``results.json`` (with each condition's action log and
+``diagnostics``, see :mod:`fcbv.eval.diagnostics`), ``diagnostics.md`` and ``coverage.png``
+(mean +- std per action, one panel per condition, one line per method).
 """
 
 from __future__ import annotations
@@ -17,8 +18,9 @@ from pathlib import Path
 import numpy as np
 
 from fcbv.data.shards import atomic_write_bytes
+from fcbv.eval.diagnostics import format_diagnostics, summarise_actions
 from fcbv.eval.metrics import drop80, pad_trajectory, summarise
-from fcbv.eval.rollout import rollout, trial_starts
+from fcbv.eval.rollout import rollout_with_log, trial_starts
 from fcbv.policy.select import PolicyConfig
 from fcbv.sim.env import GarmentEnv, SimConfig
 
@@ -121,11 +123,13 @@ def evaluate(config: EvalConfig, progress: bool = True) -> dict:
                 if bar is not None:
                     bar[0].update(bar[1], completed=_base + count, description=f"{name} {condition}")
 
-            trajectories = rollout(env, policy, starts, config.max_actions, config.batch_size, advance)
+            trajectories, action_log = rollout_with_log(env, policy, starts, config.max_actions, config.batch_size, advance)
             padded = np.stack([pad_trajectory(t, config.max_actions) for t in trajectories])
             summary = summarise(padded, config.threshold, config.final_actions)
             summary["starts"] = [[g if isinstance(g, (int, np.integer)) else g.name, s] for g, s in starts]
             summary["trajectories"] = trajectories
+            summary["diagnostics"] = summarise_actions(action_log)
+            summary["action_log"] = action_log
             results["methods"][name][condition] = summary
             done += config.trials
         per = results["methods"][name]
@@ -167,6 +171,9 @@ def write_outputs(results: dict, config: EvalConfig) -> None:
     table = format_table(results, config)
     results["table"] = table
     atomic_write_bytes(out / "table.md", lambda f: f.write(table.encode()))
+    diagnostics = format_diagnostics(results, config.conditions)
+    results["diagnostics_table"] = diagnostics
+    atomic_write_bytes(out / "diagnostics.md", lambda f: f.write(diagnostics.encode()))
     atomic_write_bytes(out / "results.json", lambda f: f.write(json.dumps(results, indent=1, default=str).encode()))
     buffer = io.StringIO()
     writer = csv.writer(buffer)

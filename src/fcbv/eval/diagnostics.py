@@ -1,0 +1,136 @@
+"""Why a policy wins or loses: what it did, action by action, and a summary per condition.
+
+Every action a rollout executes leaves a record (:func:`action_record`): the primitive, its
+pixels, the 3D points the environment ray-cast them to, the particles each gripper held, and
+the coverage before and after. :func:`summarise_actions` pools the records of a condition's
+trials into, per primitive:
+
+- ``count``, ``share``: how often the policy chose it (Done included), of all its actions.
+- ``grasp_width`` (Fling, Drag): metres between the two 3D grasp points ``p1`` and ``p2``;
+  ``mean``, ``median`` and ``q10`` (the 10 % quantile: the narrow grasps).
+- ``pick_to_place`` (PickPlace): metres in the table plane from the pick point to the place
+  point, the distance the grasped cloth is carried (not a width).
+- ``grippers``, ``empty_grippers``, ``empty_rate``: grippers meant to grasp (two per Fling or
+  Drag, one per PickPlace) and how many of them held no particle; ``missed_actions``: actions
+  with such a gripper, which the environment turns into no-ops.
+- ``dcov_mean``: mean coverage change of its actions (after minus before).
+"""
+
+from __future__ import annotations
+
+from typing import Sequence
+
+import numpy as np
+
+from fcbv.sim.primitives import Primitive
+
+#: Grippers each primitive closes on the cloth (PickPlace picks with the first arm only).
+GRIPPERS = {Primitive.FLING: 2, Primitive.DRAG: 2, Primitive.PICK_PLACE: 1, Primitive.DONE: 0}
+LOW_QUANTILE = 0.1  # the "q10" of grasp widths and pick-to-place distances
+
+
+def action_record(info: dict, coverage_after: float) -> dict:
+    """One executed action as the log keeps it, from ``GarmentEnv.step``'s ``info`` and the
+    coverage after it: ``primitive``, pixels ``p1``/``p2`` ``(2,)``, ``grasp_points`` ``(2, 3)``
+    and ``place_point`` ``(3,)`` in metres, ``grasp_hit`` and ``grasped`` ``(2,)``,
+    ``coverage_before``, ``coverage_after`` and ``dcov``. A Done record's points and counts
+    are unused; a PickPlace's second grasp point is unused (it places at ``place_point``)."""
+    action, before = info["action"], float(info["coverage_before"])
+    return {
+        "primitive": Primitive.parse(action["primitive"]).value, "p1": list(action["p1"]), "p2": list(action["p2"]),
+        "grasp_points": info["grasp_points"], "place_point": info["place_point"],
+        "grasp_hit": info["grasp_hit"], "grasped": info["grasped"],
+        "coverage_before": before, "coverage_after": float(coverage_after), "dcov": float(coverage_after) - before,
+    }
+
+
+def grasp_width(record: dict) -> float:
+    """Metres between the two 3D grasp points of a Fling or Drag record."""
+    p = np.asarray(record["grasp_points"], dtype=np.float64)
+    return float(np.linalg.norm(p[0] - p[1]))
+
+
+def pick_to_place(record: dict) -> float:
+    """Metres in the table plane from a PickPlace record's pick point to its place point."""
+    pick, place = (np.asarray(record[k], dtype=np.float64) for k in ("grasp_points", "place_point"))
+    return float(np.linalg.norm(pick[0, :2] - place[:2]))
+
+
+def empty_grippers(record: dict) -> np.ndarray:
+    """``(grippers,)`` bool: which of the grippers meant to grasp held no particle."""
+    return np.asarray(record["grasped"][: GRIPPERS[Primitive.parse(record["primitive"])]]) == 0
+
+
+def distance_stats(values: Sequence[float]) -> dict:
+    """``count``, ``mean``, ``median`` and ``q10`` of distances (``None`` where there are none)."""
+    v = np.asarray(values, dtype=np.float64)
+    if not len(v):
+        return {"count": 0, "mean": None, "median": None, "q10": None}
+    return {"count": int(len(v)), "mean": float(v.mean()), "median": float(np.median(v)),
+            "q10": float(np.quantile(v, LOW_QUANTILE))}
+
+
+def primitive_summary(primitive: Primitive, records: Sequence[dict], total: int) -> dict:
+    """The diagnostics of one primitive's records (``total``: all actions of the condition)."""
+    out: dict = {"count": len(records), "share": len(records) / total if total else None}
+    if primitive is Primitive.DONE:
+        return out
+    if primitive is Primitive.PICK_PLACE:
+        out["pick_to_place"] = distance_stats([pick_to_place(r) for r in records])
+    else:
+        out["grasp_width"] = distance_stats([grasp_width(r) for r in records])
+    empty = np.array([empty_grippers(r) for r in records], dtype=bool).reshape(len(records), GRIPPERS[primitive])
+    out["grippers"], out["empty_grippers"] = int(empty.size), int(empty.sum())
+    out["empty_rate"] = out["empty_grippers"] / out["grippers"] if empty.size else None
+    out["missed_actions"] = int(empty.any(axis=1).sum())
+    out["dcov_mean"] = float(np.mean([r["dcov"] for r in records])) if records else None
+    return out
+
+
+def summarise_actions(action_log: Sequence[Sequence[dict]]) -> dict:
+    """The ``diagnostics`` of a condition from its per-trial action records: ``actions`` (all,
+    Done included); ``grippers``, ``empty_grippers`` and ``empty_rate`` over every primitive;
+    and ``primitives`` (one :func:`primitive_summary` per primitive, all four always present)."""
+    records = [r for trial in action_log for r in trial]
+    per = {p: [r for r in records if Primitive.parse(r["primitive"]) is p] for p in Primitive}
+    primitives = {p.value: primitive_summary(p, per[p], len(records)) for p in Primitive}
+    grippers = sum(s.get("grippers", 0) for s in primitives.values())
+    empty = sum(s.get("empty_grippers", 0) for s in primitives.values())
+    return {"actions": len(records), "grippers": grippers, "empty_grippers": empty,
+            "empty_rate": empty / grippers if grippers else None, "primitives": primitives}
+
+
+# ------------------------------------------------------------------ table
+DIAGNOSTICS_HEAD = ["method", "condition", "actions", "fling", "drag", "pick_place", "done",
+                    "fling width median (m)", "drag width median (m)", "pick→place median (m)",
+                    "empty grasps", "dCov fling", "dCov drag", "dCov pick_place"]
+
+
+def format_diagnostics(results: dict, conditions: Sequence[str]) -> str:
+    """``diagnostics.md``: one row per method x condition (columns in ``DIAGNOSTICS_HEAD``)."""
+    lines = ["| " + " | ".join(DIAGNOSTICS_HEAD) + " |", "|---|---|" + "---:|" * (len(DIAGNOSTICS_HEAD) - 2)]
+    for name, per in results["methods"].items():
+        for condition in conditions:
+            lines.append("| " + " | ".join([name, condition, *_diagnostics_cells(per[condition]["diagnostics"])]) + " |")
+    legend = ("\nPrimitive cells: count (share of all actions). Widths: metres between the two 3D grasp points; "
+              "pick→place: metres carried in the table plane. Empty grasps: grippers meant to grasp that held no "
+              "particle (two per fling or drag, one per pick_place). dCov: mean coverage change per action (count). "
+              "See docs/results.md.\n")
+    return "\n".join(lines) + "\n" + legend
+
+
+def _diagnostics_cells(d: dict) -> list[str]:
+    p = d["primitives"]
+    mix = [f"{p[k]['count']} ({_percent(p[k]['share'])})" for k in ("fling", "drag", "pick_place", "done")]
+    widths = [_metres(p["fling"]["grasp_width"]["median"]), _metres(p["drag"]["grasp_width"]["median"]),
+              _metres(p["pick_place"]["pick_to_place"]["median"])]
+    dcov = [f"{p[k]['dcov_mean']:+.3f} ({p[k]['count']})" if p[k]["count"] else "–" for k in ("fling", "drag", "pick_place")]
+    return [str(d["actions"]), *mix, *widths, f"{_percent(d['empty_rate'])} ({d['empty_grippers']}/{d['grippers']})", *dcov]
+
+
+def _percent(x: float | None) -> str:
+    return "–" if x is None else f"{100 * x:.0f} %"
+
+
+def _metres(x: float | None) -> str:
+    return "–" if x is None else f"{x:.3f}"
