@@ -47,16 +47,45 @@ def test_choose_candidates_topk_and_stochastic() -> None:
         PolicyConfig(sampling="greedy")
 
 
-def test_the_best_pair_respects_the_gripper_separation() -> None:
+def test_the_best_pair_respects_the_grasp_width_in_metres() -> None:
     q = np.zeros((4, 6), np.float32)
-    q[0] = [0, 5, 4.9, 0, 0, 3]  # points 1 and 2 are best but only 10 px apart
+    q[0] = [0, 5, 4.9, 0, 0, 3]  # points 1 and 2 are best but only 0.1 m apart
     backend = FixedBackend([5, 0, 0, 0], q)
     obs = observation()
     d = backend.scores(obs.points[None], obs.colors[None], obs.pixels[None])["descriptors"][0]
-    i, j, value = best_pair(np.arange(6), np.arange(6), d, obs.pixels, (0, 0), backend, min_separation=15.0)
+    i, j, value = best_pair(np.arange(6), np.arange(6), d, obs.points, (0, 0), backend, min_width=0.15)
     assert {i, j} == {1, 5} and value == pytest.approx(8.0)
-    i, j, _ = best_pair(np.arange(6), np.arange(6), d, obs.pixels, (0, 0), backend, min_separation=5.0)
+    i, j, _ = best_pair(np.arange(6), np.arange(6), d, obs.points, (0, 0), backend, min_width=0.05)
     assert {i, j} == {1, 2}
+    i, j, _ = best_pair(np.arange(6), np.arange(6), d, obs.points, (0, 0), backend, min_width=0.0)
+    assert i != j  # never one point twice, even without a width
+    i, j, _ = best_pair(np.arange(6), np.arange(6), d, obs.points, (0, 0), backend, min_width=None)
+    assert (i, j) == (1, 1)  # no width rule (PickPlace: one gripper's two moments)
+
+
+def blob_observation(n: int = 40) -> SimpleNamespace:
+    """``n`` points on a line 1.07 cm apart (1 px apart on the image): 14 steps are 0.1498 m."""
+    pixels = np.array([[50.0 + i, 50.0] for i in range(n)], np.float32)
+    return SimpleNamespace(points=np.column_stack([0.0107 * np.arange(n), np.zeros(n), np.full(n, 0.02)]).astype(np.float32),
+                           colors=np.zeros((n, 3), np.float32), pixels=pixels)
+
+
+@pytest.mark.parametrize("primitive", ["fling", "drag"])
+def test_a_sharp_blob_gives_a_pair_at_least_the_grasp_width_apart(primitive: str) -> None:
+    obs = blob_observation()
+    q = np.zeros((4, 40), np.float32)
+    head = PAIR_HEADS[primitive][0]
+    q[head] = 10.0 - np.arange(40) * 0.1  # a blob at point 0, falling off along the line
+    q[head, :5] += 20.0  # a sharp peak 4 cm wide
+    logits = [5, 0, 0, 0] if primitive == "fling" else [0, 5, 0, 0]
+    config = PolicyConfig(candidates=20, sampling="topk")
+    decision = SelectingPolicy(FixedBackend(logits, q), config).decide([obs])[0]
+    assert decision["primitive"] == primitive
+    width = np.linalg.norm(np.subtract(decision["p1_xyz"], decision["p2_xyz"]))
+    assert width >= config.min_grasp_width - 1e-6
+    assert set(decision["index"]) == {0, 15}  # the peak and the best point at least 0.15 m from it
+    with pytest.raises(ValueError, match="min_grasp_width"):
+        PolicyConfig(min_grasp_width=-0.1)
 
 
 def test_policy_picks_the_primitive_and_its_heads() -> None:

@@ -227,7 +227,7 @@ def test_image_policy_picks_the_best_garment_pixels_and_their_points() -> None:
     pixels = np.array([[2.4, 3.6], [5.5, 4.5], [0.5, 0.5]], np.float32)
     obs = SimpleNamespace(rgb=np.zeros((size, size, 3), np.uint8), depth=np.full((size, size), 2.0, np.float32), mask=mask,
                           pixels=pixels, points=np.arange(9, dtype=np.float32).reshape(3, 3), colors=np.zeros((3, 3)))
-    policy = ImageSelectingPolicy(FixedImageBackend([9, 0, 0, 0], q), PolicyConfig(candidates=4, min_separation=1.0))
+    policy = ImageSelectingPolicy(FixedImageBackend([9, 0, 0, 0], q), PolicyConfig(candidates=4))
     decision = policy.decide([obs])[0]
     assert decision["primitive"] == "fling"
     assert {decision["p1"], decision["p2"]} == {(2.5, 3.5), (5.5, 4.5)}
@@ -235,6 +235,26 @@ def test_image_policy_picks_the_best_garment_pixels_and_their_points() -> None:
     assert xyz[(2.5, 3.5)] == (0.0, 1.0, 2.0) and xyz[(5.5, 4.5)] == (3.0, 4.0, 5.0)  # nearest observed points
     assert policy.act(obs).primitive.value == "fling"
     assert ImageSelectingPolicy(FixedImageBackend([0, 0, 0, 9], q)).act(obs).primitive.value == "done"
+
+
+def test_image_policy_holds_the_grasp_width_between_the_pixels_nearest_cloud_points() -> None:
+    size = 32
+    mask = np.zeros((size, size), bool)
+    mask[2:30, 2:30] = True
+    # A and B lie 20 px apart on the image but 5 cm apart in 3D (a fold); C is 0.5 m from A
+    pixels = np.array([[5.5, 5.5], [25.5, 5.5], [15.5, 25.5]], np.float32)
+    points = np.array([[0.0, 0.0, 0.02], [0.05, 0.0, 0.06], [0.5, 0.0, 0.02]], np.float32)
+    q = np.zeros((4, size * size), np.float32)
+    flat = [5 * size + 5, 5 * size + 25, 25 * size + 15]  # the pixels of A, B and C
+    q[0, flat] = [10.0, 9.0, 1.0]
+    obs = SimpleNamespace(rgb=np.zeros((size, size, 3), np.uint8), depth=np.full((size, size), 2.0, np.float32), mask=mask,
+                          pixels=pixels, points=points, colors=np.zeros((3, 3)))
+    config = PolicyConfig(candidates=8, sampling="topk")
+    decision = ImageSelectingPolicy(FixedImageBackend([9, 0, 0, 0], q), config).decide([obs])[0]
+    assert {decision["p1"], decision["p2"]} == {(5.5, 5.5), (15.5, 25.5)}  # A and C: A and B are too close in 3D
+    assert {decision["p1_xyz"], decision["p2_xyz"]} == {tuple(map(float, points[0])), tuple(map(float, points[2]))}
+    width = np.linalg.norm(np.subtract(decision["p1_xyz"], decision["p2_xyz"]))
+    assert width >= config.min_grasp_width
 
 
 def test_one_trial_evaluation_of_sim_sf(tmp_path: Path) -> None:

@@ -12,24 +12,35 @@ import numpy as np
 PRIMITIVE_NAMES: tuple[str, ...] = ("fling", "drag", "pick_place", "done")
 HEAD_NAMES: tuple[str, ...] = ("fling", "pick", "place", "drag")
 PAIR_HEADS: dict[str, tuple[int, int]] = {"fling": (0, 0), "drag": (3, 3), "pick_place": (1, 2)}
+#: Primitives whose p1 and p2 are two grippers at once (PickPlace's are one gripper's two moments).
+TWO_GRIPPER_PRIMITIVES: tuple[str, ...] = ("fling", "drag")
 
 
 @dataclass
 class PolicyConfig:
-    """Our choices (the paper says candidates come from the Q maps and the best pair is taken)."""
+    """How candidates are drawn and which pairs may be taken. The paper samples candidates from
+    the chosen primitive's Q maps and takes the NN_Q argmax pair; the numbers are our choices.
 
-    candidates: int = 32  # points per head taken from its Q map
-    sampling: str = "topk"  # topk | stochastic (sample candidates by softmax(Q / temperature))
-    temperature: float = 1.0  # stochastic sampling only
-    min_separation: float = 10.0  # pixels between the two points of a same-head pair (two grippers)
-    num_points: int | None = None  # resample clouds to this many points (None: as observed)
-    seed: int = 0
+    ``min_grasp_width`` holds the two grippers of a Fling or Drag apart in 3D: two parallel
+    grippers cannot close on one spot, and a fling needs the garment held spread. 0.15 m is the
+    fling primitive's own narrowest gripper width (``FlingConfig.min_width`` of the simulator):
+    a closer pair would be pulled apart as the fling lifts it.
+    """
+
+    candidates: int = 32  # our choice: points per head taken from its Q map (32 x 32 = 1,024 pairs for NN_Q)
+    sampling: str = "topk"  # our choice: topk | stochastic (sample candidates by softmax(Q / temperature))
+    temperature: float = 1.0  # our choice: stochastic sampling only; Q logits as they are
+    min_grasp_width: float = 0.15  # metres, our choice: Fling/Drag grasps at least this far apart in 3D (the fling's narrowest width)
+    num_points: int | None = None  # our choice: resample clouds to this many points (None: as observed; ONNX sets its graphs' N)
+    seed: int = 0  # our choice: seeds resampling and stochastic candidates
 
     def __post_init__(self) -> None:
         if self.sampling not in ("topk", "stochastic"):
             raise ValueError(f"sampling must be 'topk' or 'stochastic', got {self.sampling!r}")
         if self.candidates < 1:
             raise ValueError(f"candidates must be >= 1, got {self.candidates}")
+        if self.min_grasp_width < 0:
+            raise ValueError(f"min_grasp_width must be >= 0 (metres), got {self.min_grasp_width}")
 
 
 def resample_points(count: int | None, rng: np.random.Generator, *arrays: np.ndarray | None) -> tuple:
@@ -68,29 +79,45 @@ def choose_candidates(q: np.ndarray, config: PolicyConfig, rng: np.random.Genera
     return index[rng.choice(len(q), size=k, replace=False, p=p / p.sum())]
 
 
-def best_pair(first: np.ndarray, second: np.ndarray, descriptors: np.ndarray, pixels: np.ndarray, heads: tuple[int, int],
-              backend: ScoringBackend, min_separation: float) -> tuple[int, int, float]:
+def best_pair(first: np.ndarray, second: np.ndarray, descriptors: np.ndarray, points: np.ndarray, heads: tuple[int, int],
+              backend: ScoringBackend, min_width: float | None) -> tuple[int, int, float]:
     """Score every (first, second) candidate pair with NN_Q; the argmax ``(i, j, value)``.
-    Pairs of one head closer than ``min_separation`` pixels (or of one point) are left out."""
+
+    Args:
+        first: ``(K1,)`` candidate location indices for p1 (head ``heads[0]``).
+        second: ``(K2,)`` candidate location indices for p2 (head ``heads[1]``).
+        descriptors: ``(4, N, 11)`` per-head descriptors of the ``N`` locations.
+        points: ``(N, 3)`` the locations' 3D points (metres).
+        heads: The heads scoring p1 and p2.
+        backend: Gives NN_Q values of descriptor pairs.
+        min_width: For two grippers (Fling, Drag): pairs of one location or closer than this in
+            3D (metres) are left out while any pair meets it. ``None`` (PickPlace): no rule.
+    """
     i, j = np.meshgrid(first, second, indexing="ij")
     i, j = i.ravel(), j.ravel()
     values = np.asarray(backend.pair_values(descriptors[heads[0], i], descriptors[heads[1], j]), dtype=np.float64)
-    if heads[0] == heads[1]:
-        apart = np.linalg.norm(pixels[i] - pixels[j], axis=-1) >= min_separation
+    if min_width is not None:
+        apart = (i != j) & (np.linalg.norm(points[i] - points[j], axis=-1) >= min_width)
         if apart.any():
             values = np.where(apart, values, -np.inf)
     best = int(np.argmax(values))
     return int(i[best]), int(j[best]), float(values[best])
 
 
-def select_action(logits: np.ndarray, q: np.ndarray, descriptors: np.ndarray, pixels: np.ndarray, backend: ScoringBackend,
+def select_action(logits: np.ndarray, q: np.ndarray, descriptors: np.ndarray, points: np.ndarray, backend: ScoringBackend,
                   config: PolicyConfig, rng: np.random.Generator, valid: np.ndarray | None = None) -> dict:
     """The most likely primitive and, unless Done, its best candidate pair over ``N`` locations
     (points or pixels).
 
     Args:
         logits: ``(4,)`` primitive logits.
-        q: ``(4, N)`` per-head Q; ``descriptors``: ``(4, N, 11)``; ``pixels``: ``(N, 2)``.
+        q: ``(4, N)`` per-head Q.
+        descriptors: ``(4, N, 11)`` per-head descriptors.
+        points: ``(N, 3)`` the locations' 3D points in metres (a pixel's: the surface it sees);
+            Fling and Drag pairs are held ``config.min_grasp_width`` apart in them.
+        backend: Gives NN_Q values of descriptor pairs.
+        config: Candidate and pair settings.
+        rng: Draws stochastic candidates.
         valid: Optional ``(N,)`` bool: where candidates may lie.
 
     Returns:
@@ -98,6 +125,9 @@ def select_action(logits: np.ndarray, q: np.ndarray, descriptors: np.ndarray, pi
         the pair's locations (``(-1, -1)`` for Done) and placeholders ``p1``/``p2`` (pixels) and
         ``p1_xyz``/``p2_xyz`` that the caller fills.
     """
+    points = np.asarray(points)
+    if points.ndim != 2 or points.shape[-1] != 3:
+        raise ValueError(f"points must be the locations' 3D points (N, 3), got shape {points.shape}")
     logits = np.asarray(logits, dtype=np.float64)
     probabilities = np.exp(logits - logits.max())
     probabilities /= probabilities.sum()
@@ -108,7 +138,8 @@ def select_action(logits: np.ndarray, q: np.ndarray, descriptors: np.ndarray, pi
         heads = PAIR_HEADS[primitive]
         first = choose_candidates(q[heads[0]], config, rng, valid)
         second = choose_candidates(q[heads[1]], config, rng, valid)
-        i, j, value = best_pair(first, second, descriptors, pixels, heads, backend, config.min_separation)
+        min_width = config.min_grasp_width if primitive in TWO_GRIPPER_PRIMITIVES else None
+        i, j, value = best_pair(first, second, descriptors, points, heads, backend, min_width)
         decision.update(index=(i, j), value=value)
     return decision
 
@@ -136,7 +167,7 @@ class SelectingPolicy:
         scores = self.backend.scores(points, colors, pixels)
         out = []
         for b in range(len(points)):
-            decision = select_action(scores["logits"][b], scores["q"][b], scores["descriptors"][b], pixels[b], self.backend,
+            decision = select_action(scores["logits"][b], scores["q"][b], scores["descriptors"][b], points[b], self.backend,
                                      self.config, self.rng)
             if decision["primitive"] != "done":
                 i, j = decision["index"]
@@ -185,12 +216,33 @@ def pixel_centres(size: int) -> np.ndarray:
     return np.stack([u.ravel(), v.ravel()], axis=-1)
 
 
+def nearest_indices(queries: np.ndarray, targets: np.ndarray, chunk: int = 1 << 20) -> np.ndarray:
+    """For each of ``queries`` ``(M, 2)`` the index of the nearest of ``targets`` ``(K, 2)``
+    (squared distances in float32, the first index on ties), ``(M,)`` int64, in row blocks of
+    about ``chunk`` distances."""
+    queries, targets = np.asarray(queries, np.float32), np.asarray(targets, np.float32)
+    if len(targets) == 0:
+        raise ValueError("no target points to be nearest to")
+    out = np.empty(len(queries), np.int64)
+    tu, tv = np.ascontiguousarray(targets[:, 0]), np.ascontiguousarray(targets[:, 1])
+    rows = max(1, chunk // len(targets))
+    for start in range(0, len(queries), rows):
+        block = queries[start:start + rows]
+        d = tu[None] - block[:, :1]
+        np.multiply(d, d, out=d)
+        dv = tv[None] - block[:, 1:]
+        np.multiply(dv, dv, out=dv)
+        d += dv
+        out[start:start + rows] = d.argmin(axis=1)
+    return out
+
+
 class ImageSelectingPolicy(SelectingPolicy):
     """``act(observation) -> Action`` for a network that scores the observation's images pixel by
     pixel (Sim-SF): the same primitive choice, candidates and NN_Q argmax as
-    :class:`SelectingPolicy`, candidates only on the garment mask's pixels. A chosen pixel's 3D
-    point is the observed cloud's point nearest to it on the image (the cloud is the
-    observation's ray hits, so this is the surface the pixel sees).
+    :class:`SelectingPolicy`, candidates only on the garment mask's pixels. A pixel's 3D point
+    is the observed cloud's point nearest to it on the image (the cloud is the observation's ray
+    hits, so this is the surface the pixel sees); the grasp width is measured between these.
 
     Args:
         backend: Scores images (:class:`ImageScoringBackend`).
@@ -209,13 +261,25 @@ class ImageSelectingPolicy(SelectingPolicy):
         pixels = pixel_centres(rgb.shape[1])
         out = []
         for b, obs in enumerate(observations):
-            decision = select_action(scores["logits"][b], scores["q"][b], scores["descriptors"][b], pixels, self.backend,
-                                     self.config, self.rng, mask[b].ravel())
+            valid = mask[b].ravel()
+            points = self.pixel_points(obs, pixels, valid) if PRIMITIVE_NAMES[int(np.argmax(scores["logits"][b]))] != "done" \
+                else np.zeros((len(pixels), 3), np.float32)  # Done: no pair, no points needed
+            decision = select_action(scores["logits"][b], scores["q"][b], scores["descriptors"][b], points, self.backend,
+                                     self.config, self.rng, valid)
             if decision["primitive"] != "done":
-                cloud_pixels, points = np.asarray(obs.pixels, np.float32), np.asarray(obs.points, np.float32)
                 for key, flat in zip(("p1", "p2"), decision["index"]):
-                    nearest = int(np.argmin(np.square(cloud_pixels - pixels[flat]).sum(-1)))
                     decision[key] = tuple(map(float, pixels[flat]))
-                    decision[f"{key}_xyz"] = tuple(map(float, points[nearest]))
+                    decision[f"{key}_xyz"] = tuple(map(float, points[flat]))
             out.append(decision)
         return out
+
+    @staticmethod
+    def pixel_points(observation, pixels: np.ndarray, valid: np.ndarray) -> np.ndarray:
+        """``(S * S, 3)``: each candidate pixel's point (where ``valid`` ``(S * S,)``, or every
+        pixel when it is empty) is the observed cloud's point nearest to it on the image; other
+        pixels are NaN."""
+        where = valid if valid.any() else np.ones_like(valid)
+        cloud_pixels, cloud = np.asarray(observation.pixels, np.float32), np.asarray(observation.points, np.float32)
+        points = np.full((len(pixels), 3), np.nan, np.float32)
+        points[where] = cloud[nearest_indices(pixels[where], cloud_pixels)]
+        return points
