@@ -39,12 +39,67 @@ def observation(n: int = 6):
 
 def test_choose_candidates_topk_and_stochastic() -> None:
     q = np.array([0.1, 3.0, -1.0, 2.0])
-    assert choose_candidates(q, PolicyConfig(candidates=2), np.random.default_rng(0)).tolist() == [1, 3]
+    assert choose_candidates(q, PolicyConfig(candidates=2, sampling="topk"), np.random.default_rng(0)).tolist() == [1, 3]
     draws = {tuple(sorted(choose_candidates(q, PolicyConfig(candidates=2, sampling="stochastic", temperature=5.0), np.random.default_rng(s))))
              for s in range(20)}
     assert len(draws) > 1 and all(len(set(d)) == 2 for d in draws)
     with pytest.raises(ValueError, match="sampling must be"):
         PolicyConfig(sampling="greedy")
+
+
+def grid_observation(columns: int = 30, rows: int = 20) -> SimpleNamespace:
+    """A flat ``0.3 x 0.2`` m garment: points 1 cm apart, 1 px apart on the image."""
+    u, v = np.meshgrid(np.arange(columns, dtype=np.float32), np.arange(rows, dtype=np.float32))
+    pixels = np.column_stack([u.ravel() + 40.0, v.ravel() + 40.0]).astype(np.float32)
+    points = np.column_stack([0.01 * u.ravel(), 0.01 * v.ravel(), np.full(u.size, 0.01)]).astype(np.float32)
+    return SimpleNamespace(points=points, colors=np.zeros_like(points), pixels=pixels)
+
+
+def sharp_blob(points: np.ndarray, centre=(0.05, 0.05), sigma: float = 0.015) -> np.ndarray:
+    """``(N,)`` a Q map with one sharp peak and a gentle slope away from it elsewhere."""
+    d = np.linalg.norm(points[:, :2] - np.asarray(centre), axis=1)
+    return (10.0 * np.exp(-0.5 * (d / sigma) ** 2) - 0.5 * d).astype(np.float32)
+
+
+def pairwise(points: np.ndarray) -> np.ndarray:
+    d = np.linalg.norm(points[:, None] - points[None], axis=-1)
+    return d[~np.eye(len(points), dtype=bool)]
+
+
+def test_spread_candidates_cover_the_garment_where_topk_stays_on_the_blob() -> None:
+    obs = grid_observation()
+    q = sharp_blob(obs.points)
+    rng = np.random.default_rng(0)
+    config = PolicyConfig()
+    assert config.sampling == "spread"  # the default
+    spread = choose_candidates(q, config, rng, points=obs.points)
+    assert spread[0] == np.argmax(q) and 10 <= len(spread) <= config.candidates
+    assert pairwise(obs.points[spread]).min() >= config.spread - 1e-6
+    assert pairwise(obs.points[spread]).max() >= 0.3  # across the garment
+    topk = choose_candidates(q, PolicyConfig(sampling="topk"), rng, points=obs.points)
+    assert topk.tolist() == np.argsort(-q, kind="stable")[:32].tolist()  # as before: the 32 highest
+    assert pairwise(obs.points[topk]).max() < config.min_grasp_width  # all on the blob
+    valid = obs.points[:, 0] >= 0.15  # a mask: the right half only
+    masked = choose_candidates(q, config, rng, valid, obs.points)
+    assert valid[masked].all() and pairwise(obs.points[masked]).min() >= config.spread - 1e-6
+    assert len(choose_candidates(q, PolicyConfig(spread=1.0), rng, points=obs.points)) == 1  # the garment is narrower
+    with pytest.raises(ValueError, match="3D points"):
+        choose_candidates(q, config, rng)
+    with pytest.raises(ValueError, match="spread"):
+        PolicyConfig(spread=-0.01)
+
+
+@pytest.mark.parametrize("primitive", ["fling", "drag"])
+def test_spread_candidates_give_a_fling_or_drag_off_the_blob(primitive: str) -> None:
+    obs = grid_observation()
+    q = np.zeros((4, len(obs.points)), np.float32)
+    head = PAIR_HEADS[primitive][0]
+    q[head] = sharp_blob(obs.points)
+    policy = SelectingPolicy(FixedBackend([5, 0, 0, 0] if primitive == "fling" else [0, 5, 0, 0], q))
+    decision = policy.decide([obs])[0]
+    assert decision["primitive"] == primitive and np.argmax(q[head]) in decision["index"]
+    width = np.linalg.norm(np.subtract(decision["p1_xyz"], decision["p2_xyz"]))
+    assert width >= policy.config.min_grasp_width - 1e-6
 
 
 def test_the_best_pair_respects_the_grasp_width_in_metres() -> None:

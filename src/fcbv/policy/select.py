@@ -14,6 +14,8 @@ HEAD_NAMES: tuple[str, ...] = ("fling", "pick", "place", "drag")
 PAIR_HEADS: dict[str, tuple[int, int]] = {"fling": (0, 0), "drag": (3, 3), "pick_place": (1, 2)}
 #: Primitives whose p1 and p2 are two grippers at once (PickPlace's are one gripper's two moments).
 TWO_GRIPPER_PRIMITIVES: tuple[str, ...] = ("fling", "drag")
+#: How :func:`choose_candidates` draws candidates from a Q map (``PolicyConfig.sampling``).
+SAMPLING_MODES: tuple[str, ...] = ("spread", "topk", "stochastic")
 
 
 @dataclass
@@ -28,15 +30,18 @@ class PolicyConfig:
     """
 
     candidates: int = 32  # our choice: points per head taken from its Q map (32 x 32 = 1,024 pairs for NN_Q)
-    sampling: str = "topk"  # our choice: topk | stochastic (sample candidates by softmax(Q / temperature))
+    sampling: str = "spread"  # our choice: spread (greedy NMS on Q, see choose_candidates) | topk | stochastic (softmax(Q / temperature))
+    spread: float = 0.05  # metres, our choice: spread candidates at least this far apart, 2 x the sim's 2.5 cm grasp radius
     temperature: float = 1.0  # our choice: stochastic sampling only; Q logits as they are
     min_grasp_width: float = 0.15  # metres, our choice: Fling/Drag grasps at least this far apart in 3D (the fling's narrowest width)
     num_points: int | None = None  # our choice: resample clouds to this many points (None: as observed; ONNX sets its graphs' N)
     seed: int = 0  # our choice: seeds resampling and stochastic candidates
 
     def __post_init__(self) -> None:
-        if self.sampling not in ("topk", "stochastic"):
-            raise ValueError(f"sampling must be 'topk' or 'stochastic', got {self.sampling!r}")
+        if self.sampling not in SAMPLING_MODES:
+            raise ValueError(f"sampling must be one of {', '.join(map(repr, SAMPLING_MODES))}, got {self.sampling!r}")
+        if self.spread < 0:
+            raise ValueError(f"spread must be >= 0 (metres), got {self.spread}")
         if self.candidates < 1:
             raise ValueError(f"candidates must be >= 1, got {self.candidates}")
         if self.min_grasp_width < 0:
@@ -65,18 +70,64 @@ class ScoringBackend(Protocol):
         """Descriptor pairs ``(P, 11)``, ``(P, 11)`` -> NN_Q values ``(P,)``."""
 
 
-def choose_candidates(q: np.ndarray, config: PolicyConfig, rng: np.random.Generator, valid: np.ndarray | None = None) -> np.ndarray:
-    """Indices of candidate locations from a Q map ``(N,)``: the top-k, or k sampled without
-    replacement with probabilities softmax(Q / temperature); only where ``valid`` ``(N,)`` (a
-    garment mask) is true when it is given and not empty."""
+def choose_candidates(q: np.ndarray, config: PolicyConfig, rng: np.random.Generator, valid: np.ndarray | None = None,
+                      points: np.ndarray | None = None) -> np.ndarray:
+    """Indices of candidate locations from a Q map, only where ``valid`` (a garment mask) is
+    true when it is given and not empty. ``config.sampling`` picks how:
+
+    - ``"spread"`` (default): greedy non-maximum suppression on Q in 3D. Take the best remaining
+      location, drop every location within ``config.spread`` metres of its point, repeat until
+      ``config.candidates`` are taken or none remain (a small garment gives fewer). Candidates
+      lie pairwise at least ``spread`` apart, the first is the Q map's argmax, and a local
+      maximum of Q gets one unless a higher candidate lies within ``spread`` of it, so one sharp
+      blob cannot hold every candidate and the pairs NN_Q scores may span the garment. Chosen
+      over sampling softmax(Q / T) with a spacing rule, which makes the deterministic policy
+      random and draws low-Q points, and over splitting the garment between the arms, which
+      fixes a layout (left/right of an axis that a crumpled garment lacks) that NN_Q should
+      choose.
+    - ``"topk"``: the ``candidates`` highest Q (ties: the lower index first); on a sharp blob
+      all of them lie in it.
+    - ``"stochastic"``: ``candidates`` drawn without replacement with probabilities
+      softmax(Q / ``temperature``).
+
+    Args:
+        q: ``(N,)`` one head's Q over ``N`` locations.
+        config: Candidate settings.
+        rng: Draws the stochastic candidates.
+        valid: Optional ``(N,)`` bool: where candidates may lie.
+        points: ``(N, 3)`` the locations' 3D points (metres); needed by ``"spread"``.
+
+    Returns:
+        ``(K,)`` int64 location indices, best first for ``"spread"`` and ``"topk"``,
+        ``K <= config.candidates``.
+    """
     index = np.arange(len(q)) if valid is None or not valid.any() else np.flatnonzero(valid)
-    q = q[index]
+    q = np.asarray(q)[index]
     k = min(config.candidates, len(q))
+    if config.sampling == "spread":
+        if points is None:
+            raise ValueError("sampling 'spread' needs the locations' 3D points")
+        return index[spread_candidates(q, np.asarray(points)[index], k, config.spread)]
     if config.sampling == "topk":
         return index[np.argsort(-q, kind="stable")[:k]]
     logits = (q - q.max()) / config.temperature
     p = np.exp(logits)
     return index[rng.choice(len(q), size=k, replace=False, p=p / p.sum())]
+
+
+def spread_candidates(q: np.ndarray, points: np.ndarray, count: int, spread: float) -> np.ndarray:
+    """Greedy non-maximum suppression: up to ``count`` indices of ``q`` ``(M,)``, best first,
+    whose ``points`` ``(M, 3)`` lie pairwise at least ``spread`` apart (ties: the lower index)."""
+    q, points = np.asarray(q, np.float64), np.asarray(points, np.float64)
+    alive = np.arange(len(q))
+    chosen = []
+    while len(chosen) < count and len(alive):
+        best = int(alive[np.argmax(q[alive])])
+        chosen.append(best)
+        keep = np.square(points[alive] - points[best]).sum(axis=-1) >= spread * spread
+        keep &= alive != best
+        alive = alive[keep]
+    return np.asarray(chosen, dtype=np.int64)
 
 
 def best_pair(first: np.ndarray, second: np.ndarray, descriptors: np.ndarray, points: np.ndarray, heads: tuple[int, int],
@@ -136,8 +187,8 @@ def select_action(logits: np.ndarray, q: np.ndarray, descriptors: np.ndarray, po
                 "p1": (0.0, 0.0), "p2": (0.0, 0.0), "p1_xyz": None, "p2_xyz": None, "index": (-1, -1)}
     if primitive != "done":
         heads = PAIR_HEADS[primitive]
-        first = choose_candidates(q[heads[0]], config, rng, valid)
-        second = choose_candidates(q[heads[1]], config, rng, valid)
+        first = choose_candidates(q[heads[0]], config, rng, valid, points)
+        second = choose_candidates(q[heads[1]], config, rng, valid, points)
         min_width = config.min_grasp_width if primitive in TWO_GRIPPER_PRIMITIVES else None
         i, j, value = best_pair(first, second, descriptors, points, heads, backend, min_width)
         decision.update(index=(i, j), value=value)
