@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 import torch
 
-from fcbv.policy.select import PAIR_HEADS, PolicyConfig, SelectingPolicy, best_pair, choose_candidates
+from fcbv.policy.select import PAIR_HEADS, PolicyConfig, SelectingPolicy, best_pair, choose_candidates, farthest_pair
 from fcbv.policy.torch_backend import torch_policy
 from fcbv.sim.primitives import Primitive
 from test_fcbv_net import features_file, fake_batch, trained_checkpoint  # noqa: F401  (fixture)
@@ -141,6 +141,57 @@ def test_a_sharp_blob_gives_a_pair_at_least_the_grasp_width_apart(primitive: str
     assert set(decision["index"]) == {0, 15}  # the peak and the best point at least 0.15 m from it
     with pytest.raises(ValueError, match="min_grasp_width"):
         PolicyConfig(min_grasp_width=-0.1)
+
+
+def test_farthest_pair_is_exact() -> None:
+    rng = np.random.default_rng(0)
+    ring = np.column_stack([np.cos(np.linspace(0, 6.0, 50)), np.sin(np.linspace(0, 6.0, 50)), np.zeros(50)])
+    for cloud in [rng.random((300, 3)), rng.normal(size=(200, 3)) * [0.1, 0.02, 0.01], ring, np.repeat(rng.random((5, 3)), 4, axis=0)]:
+        a, b = farthest_pair(cloud)
+        d = np.linalg.norm(cloud[:, None] - cloud[None], axis=-1)
+        assert a != b and np.linalg.norm(cloud[a] - cloud[b]) == pytest.approx(d.max())
+    assert farthest_pair(np.zeros((3, 3))) in ((0, 1), (1, 0))  # coincident points: still two
+
+
+def fling_scores(obs: SimpleNamespace, q0: np.ndarray) -> tuple[FixedBackend, np.ndarray]:
+    q = np.zeros((4, len(obs.points)), np.float32)
+    q[0] = q0
+    backend = FixedBackend([5, 0, 0, 0], q)
+    return backend, backend.scores(obs.points[None], obs.colors[None], obs.pixels[None])["descriptors"][0]
+
+
+def test_without_a_wide_enough_candidate_pair_the_widest_is_taken() -> None:
+    obs = grid_observation()
+    q = sharp_blob(obs.points)
+    backend, d = fling_scores(obs, q)
+    topk = choose_candidates(q, PolicyConfig(sampling="topk"), np.random.default_rng(0))  # all on the blob
+    i, j, value = best_pair(topk, topk, d, obs.points, (0, 0), backend, min_width=0.15)
+    widths = np.linalg.norm(obs.points[topk][:, None] - obs.points[topk][None], axis=-1)
+    assert i != j and i in topk and j in topk
+    assert np.linalg.norm(obs.points[i] - obs.points[j]) == pytest.approx(widths.max())
+    assert value == pytest.approx(q[i] + q[j])
+    one = np.array([int(np.argmax(q))])  # a single candidate: the garment's farthest-apart points
+    i, j, _ = best_pair(one, one, d, obs.points, (0, 0), backend, min_width=0.15)
+    assert i != j and np.linalg.norm(obs.points[i] - obs.points[j]) == pytest.approx(np.hypot(0.29, 0.19))
+
+
+@pytest.mark.parametrize("sampling", ["spread", "topk", "stochastic"])
+def test_a_garment_narrower_than_the_width_is_grasped_at_its_farthest_points(sampling: str) -> None:
+    obs = grid_observation(columns=8, rows=6)  # 7 x 5 cm: every pair is narrower than 0.15 m
+    backend, _ = fling_scores(obs, sharp_blob(obs.points, centre=(0.02, 0.02)))
+    decision = SelectingPolicy(backend, PolicyConfig(sampling=sampling, candidates=4)).decide([obs])[0]
+    i, j = decision["index"]
+    assert decision["primitive"] == "fling" and i != j
+    assert np.linalg.norm(np.subtract(decision["p1_xyz"], decision["p2_xyz"])) == pytest.approx(np.hypot(0.07, 0.05), abs=1e-6)
+    same = SimpleNamespace(points=np.zeros((3, 3), np.float32), colors=np.zeros((3, 3), np.float32),
+                           pixels=np.zeros((3, 2), np.float32))  # one spot seen three times
+    backend, _ = fling_scores(same, np.array([1.0, 2.0, 3.0]))
+    i, j = SelectingPolicy(backend).decide([same])[0]["index"]
+    assert i != j
+    single = SimpleNamespace(points=np.zeros((1, 3), np.float32), colors=np.zeros((1, 3), np.float32), pixels=np.zeros((1, 2), np.float32))
+    backend, _ = fling_scores(single, np.array([1.0]))
+    with pytest.raises(ValueError, match="two locations"):
+        SelectingPolicy(backend).decide([single])
 
 
 def test_policy_picks_the_primitive_and_its_heads() -> None:

@@ -257,6 +257,20 @@ def test_image_policy_holds_the_grasp_width_between_the_pixels_nearest_cloud_poi
     assert width >= config.min_grasp_width
 
 
+def test_image_policy_on_a_garment_narrower_than_the_width_grasps_two_points() -> None:
+    size = 8
+    mask = np.zeros((size, size), bool)
+    mask[3:5, 2:6] = True  # 8 garment pixels; the cloud sees two points 4 cm apart
+    q = np.zeros((4, size * size), np.float32)
+    q[0, 3 * size + 2] = 5.0
+    obs = SimpleNamespace(rgb=np.zeros((size, size, 3), np.uint8), depth=np.full((size, size), 2.0, np.float32), mask=mask,
+                          pixels=np.array([[2.5, 3.5], [5.5, 4.5]], np.float32), points=np.array([[0, 0, 0.01], [0.04, 0, 0.01]], np.float32),
+                          colors=np.zeros((2, 3)))
+    decision = ImageSelectingPolicy(FixedImageBackend([9, 0, 0, 0], q)).decide([obs])[0]
+    assert decision["index"][0] != decision["index"][1]
+    assert sorted([decision["p1_xyz"][0], decision["p2_xyz"][0]]) == pytest.approx([0.0, 0.04])  # both cloud points
+
+
 def test_one_trial_evaluation_of_sim_sf(tmp_path: Path) -> None:
     """An (untrained, 192x192) SimSF checkpoint through fcbv evaluate: one unseen trial, one action."""
     from conftest import coarse_sim_config

@@ -131,8 +131,14 @@ def spread_candidates(q: np.ndarray, points: np.ndarray, count: int, spread: flo
 
 
 def best_pair(first: np.ndarray, second: np.ndarray, descriptors: np.ndarray, points: np.ndarray, heads: tuple[int, int],
-              backend: ScoringBackend, min_width: float | None) -> tuple[int, int, float]:
+              backend: ScoringBackend, min_width: float | None, garment: np.ndarray | None = None) -> tuple[int, int, float]:
     """Score every (first, second) candidate pair with NN_Q; the argmax ``(i, j, value)``.
+
+    For two grippers (``min_width`` given: Fling, Drag) only pairs of two locations at least
+    ``min_width`` apart in 3D count. When no candidate pair is that wide, the widest candidate
+    pair is taken (NN_Q breaks ties); when the garment itself is narrower than ``min_width``, or
+    the candidates hold no two distinct points, the garment's two farthest-apart points. The two
+    grippers never share a location (``i != j``).
 
     Args:
         first: ``(K1,)`` candidate location indices for p1 (head ``heads[0]``).
@@ -141,18 +147,69 @@ def best_pair(first: np.ndarray, second: np.ndarray, descriptors: np.ndarray, po
         points: ``(N, 3)`` the locations' 3D points (metres).
         heads: The heads scoring p1 and p2.
         backend: Gives NN_Q values of descriptor pairs.
-        min_width: For two grippers (Fling, Drag): pairs of one location or closer than this in
-            3D (metres) are left out while any pair meets it. ``None`` (PickPlace): no rule.
+        min_width: The grasp width (metres) of a two-gripper primitive; ``None`` (PickPlace, one
+            gripper's two moments): no rule.
+        garment: ``(M,)`` the garment's location indices, where the fallback looks (default:
+            all ``N``).
     """
     i, j = np.meshgrid(first, second, indexing="ij")
     i, j = i.ravel(), j.ravel()
     values = np.asarray(backend.pair_values(descriptors[heads[0], i], descriptors[heads[1], j]), dtype=np.float64)
-    if min_width is not None:
-        apart = (i != j) & (np.linalg.norm(points[i] - points[j], axis=-1) >= min_width)
-        if apart.any():
-            values = np.where(apart, values, -np.inf)
-    best = int(np.argmax(values))
-    return int(i[best]), int(j[best]), float(values[best])
+    if min_width is None:
+        best = int(np.argmax(values))
+        return int(i[best]), int(j[best]), float(values[best])
+    width = np.where(i != j, np.linalg.norm(points[i] - points[j], axis=-1), -1.0)  # one location: never a pair
+    if (width >= min_width).any():
+        best = int(np.argmax(np.where(width >= min_width, values, -np.inf)))
+        return int(i[best]), int(j[best]), float(values[best])
+    garment = np.arange(len(points)) if garment is None else np.asarray(garment)
+    if len(garment) < 2:
+        raise ValueError(f"a two-gripper primitive needs two locations, the garment has {len(garment)}")
+    widest = int(np.lexsort((-values, -width))[0])  # widest, then best NN_Q
+    if width[widest] > 0 and garment_is_wider(points[garment], points[i[widest]], min_width):
+        return int(i[widest]), int(j[widest]), float(values[widest])
+    a, b = (int(garment[k]) for k in farthest_pair(points[garment]))
+    value = np.asarray(backend.pair_values(descriptors[heads[0], [a]], descriptors[heads[1], [b]]), dtype=np.float64)
+    return a, b, float(value[0])
+
+
+def garment_is_wider(points: np.ndarray, seed: np.ndarray, width: float) -> bool:
+    """Whether two of ``points`` ``(M, 3)`` lie at least ``width`` apart (first: is one that
+    far from the point ``seed`` ``(3,)``)."""
+    if np.square(points - seed).sum(axis=-1).max() >= width * width:
+        return True
+    a, b = farthest_pair(points)
+    return bool(np.square(points[a] - points[b]).sum() >= width * width)
+
+
+def farthest_pair(points: np.ndarray, chunk: int = 1 << 20) -> tuple[int, int]:
+    """Indices ``(a, b)``, ``a != b``, of the two of ``points`` ``(M, 3)``, ``M >= 2``, farthest
+    apart (exact). The point farthest from the centroid and the point farthest from it give a
+    pair of length ``L``; a pair is at most ``r_p + r_q`` long (``r``: distance to the
+    centroid), so only points with ``r + max(r) >= L`` can beat it, and those are compared all
+    against all (in row blocks of about ``chunk`` distances)."""
+    points = np.asarray(points, np.float64)
+    if len(points) < 2:
+        raise ValueError(f"a pair needs two points, got {len(points)}")
+    r = np.linalg.norm(points - points.mean(axis=0), axis=-1)
+    a = int(np.argmax(r))
+    b = int(np.argmax(np.square(points - points[a]).sum(axis=-1)))
+    if a == b:  # every point coincides
+        return 0, 1
+    best, pair = float(np.square(points[a] - points[b]).sum()), (a, b)
+    rim = np.flatnonzero(r + r.max() >= np.sqrt(best) * (1.0 - 1e-9))
+    rim_points = points[rim]
+    rows = max(1, chunk // len(rim))
+    for start in range(0, len(rim), rows):
+        block = rim_points[start:start + rows]
+        d = np.zeros((len(block), len(rim)))
+        for axis in range(3):
+            t = rim_points[None, :, axis] - block[:, axis:axis + 1]
+            d += t * t
+        row, column = divmod(int(np.argmax(d)), len(rim))
+        if d[row, column] > best:
+            best, pair = float(d[row, column]), (int(rim[start + row]), int(rim[column]))
+    return pair
 
 
 def select_action(logits: np.ndarray, q: np.ndarray, descriptors: np.ndarray, points: np.ndarray, backend: ScoringBackend,
@@ -190,7 +247,8 @@ def select_action(logits: np.ndarray, q: np.ndarray, descriptors: np.ndarray, po
         first = choose_candidates(q[heads[0]], config, rng, valid, points)
         second = choose_candidates(q[heads[1]], config, rng, valid, points)
         min_width = config.min_grasp_width if primitive in TWO_GRIPPER_PRIMITIVES else None
-        i, j, value = best_pair(first, second, descriptors, points, heads, backend, min_width)
+        garment = None if valid is None or not valid.any() else np.flatnonzero(valid)
+        i, j, value = best_pair(first, second, descriptors, points, heads, backend, min_width, garment)
         decision.update(index=(i, j), value=value)
     return decision
 
