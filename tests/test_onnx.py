@@ -57,6 +57,41 @@ def test_onnx_outputs_match_torch_and_pick_the_same_action(exported) -> None:
         assert x["primitive"] == y["primitive"] and x["index"] == y["index"]
 
 
+class ForcedPrimitive:
+    """A back end's Q maps, descriptors and NN_Q with the primitive logits replaced."""
+
+    def __init__(self, backend, primitive: int) -> None:
+        self.backend, self.primitive = backend, primitive
+
+    def scores(self, points, colors, pixels):
+        out = dict(self.backend.scores(points, colors, pixels))
+        out["logits"] = np.tile(np.eye(4, dtype=np.float32)[self.primitive] * 9.0, (len(points), 1))
+        return out
+
+    def pair_values(self, first, second):
+        return self.backend.pair_values(first, second)
+
+
+@pytest.mark.parametrize("sampling", ["spread", "topk"])
+def test_onnx_and_torch_policies_share_the_selection_and_its_grasp_width(exported, sampling: str) -> None:
+    from fcbv.policy.onnx import OnnxBackend
+    from fcbv.policy.select import PRIMITIVE_NAMES, TWO_GRIPPER_PRIMITIVES, SelectingPolicy
+    from fcbv.policy.torch_backend import TorchBackend
+
+    checkpoint, folder = exported
+    batch = fake_batch(seed=3)
+    config = PolicyConfig(sampling=sampling, num_points=N)
+    backends = {"onnx": OnnxBackend(folder), "torch": TorchBackend(FCBVNet.load_checkpoint(checkpoint))}
+    for primitive in range(3):  # Fling, Drag, PickPlace
+        for b in range(len(batch["points"])):
+            obs = SimpleNamespace(**{k: batch[k][b].numpy() for k in ("points", "colors", "pixels")})
+            x, y = (SelectingPolicy(ForcedPrimitive(backend, primitive), config).decide([obs])[0] for backend in backends.values())
+            assert x["primitive"] == y["primitive"] == PRIMITIVE_NAMES[primitive] and x["index"] == y["index"]
+            if x["primitive"] in TWO_GRIPPER_PRIMITIVES:
+                assert x["index"][0] != x["index"][1]
+                assert np.linalg.norm(np.subtract(x["p1_xyz"], x["p2_xyz"])) >= config.min_grasp_width
+
+
 def test_a_principal_frame_f_feat_exports_with_the_policy(framed_features_file, tmp_path: Path) -> None:  # noqa: F811
     from fcbv.policy.export import export_onnx
     from fcbv.policy.onnx import OnnxBackend
