@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 import torch
 
-from fcbv.policy.select import PAIR_HEADS, PolicyConfig, SelectingPolicy, best_pair, choose_candidates
+from fcbv.policy.select import PAIR_HEADS, PolicyConfig, SelectingPolicy, best_pair, choose_candidates, farthest_pair
 from fcbv.policy.torch_backend import torch_policy
 from fcbv.sim.primitives import Primitive
 from test_fcbv_net import features_file, fake_batch, trained_checkpoint  # noqa: F401  (fixture)
@@ -39,7 +39,7 @@ def observation(n: int = 6):
 
 def test_choose_candidates_topk_and_stochastic() -> None:
     q = np.array([0.1, 3.0, -1.0, 2.0])
-    assert choose_candidates(q, PolicyConfig(candidates=2), np.random.default_rng(0)).tolist() == [1, 3]
+    assert choose_candidates(q, PolicyConfig(candidates=2, sampling="topk"), np.random.default_rng(0)).tolist() == [1, 3]
     draws = {tuple(sorted(choose_candidates(q, PolicyConfig(candidates=2, sampling="stochastic", temperature=5.0), np.random.default_rng(s))))
              for s in range(20)}
     assert len(draws) > 1 and all(len(set(d)) == 2 for d in draws)
@@ -47,16 +47,151 @@ def test_choose_candidates_topk_and_stochastic() -> None:
         PolicyConfig(sampling="greedy")
 
 
-def test_the_best_pair_respects_the_gripper_separation() -> None:
+def grid_observation(columns: int = 30, rows: int = 20) -> SimpleNamespace:
+    """A flat ``0.3 x 0.2`` m garment: points 1 cm apart, 1 px apart on the image."""
+    u, v = np.meshgrid(np.arange(columns, dtype=np.float32), np.arange(rows, dtype=np.float32))
+    pixels = np.column_stack([u.ravel() + 40.0, v.ravel() + 40.0]).astype(np.float32)
+    points = np.column_stack([0.01 * u.ravel(), 0.01 * v.ravel(), np.full(u.size, 0.01)]).astype(np.float32)
+    return SimpleNamespace(points=points, colors=np.zeros_like(points), pixels=pixels)
+
+
+def sharp_blob(points: np.ndarray, centre=(0.05, 0.05), sigma: float = 0.015) -> np.ndarray:
+    """``(N,)`` a Q map with one sharp peak and a gentle slope away from it elsewhere."""
+    d = np.linalg.norm(points[:, :2] - np.asarray(centre), axis=1)
+    return (10.0 * np.exp(-0.5 * (d / sigma) ** 2) - 0.5 * d).astype(np.float32)
+
+
+def pairwise(points: np.ndarray) -> np.ndarray:
+    d = np.linalg.norm(points[:, None] - points[None], axis=-1)
+    return d[~np.eye(len(points), dtype=bool)]
+
+
+def test_spread_candidates_cover_the_garment_where_topk_stays_on_the_blob() -> None:
+    obs = grid_observation()
+    q = sharp_blob(obs.points)
+    rng = np.random.default_rng(0)
+    config = PolicyConfig()
+    assert config.sampling == "spread"  # the default
+    spread = choose_candidates(q, config, rng, points=obs.points)
+    assert spread[0] == np.argmax(q) and 10 <= len(spread) <= config.candidates
+    assert pairwise(obs.points[spread]).min() >= config.spread - 1e-6
+    assert pairwise(obs.points[spread]).max() >= 0.3  # across the garment
+    topk = choose_candidates(q, PolicyConfig(sampling="topk"), rng, points=obs.points)
+    assert topk.tolist() == np.argsort(-q, kind="stable")[:32].tolist()  # as before: the 32 highest
+    assert pairwise(obs.points[topk]).max() < config.min_grasp_width  # all on the blob
+    valid = obs.points[:, 0] >= 0.15  # a mask: the right half only
+    masked = choose_candidates(q, config, rng, valid, obs.points)
+    assert valid[masked].all() and pairwise(obs.points[masked]).min() >= config.spread - 1e-6
+    assert len(choose_candidates(q, PolicyConfig(spread=1.0), rng, points=obs.points)) == 1  # the garment is narrower
+    with pytest.raises(ValueError, match="3D points"):
+        choose_candidates(q, config, rng)
+    with pytest.raises(ValueError, match="spread"):
+        PolicyConfig(spread=-0.01)
+
+
+@pytest.mark.parametrize("primitive", ["fling", "drag"])
+def test_spread_candidates_give_a_fling_or_drag_off_the_blob(primitive: str) -> None:
+    obs = grid_observation()
+    q = np.zeros((4, len(obs.points)), np.float32)
+    head = PAIR_HEADS[primitive][0]
+    q[head] = sharp_blob(obs.points)
+    policy = SelectingPolicy(FixedBackend([5, 0, 0, 0] if primitive == "fling" else [0, 5, 0, 0], q))
+    decision = policy.decide([obs])[0]
+    assert decision["primitive"] == primitive and np.argmax(q[head]) in decision["index"]
+    width = np.linalg.norm(np.subtract(decision["p1_xyz"], decision["p2_xyz"]))
+    assert width >= policy.config.min_grasp_width - 1e-6
+
+
+def test_the_best_pair_respects_the_grasp_width_in_metres() -> None:
     q = np.zeros((4, 6), np.float32)
-    q[0] = [0, 5, 4.9, 0, 0, 3]  # points 1 and 2 are best but only 10 px apart
+    q[0] = [0, 5, 4.9, 0, 0, 3]  # points 1 and 2 are best but only 0.1 m apart
     backend = FixedBackend([5, 0, 0, 0], q)
     obs = observation()
     d = backend.scores(obs.points[None], obs.colors[None], obs.pixels[None])["descriptors"][0]
-    i, j, value = best_pair(np.arange(6), np.arange(6), d, obs.pixels, (0, 0), backend, min_separation=15.0)
+    i, j, value = best_pair(np.arange(6), np.arange(6), d, obs.points, (0, 0), backend, min_width=0.15)
     assert {i, j} == {1, 5} and value == pytest.approx(8.0)
-    i, j, _ = best_pair(np.arange(6), np.arange(6), d, obs.pixels, (0, 0), backend, min_separation=5.0)
+    i, j, _ = best_pair(np.arange(6), np.arange(6), d, obs.points, (0, 0), backend, min_width=0.05)
     assert {i, j} == {1, 2}
+    i, j, _ = best_pair(np.arange(6), np.arange(6), d, obs.points, (0, 0), backend, min_width=0.0)
+    assert i != j  # never one point twice, even without a width
+    i, j, _ = best_pair(np.arange(6), np.arange(6), d, obs.points, (0, 0), backend, min_width=None)
+    assert (i, j) == (1, 1)  # no width rule (PickPlace: one gripper's two moments)
+
+
+def blob_observation(n: int = 40) -> SimpleNamespace:
+    """``n`` points on a line 1.07 cm apart (1 px apart on the image): 14 steps are 0.1498 m."""
+    pixels = np.array([[50.0 + i, 50.0] for i in range(n)], np.float32)
+    return SimpleNamespace(points=np.column_stack([0.0107 * np.arange(n), np.zeros(n), np.full(n, 0.02)]).astype(np.float32),
+                           colors=np.zeros((n, 3), np.float32), pixels=pixels)
+
+
+@pytest.mark.parametrize("primitive", ["fling", "drag"])
+def test_a_sharp_blob_gives_a_pair_at_least_the_grasp_width_apart(primitive: str) -> None:
+    obs = blob_observation()
+    q = np.zeros((4, 40), np.float32)
+    head = PAIR_HEADS[primitive][0]
+    q[head] = 10.0 - np.arange(40) * 0.1  # a blob at point 0, falling off along the line
+    q[head, :5] += 20.0  # a sharp peak 4 cm wide
+    logits = [5, 0, 0, 0] if primitive == "fling" else [0, 5, 0, 0]
+    config = PolicyConfig(candidates=20, sampling="topk")
+    decision = SelectingPolicy(FixedBackend(logits, q), config).decide([obs])[0]
+    assert decision["primitive"] == primitive
+    width = np.linalg.norm(np.subtract(decision["p1_xyz"], decision["p2_xyz"]))
+    assert width >= config.min_grasp_width - 1e-6
+    assert set(decision["index"]) == {0, 15}  # the peak and the best point at least 0.15 m from it
+    with pytest.raises(ValueError, match="min_grasp_width"):
+        PolicyConfig(min_grasp_width=-0.1)
+
+
+def test_farthest_pair_is_exact() -> None:
+    rng = np.random.default_rng(0)
+    ring = np.column_stack([np.cos(np.linspace(0, 6.0, 50)), np.sin(np.linspace(0, 6.0, 50)), np.zeros(50)])
+    for cloud in [rng.random((300, 3)), rng.normal(size=(200, 3)) * [0.1, 0.02, 0.01], ring, np.repeat(rng.random((5, 3)), 4, axis=0)]:
+        a, b = farthest_pair(cloud)
+        d = np.linalg.norm(cloud[:, None] - cloud[None], axis=-1)
+        assert a != b and np.linalg.norm(cloud[a] - cloud[b]) == pytest.approx(d.max())
+    assert farthest_pair(np.zeros((3, 3))) in ((0, 1), (1, 0))  # coincident points: still two
+
+
+def fling_scores(obs: SimpleNamespace, q0: np.ndarray) -> tuple[FixedBackend, np.ndarray]:
+    q = np.zeros((4, len(obs.points)), np.float32)
+    q[0] = q0
+    backend = FixedBackend([5, 0, 0, 0], q)
+    return backend, backend.scores(obs.points[None], obs.colors[None], obs.pixels[None])["descriptors"][0]
+
+
+def test_without_a_wide_enough_candidate_pair_the_widest_is_taken() -> None:
+    obs = grid_observation()
+    q = sharp_blob(obs.points)
+    backend, d = fling_scores(obs, q)
+    topk = choose_candidates(q, PolicyConfig(sampling="topk"), np.random.default_rng(0))  # all on the blob
+    i, j, value = best_pair(topk, topk, d, obs.points, (0, 0), backend, min_width=0.15)
+    widths = np.linalg.norm(obs.points[topk][:, None] - obs.points[topk][None], axis=-1)
+    assert i != j and i in topk and j in topk
+    assert np.linalg.norm(obs.points[i] - obs.points[j]) == pytest.approx(widths.max())
+    assert value == pytest.approx(q[i] + q[j])
+    one = np.array([int(np.argmax(q))])  # a single candidate: the garment's farthest-apart points
+    i, j, _ = best_pair(one, one, d, obs.points, (0, 0), backend, min_width=0.15)
+    assert i != j and np.linalg.norm(obs.points[i] - obs.points[j]) == pytest.approx(np.hypot(0.29, 0.19))
+
+
+@pytest.mark.parametrize("sampling", ["spread", "topk", "stochastic"])
+def test_a_garment_narrower_than_the_width_is_grasped_at_its_farthest_points(sampling: str) -> None:
+    obs = grid_observation(columns=8, rows=6)  # 7 x 5 cm: every pair is narrower than 0.15 m
+    backend, _ = fling_scores(obs, sharp_blob(obs.points, centre=(0.02, 0.02)))
+    decision = SelectingPolicy(backend, PolicyConfig(sampling=sampling, candidates=4)).decide([obs])[0]
+    i, j = decision["index"]
+    assert decision["primitive"] == "fling" and i != j
+    assert np.linalg.norm(np.subtract(decision["p1_xyz"], decision["p2_xyz"])) == pytest.approx(np.hypot(0.07, 0.05), abs=1e-6)
+    same = SimpleNamespace(points=np.zeros((3, 3), np.float32), colors=np.zeros((3, 3), np.float32),
+                           pixels=np.zeros((3, 2), np.float32))  # one spot seen three times
+    backend, _ = fling_scores(same, np.array([1.0, 2.0, 3.0]))
+    i, j = SelectingPolicy(backend).decide([same])[0]["index"]
+    assert i != j
+    single = SimpleNamespace(points=np.zeros((1, 3), np.float32), colors=np.zeros((1, 3), np.float32), pixels=np.zeros((1, 2), np.float32))
+    backend, _ = fling_scores(single, np.array([1.0]))
+    with pytest.raises(ValueError, match="two locations"):
+        SelectingPolicy(backend).decide([single])
 
 
 def test_policy_picks_the_primitive_and_its_heads() -> None:
