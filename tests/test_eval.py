@@ -9,7 +9,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from fcbv.eval.metrics import coverage_after, drop80, mean_ci95, pad_trajectory, steps_to, summarise
+from fcbv.eval.metrics import (coverage_after, drop80, mean_ci95, pad_trajectory, paired_comparison, paired_difference, steps_to,
+                               summarise)
 from fcbv.eval.rollout import trial_starts
 
 
@@ -33,6 +34,25 @@ def test_metrics_on_hand_made_trajectories() -> None:
         pad_trajectory([0.5] * 10, 8)
 
 
+def test_paired_differences_by_hand() -> None:
+    d = paired_difference(np.array([0.9, 0.8, 0.7, 0.6]), np.array([0.5, 0.6, 0.6, 0.6]))
+    diffs = np.array([0.4, 0.2, 0.1, 0.0])
+    assert d["mean"] == pytest.approx(diffs.mean())
+    assert d["t"] == pytest.approx(diffs.mean() / (diffs.std(ddof=1) / 2.0))
+    assert (d["above"], d["equal"], d["below"], d["trials"]) == (3, 1, 0, 4)
+    assert paired_difference(np.ones(3), np.ones(3))["t"] == 0.0
+    assert paired_difference(np.ones(3), np.zeros(3))["t"] == np.inf
+    with pytest.raises(ValueError, match="at least 2"):
+        paired_difference(np.ones(1), np.zeros(1))
+    # trial k of one method meets trial k of the other: Steps80 3 vs 1 and 1 vs 3 cancel
+    a = np.array([[0.5, 0.6, 0.7, 0.85, 0.9, 0.9], [0.5, 0.85, 0.9, 0.9, 0.9, 0.9]])
+    b = a[::-1].copy()
+    c = paired_comparison(a, b, threshold=0.8, final_actions=5)
+    assert c["steps80"]["mean"] == 0.0 and (c["steps80"]["above"], c["steps80"]["below"]) == (1, 1)
+    with pytest.raises(ValueError, match="must match"):
+        paired_comparison(a, b[:1])
+
+
 def test_trial_starts_are_identical_across_methods(tmp_path: Path) -> None:
     """Two methods evaluated together start every trial from the same crumpled state."""
     from conftest import coarse_sim_config
@@ -43,7 +63,7 @@ def test_trial_starts_are_identical_across_methods(tmp_path: Path) -> None:
     sim = coarse_sim_config(camera=CameraConfig(num_points=300))
     out = tmp_path / "eval"
     args = ["evaluate", "--evaluate.methods", '[{name: Oracle, policy: oracle}, {name: Random, policy: random}]',
-            "--evaluate.conditions", "[seen, unseen]", "--evaluate.trials", "1", "--evaluate.max_actions", "1",
+            "--evaluate.conditions", "[seen, unseen]", "--evaluate.trials", "2", "--evaluate.max_actions", "1",
             "--evaluate.out", str(out), "--evaluate.sim.garments.edge_length", str(sim.garments.edge_length),
             "--evaluate.sim.camera.num_points", "300", "--evaluate.sim.primitives.grasp_radius", "0.04"]
     assert main(args) == 0
@@ -55,6 +75,10 @@ def test_trial_starts_are_identical_across_methods(tmp_path: Path) -> None:
     assert "drop80" in results["methods"]["Oracle"]
     assert (out / "coverage.png").stat().st_size > 1000 and (out / "results.csv").read_text().count("\n") == 5
     assert "| Oracle |" in (out / "table.md").read_text()
+    paired = results["paired"]["Random"]["unseen"]["Oracle"]["final_cov_h5"]
+    a, b = (np.array([t[-1] for t in results["methods"][m]["unseen"]["trajectories"]]) for m in ("Oracle", "Random"))
+    assert paired["mean"] == pytest.approx(float((a - b).mean())) and paired["trials"] == 2
+    assert "Paired against Random, unseen garments" in (out / "table.md").read_text()
     for method in ("Oracle", "Random"):
         for condition in ("seen", "unseen"):
             per = results["methods"][method][condition]

@@ -18,6 +18,7 @@ max_actions: 8
 seed: 0
 batch_size: 4
 out: runs/eval-cpu
+paired_with: [Random, Sim-SF (CPU scale)]   # the must-beat references, trial by trial
 sim:
   garments: {edge_length: 0.025}
   camera: {num_points: 2048}

@@ -19,7 +19,7 @@ import numpy as np
 
 from fcbv.data.shards import atomic_write_bytes
 from fcbv.eval.diagnostics import format_diagnostics, summarise_actions
-from fcbv.eval.metrics import drop80, pad_trajectory, summarise
+from fcbv.eval.metrics import drop80, pad_trajectory, paired_comparison, summarise
 from fcbv.eval.rollout import rollout_with_log, trial_starts
 from fcbv.policy.select import PolicyConfig
 from fcbv.sim.env import GarmentEnv, SimConfig
@@ -51,6 +51,9 @@ class EvalConfig:
     meshes: str | None = None  # a folder of garment meshes (.obj/.ply), evaluated as a third condition
     meshes_up_axis: str | None = None  # their hem-to-collar axis ("y" for CLOTH3D), see fcbv.sim.garments.load_garment
     sim: SimConfig = field(default_factory=SimConfig)
+    # methods every other method is compared with, trial by trial on the identical starts
+    # (paired differences of FinalCovH5 and Steps80); names missing from methods are skipped
+    paired_with: list[str] = field(default_factory=lambda: ["Random"])
 
     def __post_init__(self) -> None:
         self.methods = [m if isinstance(m, MethodConfig) else MethodConfig(**m) for m in self.methods]
@@ -137,8 +140,47 @@ def evaluate(config: EvalConfig, progress: bool = True) -> dict:
             per["drop80"] = drop80(per["seen"]["steps80"], per["unseen"]["steps80"])
     if bar is not None:
         bar[0].stop()
+    results["paired"] = paired_results(results, config)
     write_outputs(results, config)
     return results
+
+
+def paired_results(results: dict, config: EvalConfig) -> dict:
+    """``{reference: {condition: {method: paired_comparison}}}`` for each reference of
+    ``config.paired_with`` that was evaluated, every other method against it (none below two
+    trials, where a paired spread does not exist)."""
+    out: dict = {}
+    if config.trials < 2:
+        return out
+    for reference in config.paired_with:
+        if reference not in results["methods"]:
+            continue
+        out[reference] = {}
+        for condition in config.conditions:
+            base = np.stack([pad_trajectory(t, config.max_actions) for t in results["methods"][reference][condition]["trajectories"]])
+            out[reference][condition] = {}
+            for name, per in results["methods"].items():
+                if name == reference:
+                    continue
+                padded = np.stack([pad_trajectory(t, config.max_actions) for t in per[condition]["trajectories"]])
+                out[reference][condition][name] = paired_comparison(padded, base, config.threshold, config.final_actions)
+    return out
+
+
+def format_paired(results: dict, config: EvalConfig) -> str:
+    """One Markdown table per reference and condition: each method's mean paired difference
+    (± 95 % half-width), paired t and trials above / equal / below, for FinalCovH5 and Steps80."""
+    blocks = []
+    for reference, per_condition in results.get("paired", {}).items():
+        for condition, rows in per_condition.items():
+            lines = [f"Paired against {reference}, {condition} garments ({config.trials} identical starts):", "",
+                     "| method | ΔFinalCovH5 ↑ | t | above/equal/below | ΔSteps80 ↓ | t |", "|---|---:|---:|---:|---:|---:|"]
+            for name, c in rows.items():
+                f, s = c["final_cov_h5"], c["steps80"]
+                lines.append(f"| {name} | {f['mean']:+.3f} ± {f['ci95']:.3f} | {f['t']:.2f} | {f['above']}/{f['equal']}/{f['below']} | "
+                             f"{s['mean']:+.2f} ± {s['ci95']:.2f} | {s['t']:.2f} |")
+            blocks.append("\n".join(lines))
+    return "\n\n".join(blocks) + ("\n" if blocks else "")
 
 
 def _progress(total: int):
@@ -169,6 +211,9 @@ def write_outputs(results: dict, config: EvalConfig) -> None:
     out = Path(config.out)
     out.mkdir(parents=True, exist_ok=True)
     table = format_table(results, config)
+    paired = format_paired(results, config)
+    if paired:
+        table += "\n" + paired
     results["table"] = table
     atomic_write_bytes(out / "table.md", lambda f: f.write(table.encode()))
     diagnostics = format_diagnostics(results, config.conditions)

@@ -65,3 +65,29 @@ def summarise(trajectories: np.ndarray, threshold: float = 0.8, final_actions: i
         "final_cov_h5": f_mean, "final_cov_h5_ci95": f_ci,
         "coverage_mean": trajectories.mean(axis=0).tolist(), "coverage_std": trajectories.std(axis=0).tolist(),
     }
+
+
+def paired_difference(values: np.ndarray, reference: np.ndarray) -> dict:
+    """A method against a reference on the same starts: the per-trial differences ``values -
+    reference`` ``(T,)``, their mean with its 95 % confidence half-width, the paired t statistic
+    (mean / standard error; ``inf`` when every difference is equal and non-zero, 0 when all are
+    zero) and how many trials came out above, equal to and below the reference."""
+    d = np.asarray(values, dtype=np.float64) - np.asarray(reference, dtype=np.float64)
+    if d.ndim != 1 or len(d) < 2:
+        raise ValueError(f"a paired difference needs two equal-length trial lists of at least 2, got {np.shape(d)}")
+    mean, ci = mean_ci95(d)
+    sd = d.std(ddof=1)
+    t = mean / (sd / np.sqrt(len(d))) if sd > 0 else (0.0 if mean == 0 else float(np.sign(mean) * np.inf))
+    return {"mean": mean, "ci95": ci, "t": float(t), "above": int((d > 0).sum()), "equal": int((d == 0).sum()),
+            "below": int((d < 0).sum()), "trials": int(len(d))}
+
+
+def paired_comparison(trajectories: np.ndarray, reference: np.ndarray, threshold: float = 0.8, final_actions: int = 5) -> dict:
+    """FinalCovH5 and Steps80 of padded trajectories ``(T, A + 1)`` against a reference's on the
+    identical starts (row ``k`` of both is trial ``k``): :func:`paired_difference` of each."""
+    if trajectories.shape != reference.shape:
+        raise ValueError(f"paired trials must match: {trajectories.shape} vs {reference.shape}")
+    steps, _ = steps_to(trajectories, threshold)
+    steps_ref, _ = steps_to(reference, threshold)
+    return {"final_cov_h5": paired_difference(coverage_after(trajectories, final_actions), coverage_after(reference, final_actions)),
+            "steps80": paired_difference(steps, steps_ref)}
