@@ -24,7 +24,7 @@ read -ra COLLECT_ARGS <<< "${COLLECT_ARGS:-}"; read -ra FIT_ARGS <<< "${FIT_ARGS
 has() { [[ " $STAGES " == *" $1 "* ]]; }
 last() { ls -t $(find "$1" -name last.ckpt) | head -1; }
 
-if has features && [ ! -f runs/f_feat-cpu.pt ]; then
+features() {
   [ -f data/pools-cpu-drag/train/pool.json ] || \
     $FCBV data pools --config configs/data/pools-cpu-drag-train.yaml --pools.device "$DEVICE" "${POOL[@]}" "${POOL_ARGS[@]}"
   if [ ! -f runs/f_feat-cpu-drag.pt ]; then
@@ -36,12 +36,18 @@ if has features && [ ! -f runs/f_feat-cpu.pt ]; then
   $FCBV fit --config configs/pretrain-cpu.yaml --config configs/pretrain-cpu-drag.yaml \
     --config configs/pretrain-cpu-drag-2.yaml "${TRAIN[@]}" "${PRETRAIN_ARGS[@]}"
   $FCBV features export --ckpt "$(last runs/pretrain-cpu-drag-2)" --out runs/f_feat-cpu.pt
-fi
-
-if has data; then
+}
+data() {
   $FCBV collect --config configs/collect/cpu-oracle.yaml --collect.device "$DEVICE" "${COLLECT[@]}" "${COLLECT_ARGS[@]}"
   $FCBV data info data/cpu/oracle
+}
+mkdir -p runs
+pending=()  # with JOBS > 1, F_feat pre-trains while the oracle data is collected (neither needs the other)
+if has features && [ ! -f runs/f_feat-cpu.pt ]; then
+  if [ "$JOBS" -gt 1 ]; then features > runs/features.log 2>&1 & pending+=($!); else features; fi
 fi
+if has data; then data; fi
+for pid in "${pending[@]}"; do wait "$pid" || { tail -20 runs/features.log; exit 1; }; done
 
 fit() {  # NAME CONFIG...: one model, unless its checkpoint exists (each config names its run folder)
   local name=$1; shift
@@ -52,7 +58,6 @@ fit() {  # NAME CONFIG...: one model, unless its checkpoint exists (each config 
   cp runs/$name/checkpoints/last.ckpt runs/$name/last.ckpt
 }
 if has fit; then
-  mkdir -p runs
   models=(
     "fcbv-cpu configs/fcbv-cpu.yaml"
     "fcbv-cpu-random configs/fcbv-cpu.yaml configs/fcbv-cpu-random.yaml"
