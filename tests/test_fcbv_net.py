@@ -13,7 +13,7 @@ import torch.nn.functional as F
 
 from fcbv.data.datamodule import HEADS
 from fcbv.models.features import FeatureExtractor, export_features
-from fcbv.models.fcbv_net import FCBVConfig, FCBVNet, PRIMITIVES, descriptors
+from fcbv.models.fcbv_net import FCBVConfig, FCBVNet, PRIMITIVES, descriptors, heatmap_bce
 from fcbv.models.ops import project_to_image
 from fcbv.models.pointnet2 import PointNet2Config
 from test_models_ops import tiny_network
@@ -100,21 +100,51 @@ def test_projection_takes_the_max_and_leaves_out_points_outside() -> None:
     assert covered.sum() == 2 and not covered[0, 0, 3]
 
 
-def test_heatmap_loss_is_the_dynamically_weighted_bce(features_file) -> None:
-    model = FCBVNet(str(features_file), net=tiny_net())
+def _bce(x: float, y: float) -> float:
+    """BCE of logit ``x`` against target ``y``, by hand."""
+    p = 1 / (1 + math.exp(-x))
+    return -(y * math.log(p) + (1 - y) * math.log(1 - p))
+
+
+def _sigmoid(x: float) -> float:
+    return 1 / (1 + math.exp(-x))
+
+
+@pytest.mark.parametrize("dynamic_weight", ["prediction", "target"])
+def test_heatmap_loss_is_the_dynamically_weighted_bce(features_file, dynamic_weight: str) -> None:
+    """W_dyn = w_min + M (w_max - w_min) with M the predicted map sigma(Q) (paper) or the target
+    (our earlier choice), by hand on two covered pixels; the prediction's weight is detached."""
+    model = FCBVNet(str(features_file), net=tiny_net(), dynamic_weight=dynamic_weight)
     # one point per covered pixel: two pixels, hand-made logits and targets
-    q = torch.tensor([[[0.0, 2.0]] * len(HEADS)])
+    logits, ys = [0.0, 2.0], [0.5, 1.0]
     pixels = torch.tensor([[[0.5, 0.5], [1.5, 0.5]]])
     targets = torch.zeros(1, len(HEADS), 2, 2)
-    targets[0, :, 0, 0], targets[0, :, 0, 1] = 0.5, 1.0
+    targets[0, :, 0, 0], targets[0, :, 0, 1] = ys
     valid = torch.tensor([[True, False, True, False]])
+    maps = [_sigmoid(x) for x in logits] if dynamic_weight == "prediction" else ys
     for annotated, (w_min, w_max) in ((True, (0.5, 1.0)), (False, (0.04, 1.0))):
+        q = torch.tensor([[logits] * len(HEADS)], requires_grad=True)
         loss = model.heatmap_loss(q, pixels, targets, valid, torch.tensor([annotated]))
-        def bce(x, y):
-            return -(y * math.log(1 / (1 + math.exp(-x))) + (1 - y) * math.log(1 - 1 / (1 + math.exp(-x))))
-        w = [w_min + 0.5 * (w_max - w_min), w_min + 1.0 * (w_max - w_min)]
-        expected = (w[0] * bce(0.0, 0.5) + w[1] * bce(2.0, 1.0)) / 2  # mean over the covered pixels
+        w = [w_min + m * (w_max - w_min) for m in maps]
+        expected = (w[0] * _bce(logits[0], ys[0]) + w[1] * _bce(logits[1], ys[1])) / 2  # mean over the covered pixels
         assert loss[0].tolist() == pytest.approx([expected, 0.0, expected, 0.0], rel=1e-5)
+        # the weight carries no gradient: d/dx of W BCE(x, y) is W (sigma(x) - y)
+        loss[0, 0].backward()
+        grad = [w[k] * (_sigmoid(logits[k]) - ys[k]) / 2 for k in range(2)]
+        assert q.grad[0, 0].tolist() == pytest.approx(grad, rel=1e-5)
+    with pytest.raises(ValueError, match="dynamic_weight must be 'prediction' or 'target'"):
+        FCBVNet(str(features_file), net=tiny_net(), dynamic_weight="predicted")
+
+
+def test_prediction_and_target_weights_give_different_losses() -> None:
+    """The two W_dyn readings differ wherever the prediction is not the target."""
+    torch.manual_seed(0)
+    image, targets = torch.randn(2, len(HEADS), 8, 8), torch.rand(2, len(HEADS), 8, 8)
+    covered, valid, annotated = torch.rand(2, len(HEADS), 8, 8) > 0.3, torch.ones(2, len(HEADS), dtype=torch.bool), torch.tensor([True, False])
+    losses = {mode: heatmap_bce(image, covered, targets, valid, annotated, (0.5, 1.0), (0.04, 1.0), mode) for mode in ("prediction", "target")}
+    assert (losses["prediction"] - losses["target"]).abs().min() > 1e-3
+    same = heatmap_bce(image, covered, torch.sigmoid(image), valid, annotated, (0.5, 1.0), (0.04, 1.0), "target")
+    torch.testing.assert_close(same, heatmap_bce(image, covered, torch.sigmoid(image), valid, annotated, (0.5, 1.0), (0.04, 1.0)))
 
 
 def test_value_and_class_terms_match_their_formulas(features_file) -> None:

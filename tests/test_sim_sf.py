@@ -130,7 +130,8 @@ def test_loss_terms_match_fcbv_nets_functions(model: SimSF) -> None:
     expected = per_head.sum(0) / batch["heatmap_valid"].sum(0)
     # ... and it is the W_dyn-weighted BCE, by hand for item 0 (annotated Fling)
     q0, y0 = image[0, 0][mask[0]], batch["heatmaps"][0, 0][mask[0]]
-    by_hand = ((0.5 + y0 * 0.5) * -(y0 * F.logsigmoid(q0) + (1 - y0) * F.logsigmoid(-q0))).mean()
+    w0 = 0.5 + torch.sigmoid(q0) * 0.5  # W_dyn from the predicted map (paper)
+    by_hand = (w0 * -(y0 * F.logsigmoid(q0) + (1 - y0) * F.logsigmoid(-q0))).mean()
     torch.testing.assert_close(expected[0], by_hand)
     for i, name in enumerate(HEADS):
         torch.testing.assert_close(terms[f"heatmap_{name}"], expected[i])

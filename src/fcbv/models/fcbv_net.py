@@ -20,6 +20,7 @@ Prediction", "Training Procedure").
 from __future__ import annotations
 
 from dataclasses import asdict, dataclass, field
+from typing import Literal
 
 import lightning as L
 import torch
@@ -160,15 +161,25 @@ def descriptors(q: Tensor, embedding: Tensor, pixels: Tensor, image_size: int) -
 
 
 def heatmap_bce(image: Tensor, covered: Tensor, targets: Tensor, valid: Tensor, annotated: Tensor,
-                annotated_weights: tuple[float, float], self_supervised_weights: tuple[float, float]) -> Tensor:
-    """The paper's dynamically weighted heatmap loss, per item and head.
+                annotated_weights: tuple[float, float], self_supervised_weights: tuple[float, float],
+                dynamic_weight: Literal["prediction", "target"] = "prediction") -> Tensor:
+    """The paper's dynamically weighted heatmap loss (eqs. heatmap_loss and dynamic_weight), per
+    item and head.
 
     .. math::
-        W_{dyn} = w_{min} + H (w_{max} - w_{min}),\\quad
-        L_h = \\operatorname{mean}_{covered} W_{dyn} \\operatorname{BCE}(\\sigma(Q), H)
+        W_{dyn} = w_{min} + M (w_{max} - w_{min}),\\quad
+        L_h = \\operatorname{mean}_{covered} W_{dyn} \\operatorname{BCE}(\\sigma(Q), T)
 
     with ``[w_min, w_max]`` from ``annotated_weights`` or ``self_supervised_weights`` by the
-    item's label source.
+    item's label source, ``T`` the reward-scaled target and ``M`` the map that sets the weight:
+
+    - ``"prediction"`` (paper: W_dyn is built from the projected predicted map H_2D):
+      ``M = sigma(Q)``, so pixels the network believes in weigh more, whether or not the target
+      has a peak there: a false peak costs up to ``w_max / w_min`` times a missed one of the same
+      BCE. The weight is detached (a weight, not a term to minimise): with its gradient the loss
+      could also fall by lowering ``sigma(Q)`` wherever the BCE is large, a push towards 0 that
+      the BCE does not ask for.
+    - ``"target"`` (our earlier choice): ``M = T``, so the target's peaks weigh more.
 
     Shapes:
         ``image`` Q logits ``(B, H, S, S)``, ``covered`` bool ``(B, H, S, S)`` (pixels that carry
@@ -177,8 +188,15 @@ def heatmap_bce(image: Tensor, covered: Tensor, targets: Tensor, valid: Tensor, 
     """
     low = torch.where(annotated, annotated_weights[0], self_supervised_weights[0]).to(image)
     high = torch.where(annotated, annotated_weights[1], self_supervised_weights[1]).to(image)
-    weight = low[:, None, None, None] + targets * (high - low)[:, None, None, None]
-    bce = F.binary_cross_entropy_with_logits(image.masked_fill(~covered, 0.0), targets, weight=weight, reduction="none")
+    logits = image.masked_fill(~covered, 0.0)
+    if dynamic_weight == "prediction":
+        weighting = torch.sigmoid(logits.detach())
+    elif dynamic_weight == "target":
+        weighting = targets
+    else:
+        raise ValueError(f"dynamic_weight must be 'prediction' or 'target', got {dynamic_weight!r}")
+    weight = low[:, None, None, None] + weighting * (high - low)[:, None, None, None]
+    bce = F.binary_cross_entropy_with_logits(logits, targets, weight=weight, reduction="none")
     per_head = (bce * covered).sum((-1, -2)) / covered.sum((-1, -2)).clamp_min(1)
     return per_head * valid
 
@@ -286,6 +304,8 @@ class BimanualValueTask(L.LightningModule):
         class_weights: CE weights per primitive (Fling, Drag, PickPlace, Done); our choice 1 each.
         annotated_weights: Paper: W_dyn range [w_min, w_max] = [0.5, 1] for annotated labels.
         self_supervised_weights: Paper: [0.04, 1].
+        dynamic_weight: The map W_dyn is built from: ``"prediction"`` (paper: the projected
+            predicted map, detached) or ``"target"`` (our earlier choice); :func:`heatmap_bce`.
         negative_pairs: Random point pairs per sample with value target 0; our choice.
         mixed_pairs: Pairs of one executed point and one random point, target 0; our choice.
         pair_min_pixels: Random points are at least this far (pixels) from the executed ones;
@@ -306,6 +326,7 @@ class BimanualValueTask(L.LightningModule):
         class_weights: tuple[float, float, float, float] = (1.0, 1.0, 1.0, 1.0),
         annotated_weights: tuple[float, float] = (0.5, 1.0),
         self_supervised_weights: tuple[float, float] = (0.04, 1.0),
+        dynamic_weight: Literal["prediction", "target"] = "prediction",
         negative_pairs: int = 4,
         mixed_pairs: int = 4,
         pair_min_pixels: float = 12.0,
@@ -315,6 +336,8 @@ class BimanualValueTask(L.LightningModule):
         logged_heatmaps: int = 4,
     ) -> None:
         super().__init__()
+        if dynamic_weight not in ("prediction", "target"):
+            raise ValueError(f"dynamic_weight must be 'prediction' or 'target', got {dynamic_weight!r}")
         # collects the subclass's arguments too (Lightning walks the __init__ frames up)
         self.save_hyperparameters(ignore=list(self.hparams_ignore))
         # heads of each primitive's two points, by primitive index (Done: unused, masked)
@@ -348,7 +371,7 @@ class BimanualValueTask(L.LightningModule):
         annotated = batch["annotated"].bool()
         image, covered = self.heatmap_images(batch, out)
         per_head = heatmap_bce(image, covered, batch["heatmaps"], batch["heatmap_valid"], annotated, h.annotated_weights,
-                               h.self_supervised_weights)
+                               h.self_supervised_weights, h.dynamic_weight)
         counts = batch["heatmap_valid"].sum(0).clamp_min(1)
         heatmap_terms = per_head.sum(0) / counts  # mean over the items that have each head
         pairs, targets, mask = self._pair_batch(batch, out["descriptors"], *self.pair_locations(batch, out))
@@ -488,7 +511,8 @@ class FCBVNet(BimanualValueTask):
         ``(B, 4)`` losses (0 where the head has no target)."""
         h = self.hparams
         image, covered = self._project(q, pixels, targets.shape[-1])
-        return heatmap_bce(image, covered, targets, valid, annotated, h.annotated_weights, h.self_supervised_weights)
+        return heatmap_bce(image, covered, targets, valid, annotated, h.annotated_weights, h.self_supervised_weights,
+                           h.dynamic_weight)
 
     def _pair_batch(self, batch: dict[str, Tensor], d: Tensor, pixels: Tensor | None = None,
                     allowed: Tensor | None = None) -> tuple[Tensor, Tensor, Tensor]:
