@@ -33,6 +33,7 @@ model:
     lambda_heatmap: [2500.0, 2500.0, 2500.0, 2500.0]   # our choice (the paper names no lambda_h): as lambda_v
     lambda_value: 2500.0     # paper
     lambda_class: 80.0       # paper
+    class_weights: balanced  # our reading of the paper's W_class: inverse label frequency of the training split
     dynamic_weight: prediction   # paper: W_dyn from the projected predicted map (detached)
     lr: 0.0004               # paper
     weight_decay: 0.000001   # paper

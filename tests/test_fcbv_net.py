@@ -13,7 +13,8 @@ import torch.nn.functional as F
 
 from fcbv.data.datamodule import HEADS
 from fcbv.models.features import FeatureExtractor, export_features
-from fcbv.models.fcbv_net import FCBVConfig, FCBVNet, PRIMITIVES, descriptors, heatmap_bce
+from fcbv.models.fcbv_net import (FCBVConfig, FCBVNet, PRIMITIVES, balanced_class_weights, class_gate, class_loss, descriptors,
+                                  heatmap_bce)
 from fcbv.models.ops import project_to_image
 from fcbv.models.pointnet2 import PointNet2Config
 from test_models_ops import tiny_network
@@ -179,6 +180,43 @@ def test_value_and_class_terms_match_their_formulas(features_file) -> None:
     torch.testing.assert_close(terms["loss"], total)
 
 
+def test_balanced_class_weights_of_a_known_label_mix() -> None:
+    """Inverse frequency over the labels the class gate lets through, mean weight 1 over them."""
+    fling, drag, pick_place, done = range(4)
+    primitive = torch.tensor([fling] * 6 + [drag] * 2 + [pick_place] * 3 + [done] * 2)
+    reward = torch.tensor([0.5] * 5 + [0.1] + [0.6, 0.6] + [0.9, 0.2, 0.3] + [0.0, 0.0])
+    annotated = torch.tensor([True] * 11 + [True, False])
+    # gated: 5 Fling (one has r <= 0.3), 2 Drag, 1 PickPlace (r 0.2 and 0.3 are not > 0.3), 1
+    # Done (the annotated one): n = 9 over K = 4 classes
+    weights = balanced_class_weights(primitive, reward, annotated, 0.3)
+    assert weights.tolist() == pytest.approx([9 / (4 * 5), 9 / (4 * 2), 9 / (4 * 1), 9 / (4 * 1)])
+    use = class_gate(primitive, reward, annotated, 0.3)
+    assert weights[primitive[use]].mean().item() == pytest.approx(1.0)
+    # a class with no gated label weighs 1; the others share n = 7 over K = 2
+    weights = balanced_class_weights(primitive[:8], reward[:8], annotated[:8], 0.3)
+    assert weights.tolist() == pytest.approx([7 / (2 * 5), 7 / (2 * 2), 1.0, 1.0])
+
+
+def test_class_weights_weigh_the_cross_entropy(features_file) -> None:
+    """W_class multiplies each gated item's CE by its class's weight; explicit weights are kept
+    as given, "balanced" starts at ones until a fit computes them, anything else is an error."""
+    torch.manual_seed(0)
+    batch = fake_batch()
+    logits = torch.randn(4, len(PRIMITIVES))
+    args = (logits, batch["primitive"], batch["reward"], batch["annotated"])
+    weights = torch.tensor([2.0, 0.5, 3.0, 0.25])
+    ce = F.cross_entropy(logits, batch["primitive"], reduction="none")
+    # items: Fling (annotated), PickPlace (x 0.01), Done (annotated), Drag (x 0.01)
+    expected = (2.0 * ce[0] + 0.01 * 3.0 * ce[1] + 0.25 * ce[2] + 0.01 * 0.5 * ce[3]) / 4
+    torch.testing.assert_close(class_loss(*args, weights, 0.3, 0.01), expected)
+    assert abs(float(class_loss(*args, weights, 0.3, 0.01) - class_loss(*args, (1.0,) * 4, 0.3, 0.01))) > 1e-3
+    model = FCBVNet(str(features_file), net=tiny_net(), class_weights=(2.0, 0.5, 3.0, 0.25))
+    assert model.w_class.tolist() == [2.0, 0.5, 3.0, 0.25] and "w_class" in model.state_dict()
+    assert FCBVNet(str(features_file), net=tiny_net()).w_class.tolist() == [1.0] * 4  # "balanced", before a fit
+    with pytest.raises(ValueError, match="class_weights must be 'balanced' or 4 numbers"):
+        FCBVNet(str(features_file), net=tiny_net(), class_weights="inverse")
+
+
 def test_gradients_reach_every_trainable_part_and_never_f_feat(features_file) -> None:
     model = FCBVNet(str(features_file), net=tiny_net())
     model.train()
@@ -243,7 +281,15 @@ def test_one_training_step_runs_from_the_cpu_yaml_config(tmp_path: Path, monkeyp
             "--trainer.logger", "lightning.pytorch.loggers.CSVLogger", "--trainer.logger.save_dir", str(tmp_path / "logs"), "--trainer.default_root_dir", str(tmp_path / "run"), "--trainer.enable_progress_bar", "false"]
     assert main(args) == 0
     checkpoints = list(tmp_path.rglob("last.ckpt"))
-    assert checkpoints and FCBVNet.load_checkpoint(checkpoints[0]).hparams["lambda_value"] == 2500.0
+    loaded = FCBVNet.load_checkpoint(checkpoints[0]) if checkpoints else None
+    assert loaded is not None and loaded.hparams["lambda_value"] == 2500.0
+    # class_weights: balanced, computed at fit start from the training split and carried by the checkpoint
+    from fcbv.data.datamodule import GarmentDataModule
+
+    labels = {k: torch.as_tensor(v) for k, v in GarmentDataModule([str(tmp_path / "data")]).train_labels().items()}
+    assert loaded.hparams["class_weights"] == "balanced"
+    torch.testing.assert_close(loaded.w_class, balanced_class_weights(labels["primitive"], labels["reward"], labels["annotated"], 0.3))
+    assert loaded.w_class.tolist() != [1.0] * 4
 
 
 def _fling_batch(count: int = 4, n: int = 100) -> dict[str, torch.Tensor]:

@@ -173,6 +173,13 @@ def test_checkpoint_round_trip_gives_identical_outputs(tmp_path: Path) -> None:
     for key in a:
         torch.testing.assert_close(a[key], b[key], rtol=0, atol=0)
     assert not loaded.training and loaded.net_config == tiny_net(separate=False)
+    # W_class is a buffer the checkpoint carries; one written before it was (no w_class) still loads
+    checkpoint = torch.load(path, weights_only=True)
+    assert "w_class" in checkpoint["state_dict"]
+    del checkpoint["state_dict"]["w_class"]
+    checkpoint["hyper_parameters"]["class_weights"] = [1.0, 1.0, 1.0, 1.0]
+    torch.save(checkpoint, tmp_path / "old.ckpt")
+    assert SimSF.load_checkpoint(tmp_path / "old.ckpt").w_class.tolist() == [1.0] * 4
     (tmp_path / "bad.ckpt").write_bytes(b"junk")
     with pytest.raises(ValueError, match="bad.ckpt: not a readable Lightning checkpoint of SimSF"):
         SimSF.load_checkpoint(tmp_path / "bad.ckpt")
@@ -200,6 +207,7 @@ def test_one_training_step_runs_from_the_cpu_yaml_config(tmp_path: Path, monkeyp
     assert checkpoints
     loaded = SimSF.load_checkpoint(checkpoints[0])
     assert loaded.hparams["lambda_value"] == 2500.0 and loaded.net_config.image_size == 192
+    assert loaded.hparams["class_weights"] == "balanced" and loaded.w_class.tolist() != [1.0] * 4  # computed at fit start
     assert [len(stage) for stage in loaded.encoder.stages] == [3, 4, 6, 3]  # ResNeXt-50
 
 

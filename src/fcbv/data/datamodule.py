@@ -34,6 +34,9 @@ from fcbv.data.shards import read_shards
 from fcbv.sim.env import SimConfig
 from fcbv.sim.primitives import Primitive
 
+#: The label source of the annotator's transitions (the paper's human annotations); every other
+#: source (``self_supervised``) is the policy's own.
+ANNOTATED = "annotated"
 #: Heatmap heads in order (paper: one Fling, two PickPlace, one Drag decoder).
 HEADS: tuple[str, ...] = ("fling", "pick", "place", "drag")
 #: Which action pixels each primitive's target puts on which heads.
@@ -54,6 +57,11 @@ def gaussian_heatmap(centres: Sequence[np.ndarray], size: int, sigma: float) -> 
         g = np.exp(-((coords[None, :] - u) ** 2 + (coords[:, None] - v) ** 2) / (2.0 * sigma**2))
         out = np.maximum(out, g.astype(np.float32))
     return out
+
+
+def is_annotated(source: np.ndarray | str) -> np.ndarray:
+    """Whether transitions' ``source`` labels are annotations (the paper's "human" labels)."""
+    return np.asarray(source) == ANNOTATED
 
 
 @dataclass
@@ -85,6 +93,13 @@ class TransitionDataset(Dataset):
         i = int(self.indices[item])
         rng = np.random.default_rng([self.seed, self.epoch, i])
         return transition_item(self.data, i, self.config, self.augment, rng)
+
+    def labels(self) -> dict[str, np.ndarray]:
+        """The items' ``primitive`` (int64), ``reward`` (float32) and ``annotated`` (bool), each
+        ``(len(self),)``, read from the columns (nothing is rendered or augmented)."""
+        i = self.indices
+        return {"primitive": self.data["primitive"][i].astype(np.int64), "reward": self.data["reward"][i].astype(np.float32),
+                "annotated": is_annotated(self.data["source"][i])}
 
 
 def transition_item(
@@ -130,7 +145,7 @@ def transition_item(
         "p1": torch.from_numpy(np.asarray(p1, np.float32)),
         "p2": torch.from_numpy(np.asarray(p2, np.float32)),
         "reward": torch.tensor(reward, dtype=torch.float32),
-        "annotated": torch.tensor(d["source"][i] == "annotated"),
+        "annotated": torch.tensor(bool(is_annotated(d["source"][i]))),
         "heatmaps": torch.from_numpy(heatmaps),
         "heatmap_valid": torch.from_numpy(valid),
         "index": torch.tensor(i),
@@ -390,6 +405,17 @@ class GarmentDataModule(L.LightningDataModule):
         num_val = int(round(self.val_fraction * count))
         self.train_set = TransitionDataset(data, order[num_val:], self.transitions, self.augment, self.seed)
         self.val_set = TransitionDataset(data, order[:num_val], self.transitions, None, self.seed)
+
+    def train_labels(self) -> dict[str, np.ndarray] | None:
+        """The training split's labels (:meth:`TransitionDataset.labels`), for statistics a model
+        takes from its training data (balanced class weights); ``None`` where the split is not
+        known in advance (``online``, whose transitions are collected while training) or holds no
+        transitions (``deformations``). Sets the data up if that has not happened yet."""
+        if self.mode != "transitions" or self.online:
+            return None
+        if self.train_set is None:
+            self.setup("fit")
+        return self.train_set.labels()
 
     def _setup_online(self) -> None:
         from dataclasses import replace

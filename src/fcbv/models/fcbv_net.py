@@ -20,11 +20,12 @@ Prediction", "Training Procedure").
 from __future__ import annotations
 
 from dataclasses import asdict, dataclass, field
-from typing import Literal
+from typing import Literal, Sequence
 
 import lightning as L
 import torch
 import torch.nn.functional as F
+from lightning.pytorch.utilities import rank_zero_info, rank_zero_warn
 from torch import Tensor, nn
 from torch_geometric.nn import MLP
 
@@ -263,17 +264,62 @@ def value_loss(logits: Tensor, targets: Tensor, mask: Tensor) -> Tensor:
     return (F.binary_cross_entropy_with_logits(logits, targets, reduction="none") * mask).sum() / mask.sum().clamp_min(1)
 
 
-def class_loss(logits: Tensor, primitive: Tensor, reward: Tensor, annotated: Tensor, class_weights: tuple[float, ...],
-               reward_threshold: float, self_supervised_weight: float) -> Tensor:
-    """The primitive cross-entropy, only where ``r > reward_threshold`` (and on annotated Done
-    labels), self-supervised items weighted by ``self_supervised_weight``: ``logits (B, 4)``,
-    ``primitive``/``reward``/``annotated`` ``(B,)`` -> scalar (mean over the used items)."""
+def class_gate(primitive: Tensor, reward: Tensor, annotated: Tensor, reward_threshold: float) -> Tensor:
+    """The items the class loss learns from: ``r > reward_threshold`` (paper), and the annotated
+    Done labels (our choice: Done never changes coverage, so r = 0, and without them the head
+    could never learn Done). ``primitive``/``reward``/``annotated`` ``(B,)`` -> bool ``(B,)``."""
     done = primitive == PRIMITIVES.index(Primitive.DONE)
-    # Done never changes coverage (r = 0): the annotator's Done labels are kept (our choice)
-    use = (reward > reward_threshold) | (done & annotated)
+    return (reward > reward_threshold) | (done & annotated)
+
+
+def balanced_class_weights(primitive: Tensor, reward: Tensor, annotated: Tensor, reward_threshold: float) -> Tensor:
+    """W_class from a label mix: the inverse frequency of each primitive among the labels that
+    :func:`class_gate` lets through, normalised so that their mean weight is 1.
+
+    .. math::
+        W_c = \\frac{n}{K n_c}
+
+    with ``n_c`` the gated labels of class ``c``, ``n`` all gated labels and ``K`` the classes that
+    occur (scikit-learn's ``"balanced"``), so every occurring class carries the same total weight
+    and the class term keeps the scale that ``lambda_class`` was set for. Each label counts once
+    whatever its source (the source weight is the separate factor ``w_annot``). A class with no
+    gated label weighs 1: it is never a training target, and 1 leaves it neutral elsewhere.
+
+    Shapes:
+        ``primitive``/``reward``/``annotated`` ``(B,)`` -> ``(4,)`` float32, primitives in
+        :data:`PRIMITIVES` order.
+    """
+    counts = torch.bincount(primitive[class_gate(primitive, reward, annotated, reward_threshold)], minlength=len(PRIMITIVES)).float()
+    present = counts > 0
+    weights = torch.ones(len(PRIMITIVES))
+    weights[present] = counts.sum() / (present.sum() * counts[present])
+    return weights
+
+
+def class_loss(logits: Tensor, primitive: Tensor, reward: Tensor, annotated: Tensor, class_weights: Tensor | Sequence[float],
+               reward_threshold: float, self_supervised_weight: float) -> Tensor:
+    """The paper's class loss (eq. class_loss): the cross-entropy weighted per class by
+    ``class_weights`` (W_class), only on the items of :func:`class_gate`, self-supervised items
+    weighted by ``self_supervised_weight`` (w_annot).
+
+    .. math::
+        L_c = \\frac{1}{|G|} \\sum_{i \\in G} w_{annot,i} W_{class}[y_i] \\operatorname{CE}(z_i, y_i)
+
+    Shapes:
+        ``logits (B, 4)``, ``primitive``/``reward``/``annotated`` ``(B,)``, ``class_weights (4,)``
+        -> scalar (mean over the gated items ``G``).
+    """
+    use = class_gate(primitive, reward, annotated, reward_threshold)
     sample_weight = torch.where(annotated, 1.0, self_supervised_weight).to(logits) * use
-    ce = F.cross_entropy(logits, primitive, weight=logits.new_tensor(class_weights), reduction="none")
+    weight = torch.as_tensor(class_weights, dtype=logits.dtype, device=logits.device)
+    ce = F.cross_entropy(logits, primitive, weight=weight, reduction="none")
     return (ce * sample_weight).sum() / use.sum().clamp_min(1)
+
+
+def _keep_w_class_absent_from_state(module: nn.Module, state_dict: dict, prefix: str, *args) -> None:
+    """Checkpoints written before W_class became a buffer load with the weights their
+    ``class_weights`` setting gives."""
+    state_dict.setdefault(prefix + "w_class", module.w_class.detach().clone())
 
 
 class BimanualValueTask(L.LightningModule):
@@ -301,7 +347,14 @@ class BimanualValueTask(L.LightningModule):
         lambda_class: Paper: 80.
         class_reward_threshold: Paper: the class loss only where r > 0.3.
         self_supervised_class_weight: Paper: self-supervised class terms x 0.01.
-        class_weights: CE weights per primitive (Fling, Drag, PickPlace, Done); our choice 1 each.
+        class_weights: W_class, the CE weight per primitive (Fling, Drag, PickPlace, Done): four
+            numbers, or ``"balanced"``, the inverse frequency of the labels that the class loss
+            uses in the training split (:func:`balanced_class_weights`), computed at the start of
+            every fit from the DataModule's :meth:`~fcbv.data.datamodule.GarmentDataModule.train_labels`.
+            Our reading of the paper's "static tensor with per-class weights to address data
+            imbalance", which gives no numbers. The weights in use are the buffer ``w_class``, so
+            checkpoints carry them (ones until a fit computes them; a fit without such a
+            DataModule, e.g. with online data, keeps them and warns). Our earlier choice: 1 each.
         annotated_weights: Paper: W_dyn range [w_min, w_max] = [0.5, 1] for annotated labels.
         self_supervised_weights: Paper: [0.04, 1].
         dynamic_weight: The map W_dyn is built from: ``"prediction"`` (paper: the projected
@@ -323,7 +376,7 @@ class BimanualValueTask(L.LightningModule):
         lambda_class: float = 80.0,
         class_reward_threshold: float = 0.3,
         self_supervised_class_weight: float = 0.01,
-        class_weights: tuple[float, float, float, float] = (1.0, 1.0, 1.0, 1.0),
+        class_weights: tuple[float, float, float, float] | Literal["balanced"] = "balanced",
         annotated_weights: tuple[float, float] = (0.5, 1.0),
         self_supervised_weights: tuple[float, float] = (0.04, 1.0),
         dynamic_weight: Literal["prediction", "target"] = "prediction",
@@ -343,6 +396,31 @@ class BimanualValueTask(L.LightningModule):
         # heads of each primitive's two points, by primitive index (Done: unused, masked)
         pairs = [[HEADS.index(h) for h in PRIMITIVE_HEADS.get(p, ("fling", "fling"))] for p in PRIMITIVES]
         self.register_buffer("pair_heads", torch.tensor(pairs), persistent=False)
+        if class_weights == "balanced":
+            w_class = torch.ones(len(PRIMITIVES))  # until on_fit_start computes them
+        elif not isinstance(class_weights, str) and len(class_weights) == len(PRIMITIVES):
+            w_class = torch.tensor([float(w) for w in class_weights])
+        else:
+            raise ValueError(f"class_weights must be 'balanced' or {len(PRIMITIVES)} numbers (Fling, Drag, PickPlace, Done), "
+                             f"got {class_weights!r}")
+        self.register_buffer("w_class", w_class)
+        self.register_load_state_dict_pre_hook(_keep_w_class_absent_from_state)
+
+    def on_fit_start(self) -> None:
+        """``class_weights="balanced"``: W_class from the training split's labels."""
+        if self.hparams.class_weights != "balanced":
+            return
+        train_labels = getattr(self.trainer.datamodule, "train_labels", None)
+        labels = train_labels() if train_labels is not None else None
+        if labels is None:
+            rank_zero_warn("class_weights='balanced' takes the training split's labels from a GarmentDataModule of offline "
+                           f"transitions; this fit has none, so W_class stays {self.w_class.tolist()}")
+            return
+        labels = {k: torch.as_tensor(v) for k, v in labels.items()}
+        weights = balanced_class_weights(labels["primitive"], labels["reward"], labels["annotated"], self.hparams.class_reward_threshold)
+        self.w_class.copy_(weights)
+        rank_zero_info("W_class (balanced over the training labels, " + ", ".join(p.value for p in PRIMITIVES) + "): "
+                       + ", ".join(f"{w:.3g}" for w in weights.tolist()))
 
     # ------------------------------------------------------------------ hooks
     def forward_batch(self, batch: dict[str, Tensor]) -> dict[str, Tensor]:
@@ -376,7 +454,7 @@ class BimanualValueTask(L.LightningModule):
         heatmap_terms = per_head.sum(0) / counts  # mean over the items that have each head
         pairs, targets, mask = self._pair_batch(batch, out["descriptors"], *self.pair_locations(batch, out))
         value = value_loss(self.pair_head(pairs), targets, mask)
-        classification = class_loss(out["logits"], batch["primitive"], batch["reward"], annotated, h.class_weights,
+        classification = class_loss(out["logits"], batch["primitive"], batch["reward"], annotated, self.w_class,
                                     h.class_reward_threshold, h.self_supervised_class_weight)
         terms = {f"heatmap_{name}": heatmap_terms[i] for i, name in enumerate(HEADS)}
         terms["value"], terms["class"] = value, classification
