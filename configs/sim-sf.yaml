@@ -35,6 +35,7 @@ model:
     lambda_class: 80.0       # paper
     class_weights: balanced  # our reading of the paper's W_class: inverse label frequency of the training split
     dynamic_weight: prediction   # paper: W_dyn from the projected predicted map (detached)
+    heatmap_average: cell_max    # our choice (paper: the whole plane): each garment pixel vs its cell's largest target, so off-garment places count
     lr: 0.0004               # paper
     weight_decay: 0.000001   # paper
     lr_gamma: 0.97           # paper

@@ -14,9 +14,10 @@ import torch.nn.functional as F
 from fcbv.data.datamodule import HEADS
 from fcbv.models.features import FeatureExtractor, export_features
 from fcbv.models.fcbv_net import (FCBVConfig, FCBVNet, PRIMITIVES, balanced_class_weights, class_gate, class_loss, descriptors,
-                                  heatmap_bce)
+                                  heatmap_bce, nearest_covered_pixels)
 from fcbv.models.ops import project_to_image
 from fcbv.models.pointnet2 import PointNet2Config
+from fcbv.sim.primitives import Primitive
 from test_models_ops import tiny_network
 
 SIZE = 32  # heatmap side in these tests
@@ -114,8 +115,9 @@ def _sigmoid(x: float) -> float:
 @pytest.mark.parametrize("dynamic_weight", ["prediction", "target"])
 def test_heatmap_loss_is_the_dynamically_weighted_bce(features_file, dynamic_weight: str) -> None:
     """W_dyn = w_min + M (w_max - w_min) with M the predicted map sigma(Q) (paper) or the target
-    (our earlier choice), by hand on two covered pixels; the prediction's weight is detached."""
-    model = FCBVNet(str(features_file), net=tiny_net(), dynamic_weight=dynamic_weight)
+    (our earlier choice), by hand on two covered pixels (averaged over those: the image plane's
+    mean is the next test's); the prediction's weight is detached."""
+    model = FCBVNet(str(features_file), net=tiny_net(), dynamic_weight=dynamic_weight, heatmap_average="covered")
     # one point per covered pixel: two pixels, hand-made logits and targets
     logits, ys = [0.0, 2.0], [0.5, 1.0]
     pixels = torch.tensor([[[0.5, 0.5], [1.5, 0.5]]])
@@ -137,15 +139,77 @@ def test_heatmap_loss_is_the_dynamically_weighted_bce(features_file, dynamic_wei
         FCBVNet(str(features_file), net=tiny_net(), dynamic_weight="predicted")
 
 
+#: A 3x3 plane with two covered pixels, A at (row 0, col 0) and B at (1, 2), and the cell of
+#: each pixel (its nearest covered pixel; no ties).
+_CELLS = [["A", "A", "B"], ["A", "B", "B"], ["A", "B", "B"]]
+
+
+def test_nearest_covered_pixels_fill_each_pixel_from_its_cell() -> None:
+    covered = torch.zeros(2, 3, 3, dtype=torch.bool)
+    covered[0, 0, 0] = covered[0, 1, 2] = True
+    index = nearest_covered_pixels(covered)
+    flat = {"A": 0 * 3 + 0, "B": 1 * 3 + 2}
+    assert index[0].tolist() == [[flat[c] for c in row] for row in _CELLS]
+    assert index[1].flatten().tolist() == list(range(9))  # nothing covered: each pixel itself
+
+
+@pytest.mark.parametrize("dynamic_weight", ["prediction", "target"])
+def test_heatmap_average_modes_by_hand(features_file, dynamic_weight: str) -> None:
+    """"cell_max": the mean over the 2 covered pixels, each against the largest target of its
+    cell; "covered": the same, each against its own target; "image": the mean over all 9 pixels,
+    each uncovered one with the logit of its cell's covered pixel. A target peak on an uncovered
+    pixel (a place on bare table) pulls B's logit up in "cell_max" and "image" only."""
+    x = {"A": -1.0, "B": 0.5}
+    # one point in each covered pixel (the others stay uncovered, -inf in the projection)
+    q = torch.tensor([[[x["A"], x["B"]]] * len(HEADS)], requires_grad=True)
+    pixels = torch.tensor([[[0.5, 0.5], [2.5, 1.5]]])  # (u, v) = (col, row) + 0.5
+    y = torch.tensor([[0.3, 0.0, 0.0], [0.0, 0.0, 0.2], [0.0, 0.0, 0.9]])  # peak at (2, 2), a pixel of B's cell
+    targets = y.expand(1, len(HEADS), 3, 3).contiguous()
+    valid = torch.tensor([[True, True, True, True]])
+    w_min, w_max = 0.5, 1.0  # annotated
+
+    def weighted(c: str, target: float) -> float:
+        m = _sigmoid(x[c]) if dynamic_weight == "prediction" else target
+        return (w_min + m * (w_max - w_min)) * _bce(x[c], target)
+
+    image = sum(weighted(_CELLS[r][col], float(y[r, col])) for r in range(3) for col in range(3)) / 9
+    covered = (weighted("A", float(y[0, 0])) + weighted("B", float(y[1, 2]))) / 2
+    cell_max = (weighted("A", 0.3) + weighted("B", 0.9)) / 2  # A's cell holds 0.3 at most, B's the 0.9 peak
+    for average, expected in (("cell_max", cell_max), ("image", image), ("covered", covered)):
+        model = FCBVNet(str(features_file), net=tiny_net(), dynamic_weight=dynamic_weight, heatmap_average=average)
+        q.grad = None
+        loss = model.heatmap_loss(q, pixels, targets, valid, torch.tensor([True]))
+        assert loss[0].tolist() == pytest.approx([expected] * len(HEADS), rel=1e-5), average
+        loss[0, 0].backward()
+        assert torch.isfinite(q.grad).all()
+        # the table peak at (2, 2): without it B's gradient changes only in the image mean
+        no_peak = targets.clone()
+        no_peak[..., 2, 2] = 0.0
+        q_again = q.detach().clone().requires_grad_(True)
+        model.heatmap_loss(q_again, pixels, no_peak, valid, torch.tensor([True]))[0, 0].backward()
+        moved = float(q.grad[0, 0, 1] - q_again.grad[0, 0, 1])
+        assert (moved < -1e-3) if average != "covered" else moved == 0.0, (average, moved)
+        # an item whose points all fall off the plane has no loss (and no NaN)
+        off = model.heatmap_loss(q, pixels - 10.0, targets, valid, torch.tensor([True]))
+        assert off.tolist() == [[0.0] * len(HEADS)], average
+    assert len({round(v, 6) for v in (image, covered, cell_max)}) == 3
+    with pytest.raises(ValueError, match="heatmap_average must be 'cell_max', 'covered' or 'image'"):
+        FCBVNet(str(features_file), net=tiny_net(), heatmap_average="omega")
+
+
 def test_prediction_and_target_weights_give_different_losses() -> None:
     """The two W_dyn readings differ wherever the prediction is not the target."""
     torch.manual_seed(0)
     image, targets = torch.randn(2, len(HEADS), 8, 8), torch.rand(2, len(HEADS), 8, 8)
     covered, valid, annotated = torch.rand(2, len(HEADS), 8, 8) > 0.3, torch.ones(2, len(HEADS), dtype=torch.bool), torch.tensor([True, False])
-    losses = {mode: heatmap_bce(image, covered, targets, valid, annotated, (0.5, 1.0), (0.04, 1.0), mode) for mode in ("prediction", "target")}
-    assert (losses["prediction"] - losses["target"]).abs().min() > 1e-3
-    same = heatmap_bce(image, covered, torch.sigmoid(image), valid, annotated, (0.5, 1.0), (0.04, 1.0), "target")
-    torch.testing.assert_close(same, heatmap_bce(image, covered, torch.sigmoid(image), valid, annotated, (0.5, 1.0), (0.04, 1.0)))
+    for average in ("cell_max", "covered", "image"):
+        losses = {mode: heatmap_bce(image, covered, targets, valid, annotated, (0.5, 1.0), (0.04, 1.0), mode, average)
+                  for mode in ("prediction", "target")}
+        assert (losses["prediction"] - losses["target"]).abs().min() > 1e-3
+    # ... and agree where the target is the prediction
+    same = heatmap_bce(image, covered, torch.sigmoid(image), valid, annotated, (0.5, 1.0), (0.04, 1.0), "target", "covered")
+    torch.testing.assert_close(same, heatmap_bce(image, covered, torch.sigmoid(image), valid, annotated, (0.5, 1.0), (0.04, 1.0),
+                                                 "prediction", "covered"))
 
 
 def test_value_and_class_terms_match_their_formulas(features_file) -> None:
@@ -338,6 +402,57 @@ def test_training_moves_the_highest_q_points_onto_the_grasp_points(features_file
         optimizer.step()
     after = _top_q_distance(model.eval(), batch)
     assert after < 0.35 * before and after < 3.0, (before, after)
+
+
+def _place_batch(count: int = 8, n: int = 120, sigma: float = 1.5) -> tuple[dict[str, torch.Tensor], list[int]]:
+    """PickPlace transitions (annotated, r = 1) on a square garment, each placing on bare table
+    2-6 sigma beyond the garment's outermost point on one side (as the oracle places), that point
+    marked red and the pick point green (so the targets are learnable from the input); and the
+    index of each item's point nearest to its place pixel."""
+    from fcbv.data.datamodule import gaussian_heatmap
+
+    g = torch.Generator().manual_seed(0)
+    pixels = 8.0 + torch.rand(count, n, 2, generator=g) * 14.0  # the garment: [8, 22]^2 of the 32^2 plane
+    colors = torch.full((count, n, 3), 0.5)
+    batch = {"points": torch.cat([pixels / SIZE * 0.5, 0.02 * torch.rand(count, n, 1, generator=g)], -1), "colors": colors,
+             "pixels": pixels, "primitive": torch.full((count,), PRIMITIVES.index(Primitive.PICK_PLACE)),
+             "p1": torch.zeros(count, 2), "p2": torch.zeros(count, 2), "reward": torch.ones(count),
+             "annotated": torch.ones(count, dtype=torch.bool), "heatmaps": torch.zeros(count, len(HEADS), SIZE, SIZE),
+             "heatmap_valid": torch.zeros(count, len(HEADS), dtype=torch.bool)}
+    nearest = []
+    for i in range(count):
+        axis, sign = (i % 4) // 2, 1 if i % 2 == 0 else -1
+        edge = int((pixels[i, :, axis] * sign).argmax())
+        place = pixels[i, edge].clone()
+        place[axis] += sign * (2, 3, 4, 6)[i % 4] * sigma
+        pick = int((pixels[i] - pixels[i].mean(0)).norm(dim=-1).argmin())
+        batch["p1"][i], batch["p2"][i] = pixels[i, pick], place
+        nearest.append(int((pixels[i] - place).norm(dim=-1).argmin()))
+        colors[i, pick], colors[i, nearest[-1]] = torch.tensor([0.0, 1.0, 0.0]), torch.tensor([1.0, 0.0, 0.0])
+        for head, centre in (("pick", batch["p1"][i]), ("place", place)):
+            batch["heatmaps"][i, HEADS.index(head)] = torch.from_numpy(gaussian_heatmap([centre.numpy()], SIZE, sigma))
+            batch["heatmap_valid"][i, HEADS.index(head)] = True
+    return batch, nearest
+
+
+def test_training_teaches_the_place_head_a_place_on_bare_table(features_file) -> None:
+    """With the default heatmap loss a place target off the garment, where no point is, lands on
+    the garment point next to it: a few steps move the highest place-Q point of every item onto
+    it (the earlier "covered" loss sees only the target's tail there and needs about twice the
+    steps; "image" had not moved it after 120)."""
+    torch.manual_seed(0)
+    model = FCBVNet(str(features_file), net=tiny_net(), class_weights=(1.0, 1.0, 1.0, 1.0))
+    batch, nearest = _place_batch()
+    optimizer = model.configure_optimizers()["optimizer"]
+    model.train()
+    for _ in range(40):
+        terms, _ = model.losses(batch)
+        optimizer.zero_grad()
+        terms["loss"].backward()
+        optimizer.step()
+    with torch.no_grad():
+        q = model.eval()(batch["points"], batch["colors"], batch["pixels"])["q"][:, HEADS.index("place")]
+    assert q.argmax(-1).tolist() == nearest
 
 
 def test_loss_settings_are_declared_once_and_reach_both_networks(features_file) -> None:

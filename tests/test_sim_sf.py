@@ -128,8 +128,14 @@ def test_loss_terms_match_fcbv_nets_functions(model: SimSF) -> None:
     torch.testing.assert_close(projected[covered], image[covered])
     per_head = heatmap_bce(projected, covered, batch["heatmaps"], batch["heatmap_valid"], annotated, (0.5, 1.0), (0.04, 1.0))
     expected = per_head.sum(0) / batch["heatmap_valid"].sum(0)
-    # ... and it is the W_dyn-weighted BCE, by hand for item 0 (annotated Fling)
-    q0, y0 = image[0, 0][mask[0]], batch["heatmaps"][0, 0][mask[0]]
+    # ... and it is the W_dyn-weighted BCE, by hand for item 0 (annotated Fling): over the garment's
+    # pixels, each against the largest target of its cell; the garment is the square [lo, hi)^2, so
+    # a pixel's nearest garment pixel is its coordinates clamped into the square
+    lo, hi = SIZE // 4, 3 * SIZE // 4
+    rows, cols = torch.meshgrid(torch.arange(SIZE), torch.arange(SIZE), indexing="ij")
+    cell = (rows.clamp(lo, hi - 1) * SIZE + cols.clamp(lo, hi - 1)).flatten()
+    cell_max = torch.zeros(SIZE * SIZE).scatter_reduce(0, cell, batch["heatmaps"][0, 0].flatten(), reduce="amax")
+    q0, y0 = image[0, 0][mask[0]], cell_max.reshape(SIZE, SIZE)[mask[0]]
     w0 = 0.5 + torch.sigmoid(q0) * 0.5  # W_dyn from the predicted map (paper)
     by_hand = (w0 * -(y0 * F.logsigmoid(q0) + (1 - y0) * F.logsigmoid(-q0))).mean()
     torch.testing.assert_close(expected[0], by_hand)

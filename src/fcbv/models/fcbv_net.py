@@ -23,6 +23,7 @@ from dataclasses import asdict, dataclass, field
 from typing import Literal, Sequence
 
 import lightning as L
+import numpy as np
 import torch
 import torch.nn.functional as F
 from lightning.pytorch.utilities import rank_zero_info, rank_zero_warn
@@ -161,44 +162,111 @@ def descriptors(q: Tensor, embedding: Tensor, pixels: Tensor, image_size: int) -
     return torch.cat([q[..., None], uv, embedding], dim=-1)
 
 
+def nearest_covered_pixels(covered: Tensor) -> Tensor:
+    """For every pixel, the flat index ``v * S + u`` of the nearest covered pixel (Euclidean
+    distance between pixel centres; a covered pixel is its own nearest), by SciPy's exact
+    distance transform on the CPU (the covered pixels are data, so nothing here needs a
+    gradient). A plane with no covered pixel maps every pixel to itself.
+
+    Shapes:
+        ``covered`` bool ``(..., S, S)`` -> int64 ``(..., S, S)`` on ``covered``'s device.
+    """
+    from scipy.ndimage import distance_transform_edt
+
+    size = covered.shape[-1]
+    planes = covered.reshape(-1, covered.shape[-2], size).cpu().numpy()
+    index = np.empty(planes.shape, dtype=np.int64)
+    for k, plane in enumerate(planes):
+        if plane.any():
+            rows, cols = distance_transform_edt(~plane, return_distances=False, return_indices=True)
+            index[k] = rows * size + cols
+        else:
+            index[k] = np.arange(plane.size).reshape(plane.shape)
+    return torch.from_numpy(index).reshape(covered.shape).to(covered.device)
+
+
+#: The pixel sets :func:`heatmap_bce` can average over (``heatmap_average``).
+HeatmapAverage = Literal["cell_max", "covered", "image"]
+
+
 def heatmap_bce(image: Tensor, covered: Tensor, targets: Tensor, valid: Tensor, annotated: Tensor,
                 annotated_weights: tuple[float, float], self_supervised_weights: tuple[float, float],
-                dynamic_weight: Literal["prediction", "target"] = "prediction") -> Tensor:
+                dynamic_weight: Literal["prediction", "target"] = "prediction",
+                average: HeatmapAverage = "cell_max") -> Tensor:
     """The paper's dynamically weighted heatmap loss (eqs. heatmap_loss and dynamic_weight), per
     item and head.
 
     .. math::
         W_{dyn} = w_{min} + M (w_{max} - w_{min}),\\quad
-        L_h = \\operatorname{mean}_{covered} W_{dyn} \\operatorname{BCE}(\\sigma(Q), T)
+        L_h = \\frac{1}{|A|} \\sum_{(u, v) \\in A} W_{dyn}(u, v)
+        \\operatorname{BCE}\\big(\\sigma(\\hat Q(u, v)), \\hat T(u, v)\\big)
 
     with ``[w_min, w_max]`` from ``annotated_weights`` or ``self_supervised_weights`` by the
-    item's label source, ``T`` the reward-scaled target and ``M`` the map that sets the weight:
+    item's label source. ``M``, the map that sets the weight:
 
-    - ``"prediction"`` (paper: W_dyn is built from the projected predicted map H_2D):
-      ``M = sigma(Q)``, so pixels the network believes in weigh more, whether or not the target
-      has a peak there: a false peak costs up to ``w_max / w_min`` times a missed one of the same
-      BCE. The weight is detached (a weight, not a term to minimise): with its gradient the loss
-      could also fall by lowering ``sigma(Q)`` wherever the BCE is large, a push towards 0 that
-      the BCE does not ask for.
-    - ``"target"`` (our earlier choice): ``M = T``, so the target's peaks weigh more.
+    - ``dynamic_weight="prediction"`` (paper: W_dyn is built from the projected predicted map
+      H_2D): ``M = sigma(Q_hat)``, so pixels the network believes in weigh more, whether or not
+      the target has a peak there: a false peak costs up to ``w_max / w_min`` times a missed one
+      of the same BCE. The weight is detached (a weight, not a term to minimise): with its
+      gradient the loss could also fall by lowering ``sigma(Q_hat)`` wherever the BCE is large,
+      a push towards 0 that the BCE does not ask for.
+    - ``"target"`` (our earlier choice): ``M = T_hat``, so the target's peaks weigh more.
+
+    The paper averages over the image plane Omega, where its projected map has a value at every
+    pixel; ours has one only where a point lands (``covered``: at CPU scale 1,024 points cover
+    some 900 of the garment's 1,400-4,600 pixels), and the oracle places on bare table, where no
+    point is (7-42 px from the nearest one in a CPU-scale oracle set, median 11 px, against a
+    target sigma of 4 px). ``A``, ``Q_hat`` and ``T_hat`` by ``average``, each covered pixel's
+    *cell* being the pixels nearer to it than to any other covered pixel
+    (:func:`nearest_covered_pixels`):
+
+    - ``"cell_max"`` (default, our choice): ``A`` the covered pixels, each with its own
+      prediction against the largest target of its cell, so a target on bare table lands at full
+      height on the garment pixel next to it: the point the policy can choose instead (its
+      candidates are cloud points) and the one whose descriptor stands for an off-garment action
+      pixel in :func:`pair_batch`. On the garment a cell is its pixel and a few uncovered
+      neighbours, so there the target is barely changed.
+    - ``"covered"`` (our earlier choice): ``A`` the covered pixels, each against its own target,
+      so an off-garment target reaches the loss only through its Gaussian's tail on the garment
+      (at 3 sigma, 1 % of the peak): the place head is left with almost no signal.
+    - ``"image"`` (the paper's Omega taken literally): ``A = Omega``, each uncovered pixel with the
+      prediction of its cell's covered pixel, against its own target. Every covered pixel then
+      stands for its whole cell, so the garment's rim, whose cells reach out over the table (up to
+      ~5,800 px each at CPU scale, against a median of 2-5 px), outweighs the garment and learns
+      the table's zero targets, and a place target is spread over a cell of hundreds of pixels. It
+      trains worse: with a marked garment point next to an off-garment place target the place
+      head had not found it after 300 steps, where ``"cell_max"`` did in 40 and ``"covered"`` in
+      80, and on CPU-scale oracle data its place and pick heads fitted worst (docs/training.md). The other literal reading, uncovered pixels predicted 0, gives them no
+      gradient at all: it is ``"covered"`` with each item weighed by ``|covered| / |Omega|``
+      plus a constant.
 
     Shapes:
-        ``image`` Q logits ``(B, H, S, S)``, ``covered`` bool ``(B, H, S, S)`` (pixels that carry
-        a prediction), ``targets`` ``(B, H, S, S)``, ``valid`` bool ``(B, H)`` (heads with a
-        target), ``annotated`` bool ``(B,)`` -> ``(B, H)`` (0 where the head has no target).
+        ``image`` Q logits ``(B, H, S, S)`` (read on covered pixels only), ``covered`` bool
+        ``(B, H, S, S)`` (the garment pixels that carry a prediction), ``targets``
+        ``(B, H, S, S)``, ``valid`` bool ``(B, H)`` (heads with a target), ``annotated`` bool
+        ``(B,)`` -> ``(B, H)`` (0 where the head has no target or no pixel is covered).
     """
+    if dynamic_weight not in ("prediction", "target"):
+        raise ValueError(f"dynamic_weight must be 'prediction' or 'target', got {dynamic_weight!r}")
+    if average not in ("cell_max", "covered", "image"):
+        raise ValueError(f"average must be 'cell_max', 'covered' or 'image', got {average!r}")
     low = torch.where(annotated, annotated_weights[0], self_supervised_weights[0]).to(image)
     high = torch.where(annotated, annotated_weights[1], self_supervised_weights[1]).to(image)
-    logits = image.masked_fill(~covered, 0.0)
-    if dynamic_weight == "prediction":
-        weighting = torch.sigmoid(logits.detach())
-    elif dynamic_weight == "target":
-        weighting = targets
-    else:
-        raise ValueError(f"dynamic_weight must be 'prediction' or 'target', got {dynamic_weight!r}")
+    logits, region = image.masked_fill(~covered, 0.0), covered
+    if average != "covered":
+        # the heads of one item usually share their covered pixels: one distance transform each
+        shared = bool((covered == covered[:, :1]).all())
+        nearest = nearest_covered_pixels(covered[:, :1] if shared else covered).expand_as(covered).flatten(-2)
+        if average == "cell_max":  # targets are >= 0, so the zeros of uncovered pixels never win
+            targets = torch.zeros_like(targets).flatten(-2).scatter_reduce(
+                -1, nearest, targets.flatten(-2), reduce="amax", include_self=True).view_as(targets)
+        else:
+            region = covered.flatten(-2).any(-1)[..., None, None].expand_as(covered)
+            logits = image.flatten(-2).gather(-1, nearest).view_as(image).masked_fill(~region, 0.0)
+    weighting = torch.sigmoid(logits.detach()) if dynamic_weight == "prediction" else targets
     weight = low[:, None, None, None] + weighting * (high - low)[:, None, None, None]
     bce = F.binary_cross_entropy_with_logits(logits, targets, weight=weight, reduction="none")
-    per_head = (bce * covered).sum((-1, -2)) / covered.sum((-1, -2)).clamp_min(1)
+    per_head = (bce * region).sum((-1, -2)) / region.sum((-1, -2)).clamp_min(1)
     return per_head * valid
 
 
@@ -334,8 +402,9 @@ class BimanualValueTask(L.LightningModule):
 
     - :meth:`forward_batch`: ``logits (B, 4)``, ``q (B, 4, N)``, ``descriptors (B, 4, N, 11)``
       of a batch, over ``N`` locations (points or pixels);
-    - :meth:`heatmap_images`: the Q logits on the image plane ``(B, 4, S, S)`` and where they
-      are defined ``(B, 4, S, S)``;
+    - :meth:`heatmap_images`: the Q logits on the image plane ``(B, 4, S, S)`` and the garment
+      pixels that carry them ``(B, 4, S, S)`` (the loss reads the logits there only:
+      ``heatmap_average``);
     - :meth:`pair_locations`: the locations' pixels ``(B, N, 2)`` and where random pairs may be
       drawn (``(B, N)`` bool or ``None`` for everywhere).
 
@@ -359,6 +428,12 @@ class BimanualValueTask(L.LightningModule):
         self_supervised_weights: Paper: [0.04, 1].
         dynamic_weight: The map W_dyn is built from: ``"prediction"`` (paper: the projected
             predicted map, detached) or ``"target"`` (our earlier choice); :func:`heatmap_bce`.
+        heatmap_average: Where the heatmap BCE is taken (:func:`heatmap_bce`): ``"cell_max"``
+            (our choice: the covered pixels, each against the largest target of the pixels nearest
+            to it, so a place target on bare table lands on the garment next to it),
+            ``"covered"`` (our earlier choice: the covered pixels, each against its own target) or
+            ``"image"`` (the paper's whole plane read literally, off-garment pixels taking the
+            nearest covered pixel's prediction; trains worse, see :func:`heatmap_bce`).
         negative_pairs: Random point pairs per sample with value target 0; our choice.
         mixed_pairs: Pairs of one executed point and one random point, target 0; our choice.
         pair_min_pixels: Random points are at least this far (pixels) from the executed ones;
@@ -380,6 +455,7 @@ class BimanualValueTask(L.LightningModule):
         annotated_weights: tuple[float, float] = (0.5, 1.0),
         self_supervised_weights: tuple[float, float] = (0.04, 1.0),
         dynamic_weight: Literal["prediction", "target"] = "prediction",
+        heatmap_average: HeatmapAverage = "cell_max",
         negative_pairs: int = 4,
         mixed_pairs: int = 4,
         pair_min_pixels: float = 12.0,
@@ -391,6 +467,8 @@ class BimanualValueTask(L.LightningModule):
         super().__init__()
         if dynamic_weight not in ("prediction", "target"):
             raise ValueError(f"dynamic_weight must be 'prediction' or 'target', got {dynamic_weight!r}")
+        if heatmap_average not in ("cell_max", "covered", "image"):
+            raise ValueError(f"heatmap_average must be 'cell_max', 'covered' or 'image', got {heatmap_average!r}")
         # collects the subclass's arguments too (Lightning walks the __init__ frames up)
         self.save_hyperparameters(ignore=list(self.hparams_ignore))
         # heads of each primitive's two points, by primitive index (Done: unused, masked)
@@ -449,7 +527,7 @@ class BimanualValueTask(L.LightningModule):
         annotated = batch["annotated"].bool()
         image, covered = self.heatmap_images(batch, out)
         per_head = heatmap_bce(image, covered, batch["heatmaps"], batch["heatmap_valid"], annotated, h.annotated_weights,
-                               h.self_supervised_weights, h.dynamic_weight)
+                               h.self_supervised_weights, h.dynamic_weight, h.heatmap_average)
         counts = batch["heatmap_valid"].sum(0).clamp_min(1)
         heatmap_terms = per_head.sum(0) / counts  # mean over the items that have each head
         pairs, targets, mask = self._pair_batch(batch, out["descriptors"], *self.pair_locations(batch, out))
@@ -590,7 +668,7 @@ class FCBVNet(BimanualValueTask):
         h = self.hparams
         image, covered = self._project(q, pixels, targets.shape[-1])
         return heatmap_bce(image, covered, targets, valid, annotated, h.annotated_weights, h.self_supervised_weights,
-                           h.dynamic_weight)
+                           h.dynamic_weight, h.heatmap_average)
 
     def _pair_batch(self, batch: dict[str, Tensor], d: Tensor, pixels: Tensor | None = None,
                     allowed: Tensor | None = None) -> tuple[Tensor, Tensor, Tensor]:

@@ -11,7 +11,8 @@ with the policy.
 - :class:`SimSF`: the LightningModule. The primitive head (global max pool of the bottleneck),
   the descriptors ``d = [Q || u_norm || v_norm || e]``, NN_Q and every loss term are FCBV-Net's
   (:class:`~fcbv.models.fcbv_net.BimanualValueTask`); the Q maps already lie on the 192 x 192
-  plane, so the heatmap loss reads them directly over the garment mask's pixels.
+  plane, so the heatmap loss reads them directly on the garment mask's pixels (where FCBV-Net's
+  points land), off-garment targets reaching the nearest garment pixels as FCBV-Net's do.
 """
 
 from __future__ import annotations
@@ -243,8 +244,11 @@ class SimSF(BimanualValueTask):
         return self(batch["rgb"], batch["depth"], batch["mask"])
 
     def heatmap_images(self, batch: dict[str, Tensor], out: dict[str, Tensor]) -> tuple[Tensor, Tensor]:
-        """The Q maps as they are, ``(B, 4, S, S)``, defined on the garment mask's pixels (where
-        FCBV-Net's points land)."""
+        """The Q maps as they are, ``(B, 4, S, S)``, and the garment mask's pixels (where
+        FCBV-Net's points land). The loss reads the maps on the garment only, as FCBV-Net's: the
+        policy picks garment pixels alone, so a target on bare table is learnt on the garment
+        pixels next to it (``heatmap_average="cell_max"``), not on table pixels it would never
+        choose."""
         size = self.net_config.image_size
         if batch["heatmaps"].shape[-1] != size:
             raise ValueError(f"heatmaps are {batch['heatmaps'].shape[-1]}x{batch['heatmaps'].shape[-1]} but SimSF's plane is {size}x{size}")
