@@ -13,9 +13,11 @@ import torch.nn.functional as F
 
 from fcbv.data.datamodule import HEADS
 from fcbv.models.features import FeatureExtractor, export_features
-from fcbv.models.fcbv_net import FCBVConfig, FCBVNet, PRIMITIVES, descriptors
+from fcbv.models.fcbv_net import (FCBVConfig, FCBVNet, PRIMITIVES, balanced_class_weights, class_gate, class_loss, descriptors,
+                                  heatmap_bce, nearest_covered_pixels)
 from fcbv.models.ops import project_to_image
 from fcbv.models.pointnet2 import PointNet2Config
+from fcbv.sim.primitives import Primitive
 from test_models_ops import tiny_network
 
 SIZE = 32  # heatmap side in these tests
@@ -100,21 +102,114 @@ def test_projection_takes_the_max_and_leaves_out_points_outside() -> None:
     assert covered.sum() == 2 and not covered[0, 0, 3]
 
 
-def test_heatmap_loss_is_the_dynamically_weighted_bce(features_file) -> None:
-    model = FCBVNet(str(features_file), net=tiny_net())
+def _bce(x: float, y: float) -> float:
+    """BCE of logit ``x`` against target ``y``, by hand."""
+    p = 1 / (1 + math.exp(-x))
+    return -(y * math.log(p) + (1 - y) * math.log(1 - p))
+
+
+def _sigmoid(x: float) -> float:
+    return 1 / (1 + math.exp(-x))
+
+
+@pytest.mark.parametrize("dynamic_weight", ["prediction", "target"])
+def test_heatmap_loss_is_the_dynamically_weighted_bce(features_file, dynamic_weight: str) -> None:
+    """W_dyn = w_min + M (w_max - w_min) with M the predicted map sigma(Q) (paper) or the target
+    (our earlier choice), by hand on two covered pixels (averaged over those: the image plane's
+    mean is the next test's); the prediction's weight is detached."""
+    model = FCBVNet(str(features_file), net=tiny_net(), dynamic_weight=dynamic_weight, heatmap_average="covered")
     # one point per covered pixel: two pixels, hand-made logits and targets
-    q = torch.tensor([[[0.0, 2.0]] * len(HEADS)])
+    logits, ys = [0.0, 2.0], [0.5, 1.0]
     pixels = torch.tensor([[[0.5, 0.5], [1.5, 0.5]]])
     targets = torch.zeros(1, len(HEADS), 2, 2)
-    targets[0, :, 0, 0], targets[0, :, 0, 1] = 0.5, 1.0
+    targets[0, :, 0, 0], targets[0, :, 0, 1] = ys
     valid = torch.tensor([[True, False, True, False]])
+    maps = [_sigmoid(x) for x in logits] if dynamic_weight == "prediction" else ys
     for annotated, (w_min, w_max) in ((True, (0.5, 1.0)), (False, (0.04, 1.0))):
+        q = torch.tensor([[logits] * len(HEADS)], requires_grad=True)
         loss = model.heatmap_loss(q, pixels, targets, valid, torch.tensor([annotated]))
-        def bce(x, y):
-            return -(y * math.log(1 / (1 + math.exp(-x))) + (1 - y) * math.log(1 - 1 / (1 + math.exp(-x))))
-        w = [w_min + 0.5 * (w_max - w_min), w_min + 1.0 * (w_max - w_min)]
-        expected = (w[0] * bce(0.0, 0.5) + w[1] * bce(2.0, 1.0)) / 2  # mean over the covered pixels
+        w = [w_min + m * (w_max - w_min) for m in maps]
+        expected = (w[0] * _bce(logits[0], ys[0]) + w[1] * _bce(logits[1], ys[1])) / 2  # mean over the covered pixels
         assert loss[0].tolist() == pytest.approx([expected, 0.0, expected, 0.0], rel=1e-5)
+        # the weight carries no gradient: d/dx of W BCE(x, y) is W (sigma(x) - y)
+        loss[0, 0].backward()
+        grad = [w[k] * (_sigmoid(logits[k]) - ys[k]) / 2 for k in range(2)]
+        assert q.grad[0, 0].tolist() == pytest.approx(grad, rel=1e-5)
+    with pytest.raises(ValueError, match="dynamic_weight must be 'prediction' or 'target'"):
+        FCBVNet(str(features_file), net=tiny_net(), dynamic_weight="predicted")
+
+
+#: A 3x3 plane with two covered pixels, A at (row 0, col 0) and B at (1, 2), and the cell of
+#: each pixel (its nearest covered pixel; no ties).
+_CELLS = [["A", "A", "B"], ["A", "B", "B"], ["A", "B", "B"]]
+
+
+def test_nearest_covered_pixels_fill_each_pixel_from_its_cell() -> None:
+    covered = torch.zeros(2, 3, 3, dtype=torch.bool)
+    covered[0, 0, 0] = covered[0, 1, 2] = True
+    index = nearest_covered_pixels(covered)
+    flat = {"A": 0 * 3 + 0, "B": 1 * 3 + 2}
+    assert index[0].tolist() == [[flat[c] for c in row] for row in _CELLS]
+    assert index[1].flatten().tolist() == list(range(9))  # nothing covered: each pixel itself
+
+
+@pytest.mark.parametrize("dynamic_weight", ["prediction", "target"])
+def test_heatmap_average_modes_by_hand(features_file, dynamic_weight: str) -> None:
+    """"cell_max": the mean over the 2 covered pixels, each against the largest target of its
+    cell; "covered": the same, each against its own target; "image": the mean over all 9 pixels,
+    each uncovered one with the logit of its cell's covered pixel. A target peak on an uncovered
+    pixel (a place on bare table) pulls B's logit up in "cell_max" and "image" only."""
+    x = {"A": -1.0, "B": 0.5}
+    # one point in each covered pixel (the others stay uncovered, -inf in the projection)
+    q = torch.tensor([[[x["A"], x["B"]]] * len(HEADS)], requires_grad=True)
+    pixels = torch.tensor([[[0.5, 0.5], [2.5, 1.5]]])  # (u, v) = (col, row) + 0.5
+    y = torch.tensor([[0.3, 0.0, 0.0], [0.0, 0.0, 0.2], [0.0, 0.0, 0.9]])  # peak at (2, 2), a pixel of B's cell
+    targets = y.expand(1, len(HEADS), 3, 3).contiguous()
+    valid = torch.tensor([[True, True, True, True]])
+    w_min, w_max = 0.5, 1.0  # annotated
+
+    def weighted(c: str, target: float) -> float:
+        m = _sigmoid(x[c]) if dynamic_weight == "prediction" else target
+        return (w_min + m * (w_max - w_min)) * _bce(x[c], target)
+
+    image = sum(weighted(_CELLS[r][col], float(y[r, col])) for r in range(3) for col in range(3)) / 9
+    covered = (weighted("A", float(y[0, 0])) + weighted("B", float(y[1, 2]))) / 2
+    cell_max = (weighted("A", 0.3) + weighted("B", 0.9)) / 2  # A's cell holds 0.3 at most, B's the 0.9 peak
+    for average, expected in (("cell_max", cell_max), ("image", image), ("covered", covered)):
+        model = FCBVNet(str(features_file), net=tiny_net(), dynamic_weight=dynamic_weight, heatmap_average=average)
+        q.grad = None
+        loss = model.heatmap_loss(q, pixels, targets, valid, torch.tensor([True]))
+        assert loss[0].tolist() == pytest.approx([expected] * len(HEADS), rel=1e-5), average
+        loss[0, 0].backward()
+        assert torch.isfinite(q.grad).all()
+        # the table peak at (2, 2): without it B's gradient changes only in the image mean
+        no_peak = targets.clone()
+        no_peak[..., 2, 2] = 0.0
+        q_again = q.detach().clone().requires_grad_(True)
+        model.heatmap_loss(q_again, pixels, no_peak, valid, torch.tensor([True]))[0, 0].backward()
+        moved = float(q.grad[0, 0, 1] - q_again.grad[0, 0, 1])
+        assert (moved < -1e-3) if average != "covered" else moved == 0.0, (average, moved)
+        # an item whose points all fall off the plane has no loss (and no NaN)
+        off = model.heatmap_loss(q, pixels - 10.0, targets, valid, torch.tensor([True]))
+        assert off.tolist() == [[0.0] * len(HEADS)], average
+    assert len({round(v, 6) for v in (image, covered, cell_max)}) == 3
+    with pytest.raises(ValueError, match="heatmap_average must be 'cell_max', 'covered' or 'image'"):
+        FCBVNet(str(features_file), net=tiny_net(), heatmap_average="omega")
+
+
+def test_prediction_and_target_weights_give_different_losses() -> None:
+    """The two W_dyn readings differ wherever the prediction is not the target."""
+    torch.manual_seed(0)
+    image, targets = torch.randn(2, len(HEADS), 8, 8), torch.rand(2, len(HEADS), 8, 8)
+    covered, valid, annotated = torch.rand(2, len(HEADS), 8, 8) > 0.3, torch.ones(2, len(HEADS), dtype=torch.bool), torch.tensor([True, False])
+    for average in ("cell_max", "covered", "image"):
+        losses = {mode: heatmap_bce(image, covered, targets, valid, annotated, (0.5, 1.0), (0.04, 1.0), mode, average)
+                  for mode in ("prediction", "target")}
+        assert (losses["prediction"] - losses["target"]).abs().min() > 1e-3
+    # ... and agree where the target is the prediction
+    same = heatmap_bce(image, covered, torch.sigmoid(image), valid, annotated, (0.5, 1.0), (0.04, 1.0), "target", "covered")
+    torch.testing.assert_close(same, heatmap_bce(image, covered, torch.sigmoid(image), valid, annotated, (0.5, 1.0), (0.04, 1.0),
+                                                 "prediction", "covered"))
 
 
 def test_value_and_class_terms_match_their_formulas(features_file) -> None:
@@ -147,6 +242,43 @@ def test_value_and_class_terms_match_their_formulas(features_file) -> None:
     torch.testing.assert_close(terms["class"], expected_class)
     total = 2500 * sum(terms[f"heatmap_{h}"] for h in HEADS) + 2500 * terms["value"] + 80 * terms["class"]
     torch.testing.assert_close(terms["loss"], total)
+
+
+def test_balanced_class_weights_of_a_known_label_mix() -> None:
+    """Inverse frequency over the labels the class gate lets through, mean weight 1 over them."""
+    fling, drag, pick_place, done = range(4)
+    primitive = torch.tensor([fling] * 6 + [drag] * 2 + [pick_place] * 3 + [done] * 2)
+    reward = torch.tensor([0.5] * 5 + [0.1] + [0.6, 0.6] + [0.9, 0.2, 0.3] + [0.0, 0.0])
+    annotated = torch.tensor([True] * 11 + [True, False])
+    # gated: 5 Fling (one has r <= 0.3), 2 Drag, 1 PickPlace (r 0.2 and 0.3 are not > 0.3), 1
+    # Done (the annotated one): n = 9 over K = 4 classes
+    weights = balanced_class_weights(primitive, reward, annotated, 0.3)
+    assert weights.tolist() == pytest.approx([9 / (4 * 5), 9 / (4 * 2), 9 / (4 * 1), 9 / (4 * 1)])
+    use = class_gate(primitive, reward, annotated, 0.3)
+    assert weights[primitive[use]].mean().item() == pytest.approx(1.0)
+    # a class with no gated label weighs 1; the others share n = 7 over K = 2
+    weights = balanced_class_weights(primitive[:8], reward[:8], annotated[:8], 0.3)
+    assert weights.tolist() == pytest.approx([7 / (2 * 5), 7 / (2 * 2), 1.0, 1.0])
+
+
+def test_class_weights_weigh_the_cross_entropy(features_file) -> None:
+    """W_class multiplies each gated item's CE by its class's weight; explicit weights are kept
+    as given, "balanced" starts at ones until a fit computes them, anything else is an error."""
+    torch.manual_seed(0)
+    batch = fake_batch()
+    logits = torch.randn(4, len(PRIMITIVES))
+    args = (logits, batch["primitive"], batch["reward"], batch["annotated"])
+    weights = torch.tensor([2.0, 0.5, 3.0, 0.25])
+    ce = F.cross_entropy(logits, batch["primitive"], reduction="none")
+    # items: Fling (annotated), PickPlace (x 0.01), Done (annotated), Drag (x 0.01)
+    expected = (2.0 * ce[0] + 0.01 * 3.0 * ce[1] + 0.25 * ce[2] + 0.01 * 0.5 * ce[3]) / 4
+    torch.testing.assert_close(class_loss(*args, weights, 0.3, 0.01), expected)
+    assert abs(float(class_loss(*args, weights, 0.3, 0.01) - class_loss(*args, (1.0,) * 4, 0.3, 0.01))) > 1e-3
+    model = FCBVNet(str(features_file), net=tiny_net(), class_weights=(2.0, 0.5, 3.0, 0.25))
+    assert model.w_class.tolist() == [2.0, 0.5, 3.0, 0.25] and "w_class" in model.state_dict()
+    assert FCBVNet(str(features_file), net=tiny_net()).w_class.tolist() == [1.0] * 4  # "balanced", before a fit
+    with pytest.raises(ValueError, match="class_weights must be 'balanced' or 4 numbers"):
+        FCBVNet(str(features_file), net=tiny_net(), class_weights="inverse")
 
 
 def test_gradients_reach_every_trainable_part_and_never_f_feat(features_file) -> None:
@@ -213,7 +345,15 @@ def test_one_training_step_runs_from_the_cpu_yaml_config(tmp_path: Path, monkeyp
             "--trainer.logger", "lightning.pytorch.loggers.CSVLogger", "--trainer.logger.save_dir", str(tmp_path / "logs"), "--trainer.default_root_dir", str(tmp_path / "run"), "--trainer.enable_progress_bar", "false"]
     assert main(args) == 0
     checkpoints = list(tmp_path.rglob("last.ckpt"))
-    assert checkpoints and FCBVNet.load_checkpoint(checkpoints[0]).hparams["lambda_value"] == 2500.0
+    loaded = FCBVNet.load_checkpoint(checkpoints[0]) if checkpoints else None
+    assert loaded is not None and loaded.hparams["lambda_value"] == 2500.0
+    # class_weights: balanced, computed at fit start from the training split and carried by the checkpoint
+    from fcbv.data.datamodule import GarmentDataModule
+
+    labels = {k: torch.as_tensor(v) for k, v in GarmentDataModule([str(tmp_path / "data")]).train_labels().items()}
+    assert loaded.hparams["class_weights"] == "balanced"
+    torch.testing.assert_close(loaded.w_class, balanced_class_weights(labels["primitive"], labels["reward"], labels["annotated"], 0.3))
+    assert loaded.w_class.tolist() != [1.0] * 4
 
 
 def _fling_batch(count: int = 4, n: int = 100) -> dict[str, torch.Tensor]:
@@ -262,6 +402,57 @@ def test_training_moves_the_highest_q_points_onto_the_grasp_points(features_file
         optimizer.step()
     after = _top_q_distance(model.eval(), batch)
     assert after < 0.35 * before and after < 3.0, (before, after)
+
+
+def _place_batch(count: int = 8, n: int = 120, sigma: float = 1.5) -> tuple[dict[str, torch.Tensor], list[int]]:
+    """PickPlace transitions (annotated, r = 1) on a square garment, each placing on bare table
+    2-6 sigma beyond the garment's outermost point on one side (as the oracle places), that point
+    marked red and the pick point green (so the targets are learnable from the input); and the
+    index of each item's point nearest to its place pixel."""
+    from fcbv.data.datamodule import gaussian_heatmap
+
+    g = torch.Generator().manual_seed(0)
+    pixels = 8.0 + torch.rand(count, n, 2, generator=g) * 14.0  # the garment: [8, 22]^2 of the 32^2 plane
+    colors = torch.full((count, n, 3), 0.5)
+    batch = {"points": torch.cat([pixels / SIZE * 0.5, 0.02 * torch.rand(count, n, 1, generator=g)], -1), "colors": colors,
+             "pixels": pixels, "primitive": torch.full((count,), PRIMITIVES.index(Primitive.PICK_PLACE)),
+             "p1": torch.zeros(count, 2), "p2": torch.zeros(count, 2), "reward": torch.ones(count),
+             "annotated": torch.ones(count, dtype=torch.bool), "heatmaps": torch.zeros(count, len(HEADS), SIZE, SIZE),
+             "heatmap_valid": torch.zeros(count, len(HEADS), dtype=torch.bool)}
+    nearest = []
+    for i in range(count):
+        axis, sign = (i % 4) // 2, 1 if i % 2 == 0 else -1
+        edge = int((pixels[i, :, axis] * sign).argmax())
+        place = pixels[i, edge].clone()
+        place[axis] += sign * (2, 3, 4, 6)[i % 4] * sigma
+        pick = int((pixels[i] - pixels[i].mean(0)).norm(dim=-1).argmin())
+        batch["p1"][i], batch["p2"][i] = pixels[i, pick], place
+        nearest.append(int((pixels[i] - place).norm(dim=-1).argmin()))
+        colors[i, pick], colors[i, nearest[-1]] = torch.tensor([0.0, 1.0, 0.0]), torch.tensor([1.0, 0.0, 0.0])
+        for head, centre in (("pick", batch["p1"][i]), ("place", place)):
+            batch["heatmaps"][i, HEADS.index(head)] = torch.from_numpy(gaussian_heatmap([centre.numpy()], SIZE, sigma))
+            batch["heatmap_valid"][i, HEADS.index(head)] = True
+    return batch, nearest
+
+
+def test_training_teaches_the_place_head_a_place_on_bare_table(features_file) -> None:
+    """With the default heatmap loss a place target off the garment, where no point is, lands on
+    the garment point next to it: a few steps move the highest place-Q point of every item onto
+    it (the earlier "covered" loss sees only the target's tail there and needs about twice the
+    steps; "image" had not moved it after 120)."""
+    torch.manual_seed(0)
+    model = FCBVNet(str(features_file), net=tiny_net(), class_weights=(1.0, 1.0, 1.0, 1.0))
+    batch, nearest = _place_batch()
+    optimizer = model.configure_optimizers()["optimizer"]
+    model.train()
+    for _ in range(40):
+        terms, _ = model.losses(batch)
+        optimizer.zero_grad()
+        terms["loss"].backward()
+        optimizer.step()
+    with torch.no_grad():
+        q = model.eval()(batch["points"], batch["colors"], batch["pixels"])["q"][:, HEADS.index("place")]
+    assert q.argmax(-1).tolist() == nearest
 
 
 def test_loss_settings_are_declared_once_and_reach_both_networks(features_file) -> None:

@@ -128,9 +128,16 @@ def test_loss_terms_match_fcbv_nets_functions(model: SimSF) -> None:
     torch.testing.assert_close(projected[covered], image[covered])
     per_head = heatmap_bce(projected, covered, batch["heatmaps"], batch["heatmap_valid"], annotated, (0.5, 1.0), (0.04, 1.0))
     expected = per_head.sum(0) / batch["heatmap_valid"].sum(0)
-    # ... and it is the W_dyn-weighted BCE, by hand for item 0 (annotated Fling)
-    q0, y0 = image[0, 0][mask[0]], batch["heatmaps"][0, 0][mask[0]]
-    by_hand = ((0.5 + y0 * 0.5) * -(y0 * F.logsigmoid(q0) + (1 - y0) * F.logsigmoid(-q0))).mean()
+    # ... and it is the W_dyn-weighted BCE, by hand for item 0 (annotated Fling): over the garment's
+    # pixels, each against the largest target of its cell; the garment is the square [lo, hi)^2, so
+    # a pixel's nearest garment pixel is its coordinates clamped into the square
+    lo, hi = SIZE // 4, 3 * SIZE // 4
+    rows, cols = torch.meshgrid(torch.arange(SIZE), torch.arange(SIZE), indexing="ij")
+    cell = (rows.clamp(lo, hi - 1) * SIZE + cols.clamp(lo, hi - 1)).flatten()
+    cell_max = torch.zeros(SIZE * SIZE).scatter_reduce(0, cell, batch["heatmaps"][0, 0].flatten(), reduce="amax")
+    q0, y0 = image[0, 0][mask[0]], cell_max.reshape(SIZE, SIZE)[mask[0]]
+    w0 = 0.5 + torch.sigmoid(q0) * 0.5  # W_dyn from the predicted map (paper)
+    by_hand = (w0 * -(y0 * F.logsigmoid(q0) + (1 - y0) * F.logsigmoid(-q0))).mean()
     torch.testing.assert_close(expected[0], by_hand)
     for i, name in enumerate(HEADS):
         torch.testing.assert_close(terms[f"heatmap_{name}"], expected[i])
@@ -172,6 +179,13 @@ def test_checkpoint_round_trip_gives_identical_outputs(tmp_path: Path) -> None:
     for key in a:
         torch.testing.assert_close(a[key], b[key], rtol=0, atol=0)
     assert not loaded.training and loaded.net_config == tiny_net(separate=False)
+    # W_class is a buffer the checkpoint carries; one written before it was (no w_class) still loads
+    checkpoint = torch.load(path, weights_only=True)
+    assert "w_class" in checkpoint["state_dict"]
+    del checkpoint["state_dict"]["w_class"]
+    checkpoint["hyper_parameters"]["class_weights"] = [1.0, 1.0, 1.0, 1.0]
+    torch.save(checkpoint, tmp_path / "old.ckpt")
+    assert SimSF.load_checkpoint(tmp_path / "old.ckpt").w_class.tolist() == [1.0] * 4
     (tmp_path / "bad.ckpt").write_bytes(b"junk")
     with pytest.raises(ValueError, match="bad.ckpt: not a readable Lightning checkpoint of SimSF"):
         SimSF.load_checkpoint(tmp_path / "bad.ckpt")
@@ -199,6 +213,7 @@ def test_one_training_step_runs_from_the_cpu_yaml_config(tmp_path: Path, monkeyp
     assert checkpoints
     loaded = SimSF.load_checkpoint(checkpoints[0])
     assert loaded.hparams["lambda_value"] == 2500.0 and loaded.net_config.image_size == 192
+    assert loaded.hparams["class_weights"] == "balanced" and loaded.w_class.tolist() != [1.0] * 4  # computed at fit start
     assert [len(stage) for stage in loaded.encoder.stages] == [3, 4, 6, 3]  # ResNeXt-50
 
 
