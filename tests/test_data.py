@@ -12,6 +12,7 @@ from fcbv.cli import main
 from fcbv.data.collect import CollectConfig, RandomPolicy, collect
 from fcbv.data.shards import FIELDS, ShardError, ShardWriter, read_shard, read_manifest, read_shards
 from fcbv.sim.camera import CameraConfig
+from fcbv.sim.primitives import Primitive
 
 
 def fake_transitions(count: int, episode0: int = 0, n: int = 16, size: int = 8) -> dict[str, np.ndarray]:
@@ -143,3 +144,55 @@ def test_relabelling_replays_the_exact_states_and_annotates_them(tmp_path: Path)
     # the replayed state is the recorded one: its coverage matches to float precision
     np.testing.assert_allclose(data["coverage_before"], source["coverage_before"][picked], atol=1e-5)
     assert relabel(relabel_config, progress=False).count == 3  # a rerun adds nothing
+
+
+def gate_fixture() -> dict[str, np.ndarray]:
+    """Eight labels with known gate outcomes: (primitive, reward, source)."""
+    rows = [
+        ("fling", 0.5, "annotated"),  # passes
+        ("fling", 0.3, "annotated"),  # r = r_c exactly: the gate is strict
+        ("drag", 0.31, "self_supervised"),  # passes (the gate ignores the source)
+        ("drag", 0.1, "annotated"),
+        ("pick_place", 0.2, "annotated"),  # passes only with r_c < 0.2
+        ("done", 0.0, "annotated"),  # annotated Done: kept
+        ("done", 0.0, "self_supervised"),  # a self-supervised Done: dropped
+        ("fling", 0.9, "self_supervised"),  # passes
+    ]
+    data = fake_transitions(len(rows))
+    names = [p.value for p in Primitive]
+    data["primitive"] = np.array([names.index(r[0]) for r in rows], dtype=np.int8)
+    data["reward"] = np.array([r[1] for r in rows], dtype=np.float32)
+    data["source"] = np.array([r[2] for r in rows])
+    return data
+
+
+def test_data_info_counts_the_labels_that_pass_the_class_gate(tmp_path: Path, capsys) -> None:
+    from fcbv.data.info import dataset_summary
+
+    ShardWriter(tmp_path / "ds").write(gate_fixture())
+    summary = dataset_summary(tmp_path / "ds")
+    assert summary["gated_primitives"] == {"fling": 2, "drag": 1, "pick_place": 0, "done": 1}
+    assert dataset_summary(tmp_path / "ds", 0.15)["gated_primitives"] == {"fling": 3, "drag": 1, "pick_place": 1, "done": 1}
+    assert main(["data", "info", str(tmp_path / "ds"), "--class_reward_threshold", "0.05"]) == 0
+    text = capsys.readouterr().out
+    assert "gated:      (r > 0.05" in text and "fling 3, drag 2, pick_place 1, done 1" in text
+
+
+def test_class_loss_uses_the_same_gate_as_data_info() -> None:
+    import inspect
+
+    import torch
+
+    from fcbv.data.labels import CLASS_REWARD_THRESHOLD, class_gate
+    from fcbv.models.fcbv_net import BimanualValueTask, class_loss
+
+    assert inspect.signature(BimanualValueTask).parameters["class_reward_threshold"].default == CLASS_REWARD_THRESHOLD
+    data = gate_fixture()
+    primitive = torch.as_tensor(data["primitive"].astype(np.int64))
+    reward, annotated = torch.as_tensor(data["reward"]), torch.as_tensor(data["source"] == "annotated")
+    use = class_gate(data["primitive"].astype(np.int64), data["reward"], data["source"] == "annotated")
+    torch.testing.assert_close(class_gate(primitive, reward, annotated), torch.as_tensor(use))
+    logits = torch.randn(len(primitive), 4, generator=torch.Generator().manual_seed(0))
+    loss = class_loss(logits, primitive, reward, annotated, (1.0,) * 4, CLASS_REWARD_THRESHOLD, 1.0)
+    expected = torch.nn.functional.cross_entropy(logits[torch.as_tensor(use)], primitive[torch.as_tensor(use)])
+    torch.testing.assert_close(loss, expected)

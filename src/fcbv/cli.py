@@ -269,7 +269,11 @@ def run_collect(cfg: Namespace) -> int:
 
 
 def _data_info_arguments(parser: ArgumentParser) -> None:
+    from fcbv.data.labels import CLASS_REWARD_THRESHOLD
+
     parser.add_argument("path", type=str, help="A dataset folder written by fcbv collect")
+    parser.add_argument("--class_reward_threshold", type=float, default=CLASS_REWARD_THRESHOLD,
+                        help="r_c: count labels with reward above it (and annotated Done) as the class loss uses them (paper: 0.3)")
 
 
 def run_data_info(cfg: Namespace) -> int:
@@ -277,7 +281,7 @@ def run_data_info(cfg: Namespace) -> int:
     from fcbv.data.shards import ShardError
 
     try:
-        summary = dataset_summary(cfg.path)
+        summary = dataset_summary(cfg.path, cfg.class_reward_threshold)
     except ShardError as error:
         raise UsageError(str(error)) from None
     print(format_summary(summary))

@@ -6,6 +6,7 @@ from pathlib import Path
 
 import numpy as np
 
+from fcbv.data.labels import CLASS_REWARD_THRESHOLD, gated_counts
 from fcbv.data.shards import read_shards
 from fcbv.sim.primitives import Primitive
 
@@ -13,9 +14,10 @@ from fcbv.sim.primitives import Primitive
 REWARD_BINS = (0.0, 0.1, 0.2, 0.3, 0.5, 0.7, 1.0)
 
 
-def dataset_summary(path: str | Path) -> dict:
-    """Counts per primitive and source, a reward histogram and the garments covered; bad shards
-    are listed and left out."""
+def dataset_summary(path: str | Path, class_reward_threshold: float = CLASS_REWARD_THRESHOLD) -> dict:
+    """Counts per primitive and source, how many labels per primitive pass the class loss's
+    reward gate (:func:`fcbv.data.labels.class_gate` with ``r_c = class_reward_threshold``), a
+    reward histogram and the garments covered; bad shards are listed and left out."""
     data, errors = read_shards(path, skip_bad=True)
     primitives = [p.value for p in Primitive]
     counts = np.bincount(data["primitive"].astype(np.int64), minlength=len(primitives)) if len(data["primitive"]) else np.zeros(len(primitives), int)
@@ -27,6 +29,8 @@ def dataset_summary(path: str | Path) -> dict:
         "episodes": int(len(np.unique(data["episode"]))),
         "primitives": dict(zip(primitives, counts.tolist())),
         "sources": dict(zip(sources.tolist(), source_counts.tolist())),
+        "class_reward_threshold": float(class_reward_threshold),
+        "gated_primitives": gated_counts(data, class_reward_threshold),
         "reward_histogram": {f"[{a:g}, {b:g})": int(n) for a, b, n in zip(REWARD_BINS[:-1], REWARD_BINS[1:], histogram)},
         "mean_reward": float(data["reward"].mean()) if len(data["reward"]) else 0.0,
         "garments": sorted(int(g) for g in np.unique(data["garment_id"])),
@@ -37,6 +41,8 @@ def dataset_summary(path: str | Path) -> dict:
 def format_summary(summary: dict) -> str:
     lines = [f"{summary['path']}: {summary['transitions']} transitions, {summary['episodes']} episodes"]
     lines.append("primitives: " + ", ".join(f"{k} {v}" for k, v in summary["primitives"].items()))
+    lines.append(f"gated:      (r > {summary['class_reward_threshold']:g} or annotated Done, as the class loss uses them) "
+                 + ", ".join(f"{k} {v}" for k, v in summary["gated_primitives"].items()))
     lines.append("sources:    " + ", ".join(f"{k} {v}" for k, v in summary["sources"].items()))
     lines.append(f"reward:     mean {summary['mean_reward']:.3f}; " + ", ".join(f"{k} {v}" for k, v in summary["reward_histogram"].items()))
     garments = summary["garments"]

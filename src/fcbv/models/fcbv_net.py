@@ -28,6 +28,7 @@ from torch import Tensor, nn
 from torch_geometric.nn import MLP
 
 from fcbv.data.datamodule import HEADS
+from fcbv.data.labels import class_gate
 from fcbv.models.features import FeatureExtractor, FrozenFeatures, load_frozen_features, read_lightning_checkpoint
 from fcbv.models.ops import gather_points, project_to_image
 from fcbv.models.pointnet2 import PointNet2, PointNet2Config, PropagationConfig, SetAbstractionConfig
@@ -250,9 +251,7 @@ def class_loss(logits: Tensor, primitive: Tensor, reward: Tensor, annotated: Ten
     """The primitive cross-entropy, only where ``r > reward_threshold`` (and on annotated Done
     labels), self-supervised items weighted by ``self_supervised_weight``: ``logits (B, 4)``,
     ``primitive``/``reward``/``annotated`` ``(B,)`` -> scalar (mean over the used items)."""
-    done = primitive == PRIMITIVES.index(Primitive.DONE)
-    # Done never changes coverage (r = 0): the annotator's Done labels are kept (our choice)
-    use = (reward > reward_threshold) | (done & annotated)
+    use = class_gate(primitive, reward, annotated, reward_threshold)  # r > r_c, or an annotated Done
     sample_weight = torch.where(annotated, 1.0, self_supervised_weight).to(logits) * use
     ce = F.cross_entropy(logits, primitive, weight=logits.new_tensor(class_weights), reduction="none")
     return (ce * sample_weight).sum() / use.sum().clamp_min(1)

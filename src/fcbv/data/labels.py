@@ -1,0 +1,49 @@
+"""Which primitive labels the class loss learns from: the paper's reward gate.
+
+FCBV-Net's primitive head is trained by cross-entropy only on transitions whose reward clears
+``r_c`` (paper: 0.3), since a low-reward action is no evidence that its primitive was right.
+Done never changes coverage (r = 0), so annotated Done labels are kept regardless (our choice).
+
+:func:`class_gate` is the one definition of that rule: ``class_loss`` applies it to tensors, and
+``fcbv data info`` to a dataset's arrays. It uses comparisons and bitwise operators only, so it
+runs unchanged on NumPy arrays and torch tensors without importing torch here.
+"""
+
+from __future__ import annotations
+
+from typing import TypeVar
+
+import numpy as np
+
+from fcbv.sim.primitives import Primitive
+
+#: Paper: the class loss applies only where r > r_c = 0.3.
+CLASS_REWARD_THRESHOLD: float = 0.3
+#: Index of Done in the primitive labels (the order of :class:`~fcbv.sim.primitives.Primitive`).
+DONE_INDEX: int = list(Primitive).index(Primitive.DONE)
+
+ArrayT = TypeVar("ArrayT")
+
+
+def class_gate(primitive: ArrayT, reward: ArrayT, annotated: ArrayT, threshold: float = CLASS_REWARD_THRESHOLD) -> ArrayT:
+    """Which labels the primitive class loss uses: ``r > threshold``, or an annotated Done.
+
+    Args:
+        primitive: Primitive indices ``(T,)`` (integer array or tensor).
+        reward: Rewards ``(T,)``.
+        annotated: Whether each label is an annotation ``(T,)`` (bool).
+        threshold: ``r_c``.
+
+    Returns:
+        A boolean mask ``(T,)`` of the same kind as the inputs.
+    """
+    return (reward > threshold) | ((primitive == DONE_INDEX) & annotated)
+
+
+def gated_counts(data: dict[str, np.ndarray], threshold: float = CLASS_REWARD_THRESHOLD) -> dict[str, int]:
+    """Per primitive, how many of a dataset's labels pass :func:`class_gate` (``data`` holds the
+    shard fields ``primitive``, ``reward`` and ``source``, each ``(T,)``)."""
+    primitive = np.asarray(data["primitive"]).astype(np.int64)
+    use = class_gate(primitive, np.asarray(data["reward"]), np.asarray(data["source"]) == "annotated", threshold)
+    counts = np.bincount(primitive[use], minlength=len(Primitive))
+    return {p.value: int(n) for p, n in zip(Primitive, counts)}
