@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 import numpy as np
@@ -9,7 +10,7 @@ import pytest
 
 from conftest import coarse_sim_config
 from fcbv.cli import main
-from fcbv.data.collect import CollectConfig, RandomPolicy, collect
+from fcbv.data.collect import CollectConfig, CollectWorkerError, OraclePolicy, RandomPolicy, collect, episode_seed
 from fcbv.data.shards import FIELDS, ShardError, ShardWriter, read_shard, read_manifest, read_shards
 from fcbv.sim.camera import CameraConfig
 from fcbv.sim.primitives import Primitive
@@ -81,7 +82,7 @@ def test_writer_rejects_malformed_transitions(tmp_path: Path) -> None:
 
 def small_collect_config(out: Path, **kw) -> CollectConfig:
     sim = coarse_sim_config(camera=CameraConfig(num_points=300))
-    return CollectConfig(out=str(out), policy="random", batch_size=2, max_steps=2, sim=sim, **kw)
+    return CollectConfig(**{"out": str(out), "policy": "random", "batch_size": 2, "max_steps": 2, "sim": sim, **kw})
 
 
 class CrashingPolicy(RandomPolicy):
@@ -196,3 +197,50 @@ def test_class_loss_uses_the_same_gate_as_data_info() -> None:
     loss = class_loss(logits, primitive, reward, annotated, (1.0,) * 4, CLASS_REWARD_THRESHOLD, 1.0)
     expected = torch.nn.functional.cross_entropy(logits[torch.as_tensor(use)], primitive[torch.as_tensor(use)])
     torch.testing.assert_close(loss, expected)
+
+
+def oracle_collect_config(out: Path, **kw) -> CollectConfig:
+    return small_collect_config(out, policy="oracle", **kw)
+
+
+def assert_same_transitions(a: dict[str, np.ndarray], b: dict[str, np.ndarray]) -> None:
+    for key in FIELDS:
+        np.testing.assert_array_equal(a[key], b[key], err_msg=key)
+
+
+def test_two_workers_collect_the_same_transitions_as_one(tmp_path: Path) -> None:
+    one = collect(oracle_collect_config(tmp_path / "one", target=9), progress=False)
+    two = collect(oracle_collect_config(tmp_path / "two", target=9, workers=2), progress=False)
+    assert [s.episodes for s in one.shards] == [s.episodes for s in two.shards]
+    assert_same_transitions(read_shards(one.root)[0], read_shards(two.root)[0])
+    assert two.count == 9
+
+
+class FailingOracle(OraclePolicy):
+    """The oracle, except on one episode's first action: it raises, or exits its process."""
+
+    def __init__(self, episode: int, exit_code: int | None = None) -> None:
+        super().__init__()
+        self.seed, self.exit_code = episode_seed(CollectConfig(), episode), exit_code
+
+    def act(self, env, observations):
+        if self.seed in env.seeds and env.steps.max() == 0:
+            if self.exit_code is not None:
+                os._exit(self.exit_code)
+            raise ValueError("the oracle broke")
+        return super().act(env, observations)
+
+
+@pytest.mark.timeout(300)
+def test_a_failing_worker_stops_the_run_with_its_error_and_a_rerun_completes_it(tmp_path: Path) -> None:
+    config = oracle_collect_config(tmp_path / "ds", target=9, workers=2)
+    with pytest.raises(CollectWorkerError, match=r"worker 1 failed on episodes \[6, 7\](.|\n)*the oracle broke"):
+        collect(config, policy=FailingOracle(episode=6), progress=False)  # batch 3: worker 1's second
+    assert {e for s in ShardWriter(config.out).shards for e in s.episodes} <= {0, 1, 2, 3, 4, 5}
+    with pytest.raises(CollectWorkerError, match=r"worker 0 died \(exit code 3\)"):
+        collect(config, policy=FailingOracle(episode=len(ShardWriter(config.out).episodes), exit_code=3), progress=False)
+    collect(config, progress=False)
+    reference = collect(oracle_collect_config(tmp_path / "reference", target=9), progress=False)
+    data = read_shards(config.out)[0]
+    order = np.lexsort((data["step"], data["episode"]))
+    assert_same_transitions({k: v[order] for k, v in data.items()}, read_shards(reference.root)[0])

@@ -9,6 +9,7 @@ batch_size: 4
 max_steps: 4
 seed: 0
 device: cpu
+workers: 2             # our choice: both CPU cores (docs/data.md, workers)
 sim:
   garments: {edge_length: 0.025}
   camera: {num_points: 2048}

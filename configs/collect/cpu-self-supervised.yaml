@@ -10,6 +10,7 @@ batch_size: 4
 max_steps: 4
 seed: 2
 device: cpu
+workers: 2             # our choice: both CPU cores; each worker loads the model
 sim:
   garments: {edge_length: 0.025}
   camera: {num_points: 2048}

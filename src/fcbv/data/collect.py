@@ -6,6 +6,11 @@ so a collection is reproducible and a killed collector, run again, skips the epi
 in the manifest and continues to the target count without duplicates. Shards hold whole batches
 of episodes; the last one is cut to reach the target exactly.
 
+With ``workers > 1`` the batches are simulated by that many spawned processes (batch ``j`` by
+worker ``j mod workers``) while this process alone writes the shards, in batch order: the
+dataset is the same as with one worker for a policy that is a function of the state (the
+oracle), and a killed run loses at most the batches in flight.
+
 Policies implement ``act(env, observations) -> list[Action]`` and name the ``source`` of their
 labels: the oracle's are ``"annotated"`` (the paper's human weights apply), every other policy's
 ``"self_supervised"``.
@@ -13,9 +18,16 @@ labels: the oracle's are ``"annotated"`` (the paper's human weights apply), ever
 
 from __future__ import annotations
 
+import multiprocessing
+import os
+import queue
+import signal
+import threading
 import time
+import traceback
+from contextlib import contextmanager
 from dataclasses import dataclass, field
-from typing import Protocol, Sequence
+from typing import Iterator, Protocol, Sequence
 
 import numpy as np
 
@@ -112,25 +124,39 @@ class CollectConfig:
     max_steps: int = 4  # actions per episode; our choice (the oracle is done in ~3)
     seed: int = 0
     device: str = "cpu"
+    workers: int = 1  # processes simulating batches side by side (spawned, one Warp CPU thread each); 1: this process
     sim: SimConfig = field(default_factory=SimConfig)
     oracle: OracleConfig = field(default_factory=OracleConfig)
 
 
-def make_policy(config: CollectConfig) -> CollectPolicy:
+class CollectWorkerError(RuntimeError):
+    """A collector worker process failed or died; the message names the worker, its episodes
+    and the worker's traceback."""
+
+
+def policy_seed(seed: int, stream: int = 0) -> int:
+    """The seed of a policy's own random stream: ``seed`` for the first (the only one with
+    ``workers=1``), a distinct one per further worker so that workers draw independently."""
+    return seed + 1_000_003 * stream
+
+
+def make_policy(config: CollectConfig, stream: int = 0) -> CollectPolicy:
+    """The policy ``config.policy`` names; ``stream`` picks its random stream (worker index)."""
+    seed = policy_seed(config.seed, stream)
     if config.policy == "oracle":
         return OraclePolicy(config.oracle)
     if config.policy == "random":
-        return RandomPolicy(config.seed)
+        return RandomPolicy(seed)
     if config.policy == "mixture":
-        return EpsilonMixture(OraclePolicy(config.oracle), config.epsilon, config.seed)
+        return EpsilonMixture(OraclePolicy(config.oracle), config.epsilon, seed)
     if config.policy == "model":
         if not config.checkpoint:
             raise ValueError("policy 'model' needs checkpoint: the FCBV-Net checkpoint written by fcbv fit")
         from fcbv.policy.select import PolicyConfig
         from fcbv.policy.torch_backend import ModelCollectPolicy, torch_policy
 
-        model = ModelCollectPolicy(torch_policy(config.checkpoint, PolicyConfig(seed=config.seed), config.model_device))
-        return EpsilonMixture(model, config.epsilon, config.seed) if config.epsilon > 0 else model
+        model = ModelCollectPolicy(torch_policy(config.checkpoint, PolicyConfig(seed=seed), config.model_device))
+        return EpsilonMixture(model, config.epsilon, seed) if config.epsilon > 0 else model
     raise ValueError(f"unknown policy {config.policy!r}; expected oracle, random, mixture or model")
 
 
@@ -144,37 +170,83 @@ def episode_seed(config: CollectConfig, episode: int) -> int:
 
 
 def collect(config: CollectConfig, policy: CollectPolicy | None = None, progress: bool = True) -> ShardWriter:
-    """Collect until the dataset at ``config.out`` holds ``config.target`` transitions."""
+    """Collect until the dataset at ``config.out`` holds ``config.target`` transitions.
+
+    Args:
+        config: The collection settings.
+        policy: A policy object instead of ``config.policy`` (with ``workers > 1`` each worker
+            gets a pickled copy; by default each builds its own, with its own random stream).
+        progress: Show a progress bar.
+
+    Raises:
+        CollectWorkerError: A worker process raised or died (the shards written before stay).
+    """
     if config.split not in ("train", "unseen"):
         raise ValueError(f"split must be 'train' or 'unseen', got {config.split!r}")
-    if config.target < 0 or config.batch_size < 1 or config.max_steps < 1:
-        raise ValueError("target must be >= 0, batch_size and max_steps >= 1")
+    if config.target < 0 or config.batch_size < 1 or config.max_steps < 1 or config.workers < 1:
+        raise ValueError("target must be >= 0, batch_size, max_steps and workers >= 1")
+    given = policy
     policy = policy or make_policy(config)
     metadata = {"policy": policy.name, "split": config.split, "seed": config.seed, "max_steps": config.max_steps}
     writer = ShardWriter(config.out, metadata)
-    env = GarmentEnv(config.sim, device=config.device)
-    done_episodes = writer.episodes
-    next_episode = 0
+    batches = _batches(config.batch_size, writer.episodes)
     rewards: list[float] = []
     start, start_count = time.perf_counter(), writer.count
     bar = _Progress(config.target, writer.count, enabled=progress)
+
+    def write(records: list[dict]) -> None:
+        records = records[: config.target - writer.count]  # the last shard is cut to the target
+        if records:
+            writer.write(concatenate(records))
+            rewards.extend(float(r["reward"]) for r in records)
+        rate = (writer.count - start_count) / max(time.perf_counter() - start, 1e-9)
+        bar.update(writer.count, float(np.mean(rewards)) if rewards else 0.0, rate)
+
     try:
-        while writer.count < config.target:
-            episodes = []
-            while len(episodes) < config.batch_size:
-                if next_episode not in done_episodes:
-                    episodes.append(next_episode)
-                next_episode += 1
-            records = run_episodes(env, policy, config, episodes)
-            records = records[: config.target - writer.count]
-            if records:
-                writer.write(concatenate(records))
-                rewards += [float(r["reward"]) for r in records]
-            rate = (writer.count - start_count) / max(time.perf_counter() - start, 1e-9)
-            bar.update(writer.count, float(np.mean(rewards)) if rewards else 0.0, rate)
+        if config.workers == 1:
+            env = GarmentEnv(config.sim, device=config.device)
+            while writer.count < config.target:
+                write(run_episodes(env, policy, config, next(batches)))
+        else:
+            with _WorkerPool(config, given, config.workers) as pool:
+                _collect_in_parallel(pool, config, writer, batches, write)
     finally:
         bar.close()
     return writer
+
+
+def _batches(batch_size: int, done_episodes: set[int]) -> Iterator[list[int]]:
+    """Batches of the episode numbers not yet in the dataset, in order."""
+    episode = 0
+    while True:
+        batch = []
+        while len(batch) < batch_size:
+            if episode not in done_episodes:
+                batch.append(episode)
+            episode += 1
+        yield batch
+
+
+def _collect_in_parallel(pool: "_WorkerPool", config: CollectConfig, writer: ShardWriter,
+                         batches: Iterator[list[int]], write) -> None:
+    """Keep every worker busy while the batches in flight may not reach the target yet, and
+    write finished batches strictly in batch order (so the cut falls where one worker puts it)."""
+    submitted = written = 0
+    finished: dict[int, list[dict]] = {}
+    while writer.count < config.target:
+        # every episode records at least one transition, so a batch yields >= batch_size
+        while submitted - written < 2 * pool.workers:
+            pending = submitted - written - len(finished)
+            certain = writer.count + sum(len(r) for r in finished.values()) + pending * config.batch_size
+            if certain >= config.target:
+                break
+            pool.submit(submitted, next(batches))
+            submitted += 1
+        index, records = pool.get()
+        finished[index] = records
+        while written in finished and writer.count < config.target:
+            write(finished.pop(written))
+            written += 1
 
 
 def run_episodes(env: GarmentEnv, policy: CollectPolicy, config: CollectConfig, episodes: Sequence[int]) -> list[dict]:
@@ -253,6 +325,133 @@ class _Progress:
     def close(self) -> None:
         if self.progress is not None:
             self.progress.stop()
+
+
+# ------------------------------------------------------------------ worker processes
+#: Thread-count variables set to 1 for the workers (one core each; Warp's CPU launches are serial).
+_THREAD_VARIABLES = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
+
+
+class _WorkerPool:
+    """``workers`` spawned processes, each with its own environment and policy; worker ``w``
+    runs the batches whose index is ``w`` modulo ``workers``, in order.
+
+    :meth:`get` returns finished batches as they come and raises :class:`CollectWorkerError`
+    when a worker reports an exception or dies, instead of waiting for it forever.
+    """
+
+    def __init__(self, config: CollectConfig, policy: CollectPolicy | None, workers: int) -> None:
+        context = multiprocessing.get_context("spawn")
+        self.workers = workers
+        self.results = context.Queue()
+        self.tasks = [context.Queue() for _ in range(workers)]
+        self.running: dict[int, list[int]] = {}
+        self.processes = [
+            context.Process(target=_worker_main, args=(w, config, policy, self.tasks[w], self.results, os.getpid()),
+                            name=f"fcbv-collect-{w}", daemon=True)
+            for w in range(workers)
+        ]
+        with _single_threaded_children():
+            for process in self.processes:
+                process.start()
+
+    def __enter__(self) -> "_WorkerPool":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+    def submit(self, index: int, episodes: list[int]) -> None:
+        self.running[index] = episodes
+        self.tasks[index % self.workers].put((index, episodes))
+
+    def get(self, poll_s: float = 1.0) -> tuple[int, list[dict]]:
+        """The next finished batch ``(index, records)``."""
+        while True:
+            try:
+                status, worker, index, payload = self.results.get(timeout=poll_s)
+            except queue.Empty:
+                for w, process in enumerate(self.processes):
+                    if not process.is_alive():
+                        mine = [e for i, e in sorted(self.running.items()) if i % self.workers == w]
+                        raise CollectWorkerError(
+                            f"collector worker {w} died (exit code {process.exitcode}) with episodes "
+                            f"{mine[0] if mine else []} to run; its own error output says why (a script "
+                            "that calls collect with workers > 1 needs the `if __name__ == '__main__':` "
+                            "guard of spawned processes). The shards written so far are kept: running "
+                            "the same collection again resumes it"
+                        ) from None
+                continue
+            if status == "error":
+                episodes = self.running.get(index, [])
+                raise CollectWorkerError(
+                    f"collector worker {worker} failed on episodes {episodes}; the shards written so "
+                    f"far are kept. The worker's traceback:\n{payload}"
+                )
+            self.running.pop(index, None)
+            return index, payload
+
+    def close(self) -> None:
+        """Stop every worker now (batches still running are not needed or cannot be written)."""
+        for process in self.processes:
+            if process.is_alive():
+                process.terminate()
+        for process in self.processes:
+            process.join(timeout=10.0)
+            if process.is_alive():
+                process.kill()
+                process.join()
+        for q in (*self.tasks, self.results):
+            q.cancel_join_thread()
+            q.close()
+
+
+@contextmanager
+def _single_threaded_children() -> Iterator[None]:
+    """Start child processes with one BLAS/OpenMP thread each (they inherit the environment)."""
+    saved = {k: os.environ.get(k) for k in _THREAD_VARIABLES}
+    os.environ.update({k: "1" for k in _THREAD_VARIABLES})
+    try:
+        yield
+    finally:
+        for key, value in saved.items():
+            if value is None:
+                os.environ.pop(key, None)
+            else:
+                os.environ[key] = value
+
+
+def _worker_main(worker: int, config: CollectConfig, policy: CollectPolicy | None, tasks, results, parent: int) -> None:
+    """A worker's loop: build the environment and policy once, then run batches until told to
+    stop; an exception is reported with its traceback (the main process ends the run)."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the main process's to handle
+    _exit_with(parent)
+    setup_error = None
+    try:
+        env = GarmentEnv(config.sim, device=config.device)
+        policy = policy if policy is not None else make_policy(config, stream=worker)
+    except Exception:
+        setup_error = traceback.format_exc()
+    while (task := tasks.get()) is not None:
+        index, episodes = task
+        if setup_error is not None:
+            results.put(("error", worker, index, setup_error))
+            continue
+        try:
+            results.put(("ok", worker, index, run_episodes(env, policy, config, episodes)))
+        except Exception:
+            results.put(("error", worker, index, traceback.format_exc()))
+
+
+def _exit_with(parent: int, poll_s: float = 2.0) -> None:
+    """End this process when ``parent`` is gone (a main process killed without clean-up)."""
+
+    def watch() -> None:
+        while os.getppid() == parent:
+            time.sleep(poll_s)
+        os._exit(1)
+
+    threading.Thread(target=watch, name="fcbv-parent-watch", daemon=True).start()
 
 
 
