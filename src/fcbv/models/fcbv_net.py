@@ -31,6 +31,7 @@ from torch import Tensor, nn
 from torch_geometric.nn import MLP
 
 from fcbv.data.datamodule import HEADS
+from fcbv.data.labels import class_gate
 from fcbv.models.features import FeatureExtractor, FrozenFeatures, load_frozen_features, read_lightning_checkpoint
 from fcbv.models.ops import gather_points, project_to_image
 from fcbv.models.pointnet2 import PointNet2, PointNet2Config, PropagationConfig, SetAbstractionConfig
@@ -330,14 +331,6 @@ def pair_batch(d: Tensor, pixels: Tensor, batch: dict[str, Tensor], pair_heads: 
 def value_loss(logits: Tensor, targets: Tensor, mask: Tensor) -> Tensor:
     """Masked mean BCE-with-logits of NN_Q over pairs: ``(B, P)`` each -> scalar."""
     return (F.binary_cross_entropy_with_logits(logits, targets, reduction="none") * mask).sum() / mask.sum().clamp_min(1)
-
-
-def class_gate(primitive: Tensor, reward: Tensor, annotated: Tensor, reward_threshold: float) -> Tensor:
-    """The items the class loss learns from: ``r > reward_threshold`` (paper), and the annotated
-    Done labels (our choice: Done never changes coverage, so r = 0, and without them the head
-    could never learn Done). ``primitive``/``reward``/``annotated`` ``(B,)`` -> bool ``(B,)``."""
-    done = primitive == PRIMITIVES.index(Primitive.DONE)
-    return (reward > reward_threshold) | (done & annotated)
 
 
 def balanced_class_weights(primitive: Tensor, reward: Tensor, annotated: Tensor, reward_threshold: float) -> Tensor:
