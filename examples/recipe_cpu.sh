@@ -9,15 +9,17 @@
 # Usage: [DEVICE=cpu|cuda:0] [STAGES="features data fit eval"] [JOBS=1] bash examples/recipe_cpu.sh
 #   DEVICE=cuda:0 runs the same CPU-scale models on one GPU (simulation and training); JOBS=4 fits
 #   the four models side by side (on a GPU they are launch-bound, so they overlap well).
+#   FEATURE_STAGES=1 stops F_feat after its first (drag-only) stage, for a short GPU window.
 #   POOL_ARGS, PRETRAIN_ARGS, COLLECT_ARGS, FIT_ARGS, EVAL_ARGS (env) are appended to the stage's
 #   commands (e.g. COLLECT_ARGS="--collect.target 200" for a quick run).
 set -euo pipefail
 DEVICE=${DEVICE:-cpu}; FCBV=${FCBV:-fcbv}; STAGES=${STAGES:-features data fit eval}; JOBS=${JOBS:-1}
+FEATURE_STAGES=${FEATURE_STAGES:-2}
 if [ "$DEVICE" = cpu ]; then
   TRAIN=(--trainer.accelerator cpu); POOL=(); COLLECT=(); EVAL=()
 else  # a GPU simulates many garments in one batch
   TRAIN=(--trainer.accelerator gpu --trainer.devices 1 --trainer.enable_progress_bar false)
-  POOL=(--pools.batch_size 72); COLLECT=(--collect.batch_size 64); EVAL=(--evaluate.batch_size 20)
+  POOL=(--pools.batch_size 72); COLLECT=(--collect.batch_size 64 --collect.workers 1); EVAL=(--evaluate.batch_size 20)
 fi
 read -ra POOL_ARGS <<< "${POOL_ARGS:-}"; read -ra PRETRAIN_ARGS <<< "${PRETRAIN_ARGS:-}"
 read -ra COLLECT_ARGS <<< "${COLLECT_ARGS:-}"; read -ra FIT_ARGS <<< "${FIT_ARGS:-}"; read -ra EVAL_ARGS <<< "${EVAL_ARGS:-}"
@@ -32,6 +34,7 @@ features() {
     $FCBV fit --config configs/pretrain-cpu.yaml --config configs/pretrain-cpu-drag.yaml "${TRAIN[@]}" "${PRETRAIN_ARGS[@]}"
     $FCBV features export --ckpt "$(last runs/pretrain-cpu-drag)" --out runs/f_feat-cpu-drag.pt
   fi
+  if [ "$FEATURE_STAGES" = 1 ]; then cp runs/f_feat-cpu-drag.pt runs/f_feat-cpu.pt; return 0; fi
   rm -rf runs/pretrain-cpu-drag-2
   $FCBV fit --config configs/pretrain-cpu.yaml --config configs/pretrain-cpu-drag.yaml \
     --config configs/pretrain-cpu-drag-2.yaml "${TRAIN[@]}" "${PRETRAIN_ARGS[@]}"
