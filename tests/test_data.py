@@ -172,11 +172,13 @@ def test_data_info_counts_the_labels_that_pass_the_class_gate(tmp_path: Path, ca
 
     ShardWriter(tmp_path / "ds").write(gate_fixture())
     summary = dataset_summary(tmp_path / "ds")
-    assert summary["gated_primitives"] == {"fling": 2, "drag": 1, "pick_place": 0, "done": 1}
-    assert dataset_summary(tmp_path / "ds", 0.15)["gated_primitives"] == {"fling": 3, "drag": 1, "pick_place": 1, "done": 1}
+    assert summary["gated_primitives_all"] == {"fling": 2, "drag": 1, "pick_place": 0, "done": 1}  # the paper's gate
+    assert summary["gated_primitives"] == {"fling": 3, "drag": 2, "pick_place": 1, "done": 1}  # annotations trusted
+    assert dataset_summary(tmp_path / "ds", 0.15)["gated_primitives_all"] == {"fling": 3, "drag": 1, "pick_place": 1, "done": 1}
     assert main(["data", "info", str(tmp_path / "ds"), "--class_reward_threshold", "0.05"]) == 0
     text = capsys.readouterr().out
-    assert "gated:      (r > 0.05" in text and "fling 3, drag 2, pick_place 1, done 1" in text
+    assert "(r > 0.05 or annotated Done: the paper's gate on every label) fling 3, drag 2, pick_place 1, done 1" in text
+    assert "(annotated, or r > 0.05: the default gate) fling 3, drag 2, pick_place 1, done 1" in text
 
 
 def test_class_loss_uses_the_same_gate_as_data_info() -> None:
@@ -197,6 +199,21 @@ def test_class_loss_uses_the_same_gate_as_data_info() -> None:
     loss = class_loss(logits, primitive, reward, annotated, (1.0,) * 4, CLASS_REWARD_THRESHOLD, 1.0)
     expected = torch.nn.functional.cross_entropy(logits[torch.as_tensor(use)], primitive[torch.as_tensor(use)])
     torch.testing.assert_close(loss, expected)
+
+
+def test_gate_scope_trusts_annotations_or_gates_every_label() -> None:
+    from fcbv.data.labels import class_gate, gated_counts
+
+    primitive = np.array([1, 1, 2, 0, 3, 3])  # drag, drag, pick_place, fling, done, done
+    reward = np.array([0.1, 0.1, 0.2, 0.5, 0.0, 0.0])
+    annotated = np.array([True, False, True, False, True, False])
+    assert class_gate(primitive, reward, annotated).tolist() == [True, False, True, True, True, False]
+    assert class_gate(primitive, reward, annotated, scope="all").tolist() == [False, False, False, True, True, False]
+    data = {"primitive": primitive, "reward": reward, "source": np.where(annotated, "annotated", "self_supervised")}
+    assert gated_counts(data) == {"fling": 1, "drag": 1, "pick_place": 1, "done": 1}
+    assert gated_counts(data, scope="all") == {"fling": 1, "drag": 0, "pick_place": 0, "done": 1}
+    with pytest.raises(ValueError, match="scope must be one of"):
+        class_gate(primitive, reward, annotated, scope="some")
 
 
 def oracle_collect_config(out: Path, **kw) -> CollectConfig:

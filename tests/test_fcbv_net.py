@@ -252,13 +252,16 @@ def test_balanced_class_weights_of_a_known_label_mix() -> None:
     annotated = torch.tensor([True] * 11 + [True, False])
     # gated: 5 Fling (one has r <= 0.3), 2 Drag, 1 PickPlace (r 0.2 and 0.3 are not > 0.3), 1
     # Done (the annotated one): n = 9 over K = 4 classes
-    weights = balanced_class_weights(primitive, reward, annotated, 0.3)
+    weights = balanced_class_weights(primitive, reward, annotated, 0.3, "all")
     assert weights.tolist() == pytest.approx([9 / (4 * 5), 9 / (4 * 2), 9 / (4 * 1), 9 / (4 * 1)])
-    use = class_gate(primitive, reward, annotated, 0.3)
+    use = class_gate(primitive, reward, annotated, 0.3, "all")
     assert weights[primitive[use]].mean().item() == pytest.approx(1.0)
     # a class with no gated label weighs 1; the others share n = 7 over K = 2
-    weights = balanced_class_weights(primitive[:8], reward[:8], annotated[:8], 0.3)
+    weights = balanced_class_weights(primitive[:8], reward[:8], annotated[:8], 0.3, "all")
     assert weights.tolist() == pytest.approx([7 / (2 * 5), 7 / (2 * 2), 1.0, 1.0])
+    # the default scope trusts every annotation: 6 Fling, 2 Drag, 3 PickPlace, 1 Done (n = 12)
+    weights = balanced_class_weights(primitive, reward, annotated, 0.3)
+    assert weights.tolist() == pytest.approx([12 / (4 * 6), 12 / (4 * 2), 12 / (4 * 3), 12 / (4 * 1)])
 
 
 def test_class_weights_weigh_the_cross_entropy(features_file) -> None:

@@ -333,7 +333,8 @@ def value_loss(logits: Tensor, targets: Tensor, mask: Tensor) -> Tensor:
     return (F.binary_cross_entropy_with_logits(logits, targets, reduction="none") * mask).sum() / mask.sum().clamp_min(1)
 
 
-def balanced_class_weights(primitive: Tensor, reward: Tensor, annotated: Tensor, reward_threshold: float) -> Tensor:
+def balanced_class_weights(primitive: Tensor, reward: Tensor, annotated: Tensor, reward_threshold: float,
+                           gate_scope: str = "self_supervised") -> Tensor:
     """W_class from a label mix: the inverse frequency of each primitive among the labels that
     :func:`class_gate` lets through, normalised so that their mean weight is 1.
 
@@ -350,7 +351,8 @@ def balanced_class_weights(primitive: Tensor, reward: Tensor, annotated: Tensor,
         ``primitive``/``reward``/``annotated`` ``(B,)`` -> ``(4,)`` float32, primitives in
         :data:`PRIMITIVES` order.
     """
-    counts = torch.bincount(primitive[class_gate(primitive, reward, annotated, reward_threshold)], minlength=len(PRIMITIVES)).float()
+    gate = class_gate(primitive, reward, annotated, reward_threshold, gate_scope)
+    counts = torch.bincount(primitive[gate], minlength=len(PRIMITIVES)).float()
     present = counts > 0
     weights = torch.ones(len(PRIMITIVES))
     weights[present] = counts.sum() / (present.sum() * counts[present])
@@ -358,7 +360,7 @@ def balanced_class_weights(primitive: Tensor, reward: Tensor, annotated: Tensor,
 
 
 def class_loss(logits: Tensor, primitive: Tensor, reward: Tensor, annotated: Tensor, class_weights: Tensor | Sequence[float],
-               reward_threshold: float, self_supervised_weight: float) -> Tensor:
+               reward_threshold: float, self_supervised_weight: float, gate_scope: str = "self_supervised") -> Tensor:
     """The paper's class loss (eq. class_loss): the cross-entropy weighted per class by
     ``class_weights`` (W_class), only on the items of :func:`class_gate`, self-supervised items
     weighted by ``self_supervised_weight`` (w_annot).
@@ -370,7 +372,7 @@ def class_loss(logits: Tensor, primitive: Tensor, reward: Tensor, annotated: Ten
         ``logits (B, 4)``, ``primitive``/``reward``/``annotated`` ``(B,)``, ``class_weights (4,)``
         -> scalar (mean over the gated items ``G``).
     """
-    use = class_gate(primitive, reward, annotated, reward_threshold)
+    use = class_gate(primitive, reward, annotated, reward_threshold, gate_scope)
     sample_weight = torch.where(annotated, 1.0, self_supervised_weight).to(logits) * use
     weight = torch.as_tensor(class_weights, dtype=logits.dtype, device=logits.device)
     ce = F.cross_entropy(logits, primitive, weight=weight, reduction="none")
@@ -408,6 +410,10 @@ class BimanualValueTask(L.LightningModule):
         lambda_value: Paper: 2500.
         lambda_class: Paper: 80.
         class_reward_threshold: Paper: the class loss only where r > 0.3.
+        class_gate_scope: Which labels that reward gate applies to: ``"self_supervised"``
+            (our choice: annotated labels always count, since with our reward no Drag and
+            almost no PickPlace of the oracle clears r > 0.3; :mod:`fcbv.data.labels`) or
+            ``"all"`` (the paper's wording).
         self_supervised_class_weight: Paper: self-supervised class terms x 0.01.
         class_weights: W_class, the CE weight per primitive (Fling, Drag, PickPlace, Done): four
             numbers, or ``"balanced"``, the inverse frequency of the labels that the class loss
@@ -443,6 +449,7 @@ class BimanualValueTask(L.LightningModule):
         lambda_value: float = 2500.0,
         lambda_class: float = 80.0,
         class_reward_threshold: float = 0.3,
+        class_gate_scope: Literal["self_supervised", "all"] = "self_supervised",
         self_supervised_class_weight: float = 0.01,
         class_weights: tuple[float, float, float, float] | Literal["balanced"] = "balanced",
         annotated_weights: tuple[float, float] = (0.5, 1.0),
@@ -488,7 +495,8 @@ class BimanualValueTask(L.LightningModule):
                            f"transitions; this fit has none, so W_class stays {self.w_class.tolist()}")
             return
         labels = {k: torch.as_tensor(v) for k, v in labels.items()}
-        weights = balanced_class_weights(labels["primitive"], labels["reward"], labels["annotated"], self.hparams.class_reward_threshold)
+        weights = balanced_class_weights(labels["primitive"], labels["reward"], labels["annotated"], self.hparams.class_reward_threshold,
+                                         self.hparams.class_gate_scope)
         self.w_class.copy_(weights)
         rank_zero_info("W_class (balanced over the training labels, " + ", ".join(p.value for p in PRIMITIVES) + "): "
                        + ", ".join(f"{w:.3g}" for w in weights.tolist()))
@@ -526,7 +534,7 @@ class BimanualValueTask(L.LightningModule):
         pairs, targets, mask = self._pair_batch(batch, out["descriptors"], *self.pair_locations(batch, out))
         value = value_loss(self.pair_head(pairs), targets, mask)
         classification = class_loss(out["logits"], batch["primitive"], batch["reward"], annotated, self.w_class,
-                                    h.class_reward_threshold, h.self_supervised_class_weight)
+                                    h.class_reward_threshold, h.self_supervised_class_weight, h.class_gate_scope)
         terms = {f"heatmap_{name}": heatmap_terms[i] for i, name in enumerate(HEADS)}
         terms["value"], terms["class"] = value, classification
         terms["loss"] = (
