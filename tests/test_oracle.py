@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from fcbv.data.oracle import Oracle, _rigid_fit_2d
+from fcbv.data.oracle import Oracle, OracleConfig, _rigid_fit_2d
 from fcbv.sim.env import GarmentEnv
 
 
@@ -32,6 +32,19 @@ def test_crumpled_garment_is_flung_by_two_separated_visible_points(env) -> None:
     pixels = np.array([[a.p1, a.p2] for a in Oracle(env).act()])
     _, hit = env.raycast_each(pixels)
     assert hit[crumpled].all(), "a fling grasp must land on the garment"
+
+
+def test_drag_below_drags_a_half_open_garment_open_by_two_visible_points(env) -> None:
+    env.reset([0, 3, 5, 7], seed=[1, 2, 3, 4])
+    below = (env.coverage >= 0.1) & (env.coverage < 0.9)
+    assert below.sum() >= 2, env.coverage
+    default = Oracle(env, OracleConfig(fling_below=0.1)).act()  # drag_below 0: flaps first, as before
+    actions = Oracle(env, OracleConfig(fling_below=0.1, drag_below=0.9)).act()
+    assert [a.primitive.value for a, b in zip(actions, below) if b] == ["drag"] * int(below.sum())
+    assert any(d.primitive.value == "pick_place" for d, b in zip(default, below) if b)
+    pixels = np.array([[a.p1, a.p2] for a in actions])
+    _, hit = env.raycast_each(pixels)
+    assert hit[below].all(), "both drag grasps must land on the garment"
 
 
 def test_a_folded_flap_is_picked_and_laid_back(env) -> None:

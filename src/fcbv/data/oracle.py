@@ -10,7 +10,8 @@ current coverage) and chooses what a skilled person would:
   far from where the flat pattern (rigidly aligned to the current state) puts them, and whose
   place there is bare table, the farthest is picked and placed there;
 * **Drag** when it is mostly flat with nothing folded over but still short of flat: both visible
-  hem corners (or shoulders) are dragged outwards;
+  hem corners (or shoulders) are dragged outwards; with ``drag_below`` set, also whenever
+  coverage lies in ``[fling_below, drag_below)``, folded flaps or not (a half-open garment);
 * **Done** once coverage reaches ``done_coverage``.
 
 Its labels are annotations (``source="annotated"`` downstream), so the paper's "human" loss
@@ -41,6 +42,7 @@ class OracleConfig:
     """Decision thresholds of the oracle; all our choices (the paper's annotators were people)."""
 
     fling_below: float = 0.75  # coverage under which the garment counts as badly crumpled
+    drag_below: float = 0.0  # coverage under which a garment past fling_below is dragged open before any flap is laid back (0: never)
     done_coverage: float = 0.92  # coverage at which the oracle says Done (configurable threshold)
     misplaced_distance: float = 0.06  # m: a vertex this far from its aligned flat position is folded over
     visible_tolerance: float = 0.015  # m: a vertex is visible when the camera ray of its pixel hits within this
@@ -80,6 +82,8 @@ class Oracle:
             return Action("done")
         if coverage < cfg.fling_below:
             return Action("fling", *self._pixels(q[list(self._fling_vertices(garment, q, visible))]))
+        if coverage < cfg.drag_below:
+            return self._drag(garment, q, visible)
         target, residual = self.aligned_flat_positions(garment, q)
         # a folded-over flap: visible, far from where it belongs, and where it belongs is bare
         # table, so laying it there opens the garment up
@@ -90,6 +94,9 @@ class Oracle:
             place = np.array([target[pick, 0], target[pick, 1], 0.0])
             p1, p2 = self._pixels(np.stack([q[pick], place]))
             return Action("pick_place", p1, self._clip_pixel(p2))
+        return self._drag(garment, q, visible)
+
+    def _drag(self, garment, q: np.ndarray, visible: np.ndarray) -> Action:
         pair = self._landmark_pair(garment, q, visible, DRAG_PAIRS)
         if pair is None:
             pair = self._farthest_visible_pair(garment, visible)
