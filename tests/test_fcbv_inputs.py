@@ -104,3 +104,35 @@ def test_unknown_settings_are_clear_errors(features_file) -> None:
         FCBVNet(str(features_file), net=tiny_net(), input_features="pca")
     with pytest.raises(ValueError, match="features_frame must be one of"):
         FCBVNet(str(features_file), net=tiny_net(), features_frame="world")
+
+
+@pytest.mark.parametrize("overlay,mode,channels", [("fcbv-cpu-random.yaml", "random", 67), ("fcbv-cpu-xyz.yaml", "xyz", 6)])
+def test_ablation_overlays_change_only_the_features_and_the_run_folder(overlay: str, mode: str, channels: int, capsys) -> None:
+    import yaml
+
+    from fcbv.cli import main
+
+    root = Path(__file__).parents[1] / "configs"
+    assert main(["fit", "--config", str(root / "fcbv-cpu.yaml"), "--config", str(root / overlay), "--print_config"]) == 0
+    stacked = yaml.safe_load(capsys.readouterr().out)
+    assert main(["fit", "--config", str(root / "fcbv-cpu.yaml"), "--print_config"]) == 0
+    base = yaml.safe_load(capsys.readouterr().out)
+    model, base_model = stacked["model"]["init_args"], base["model"]["init_args"]
+    assert model["input_features"] == mode and base_model["input_features"] == "f_feat"
+    assert model["net"]["decoder"]["in_channels"] == channels
+    assert stacked["data"] == base["data"]
+    assert stacked["trainer"]["default_root_dir"] == f"runs/{overlay[:-5]}"
+    differs = {k for k in model if model[k] != base_model[k]}
+    assert differs <= {"input_features", "features_seed", "net"}
+
+
+def test_cpu_evaluation_config_parses_with_every_method() -> None:
+    import yaml
+
+    from fcbv.eval.evaluate import EvalConfig
+
+    raw = yaml.safe_load((Path(__file__).parents[1] / "configs/eval/cpu.yaml").read_text())
+    config = EvalConfig(**{k: v for k, v in raw.items() if k != "sim"})
+    names = [m.name for m in config.methods]
+    assert set(config.paired_with) <= set(names) and config.max_actions == 8 and config.trials == 20
+    assert {m.policy for m in config.methods} == {"fcbv", "sim_sf", "ugm", "random", "oracle"}
