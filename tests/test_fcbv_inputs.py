@@ -136,3 +136,14 @@ def test_cpu_evaluation_config_parses_with_every_method() -> None:
     names = [m.name for m in config.methods]
     assert set(config.paired_with) <= set(names) and config.max_actions == 8 and config.trials == 20
     assert {m.policy for m in config.methods} == {"fcbv", "sim_sf", "ugm", "random", "oracle"}
+
+
+def test_place_ceiling_config_runs_the_oracle_with_each_place_rule() -> None:
+    import yaml
+
+    from fcbv.eval.evaluate import EvalConfig, make_method
+
+    raw = yaml.safe_load((Path(__file__).parents[1] / "configs/eval/place-ceiling.yaml").read_text())
+    config = EvalConfig(**{k: v for k, v in raw.items() if k != "sim"})
+    places = [make_method(m, config).place for m in config.methods]
+    assert places == [None, "point", "mirror"] and config.paired_with == ["Oracle"]

@@ -388,6 +388,17 @@ def _top_q_distance(model: FCBVNet, batch: dict[str, torch.Tensor], top: int = 3
     return distance.gather(1, q.topk(top, dim=-1).indices).mean().item()
 
 
+def train_steps(model: FCBVNet, batch: dict[str, torch.Tensor], steps: int) -> None:
+    """``steps`` optimiser steps of the model's whole loss on one batch."""
+    optimizer = model.configure_optimizers()["optimizer"]
+    model.train()
+    for _ in range(steps):
+        terms, _ = model.losses(batch)
+        optimizer.zero_grad()
+        terms["loss"].backward()
+        optimizer.step()
+
+
 def test_training_moves_the_highest_q_points_onto_the_grasp_points(features_file) -> None:
     """The whole loss with its default weights trains the Q maps through their image-plane
     projection: a few steps on four Fling transitions move the highest-Q points onto the
@@ -396,13 +407,7 @@ def test_training_moves_the_highest_q_points_onto_the_grasp_points(features_file
     model = FCBVNet(str(features_file), net=tiny_net())
     batch = _fling_batch()
     before = _top_q_distance(model.eval(), batch)
-    optimizer = model.configure_optimizers()["optimizer"]
-    model.train()
-    for _ in range(60):
-        terms, _ = model.losses(batch)
-        optimizer.zero_grad()
-        terms["loss"].backward()
-        optimizer.step()
+    train_steps(model, batch, 60)
     after = _top_q_distance(model.eval(), batch)
     assert after < 0.35 * before and after < 3.0, (before, after)
 
@@ -446,13 +451,7 @@ def test_training_teaches_the_place_head_a_place_on_bare_table(features_file) ->
     torch.manual_seed(0)
     model = FCBVNet(str(features_file), net=tiny_net(), class_weights=(1.0, 1.0, 1.0, 1.0))
     batch, nearest = _place_batch()
-    optimizer = model.configure_optimizers()["optimizer"]
-    model.train()
-    for _ in range(40):
-        terms, _ = model.losses(batch)
-        optimizer.zero_grad()
-        terms["loss"].backward()
-        optimizer.step()
+    train_steps(model, batch, 40)
     with torch.no_grad():
         q = model.eval()(batch["points"], batch["colors"], batch["pixels"])["q"][:, HEADS.index("place")]
     assert q.argmax(-1).tolist() == nearest

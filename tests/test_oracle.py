@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from fcbv.data.collect import OraclePolicy
 from fcbv.data.oracle import Oracle, OracleConfig, _rigid_fit_2d
 from fcbv.sim.env import GarmentEnv
 
@@ -65,6 +66,38 @@ def test_a_folded_flap_is_picked_and_laid_back(env) -> None:
     place_world = env.table_points(np.array([action.p2]))[0]
     # the pick lies on the flap (right of the hinge now) and the place back where it came from
     assert pick[0] > hinge - 0.02 and place_world[0] < hinge
+
+
+def fold_left_flap(env) -> float:
+    """Fold the left 30 % of garment 0 over onto the rest, like a closed book cover; the hinge x."""
+    env.reset([0], seed=0, crumpled=False)
+    q = env.sim.rest_state()
+    x = q[:, 0]
+    hinge = x.min() + 0.3 * (x.max() - x.min())
+    flap = x < hinge
+    q[flap, 0] = 2 * hinge - x[flap]
+    q[flap, 2] = q[flap, 2].max() + 0.03 + (q[flap, 2] - q[flap, 2].min())
+    env.sim.reset(q)
+    env.coverage = env.current_coverage()
+    return hinge
+
+
+def test_the_oracle_confined_to_garment_points_places_on_the_fold_or_mirrors_across_it(env) -> None:
+    hinge = fold_left_flap(env)
+    obs = env.observe()
+    places = {}
+    for rule in (None, "point", "mirror"):
+        action = OraclePolicy(place=rule).act(env, obs)[0]
+        assert action.primitive.value == "pick_place"
+        places[rule] = np.asarray(action.p2)
+    mask = obs[0].mask
+    on_garment = {rule: bool(mask[int(p[1]), int(p[0])]) for rule, p in places.items()}
+    assert on_garment == {None: False, "point": True, "mirror": False}
+    table = {rule: env.table_points(p[None])[0] for rule, p in places.items()}
+    assert abs(table["point"][0] - hinge) < 0.03  # the garment point nearest the flap's place lies on the fold
+    assert table["mirror"][0] < hinge - 0.15 and abs(table["mirror"][0] - table[None][0]) < 0.03
+    with pytest.raises(ValueError, match="oracle place"):
+        OraclePolicy(place="table")
 
 
 @pytest.mark.parametrize("mirrored", [False, True])

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 import torch
 
-from fcbv.policy.select import PAIR_HEADS, PolicyConfig, SelectingPolicy, best_pair, choose_candidates, farthest_pair
+from fcbv.policy.select import PAIR_HEADS, PolicyConfig, SelectingPolicy, best_pair, choose_candidates, farthest_pair, place_pixel
 from fcbv.policy.torch_backend import torch_policy
 from fcbv.sim.primitives import Primitive
 from test_fcbv_net import features_file, fake_batch, trained_checkpoint  # noqa: F401  (fixture)
@@ -222,3 +222,30 @@ def test_torch_policy_from_a_checkpoint_acts_on_an_observation(features_file, tm
     action = policy.act(obs)
     if action.primitive is not Primitive.DONE:
         assert any(np.allclose(action.p1, px) for px in obs.pixels)
+
+
+def test_place_pixel_lays_on_the_point_or_mirrors_the_pick_through_it() -> None:
+    assert place_pixel((10.0, 20.0), (30.0, 25.0), "point") == (30.0, 25.0)
+    assert place_pixel((10.0, 20.0), (30.0, 25.0), "mirror") == (50.0, 30.0)
+    assert place_pixel((10.0, 20.0), (60.0, 5.0), "mirror", image_size=64) == pytest.approx((64 - 1e-3, 0.0))
+    with pytest.raises(ValueError, match="place rule"):
+        place_pixel((0, 0), (1, 1), "table")
+    with pytest.raises(ValueError, match="place must be one of"):
+        PolicyConfig(place="table")
+
+
+def test_a_mirrored_pick_place_lays_the_pick_across_the_place_point() -> None:
+    q = np.zeros((4, 6), np.float32)
+    q[1, 4], q[2, 2] = 2.0, 3.0  # pick at point 4 (pixel 40, 5), place head at point 2 (pixel 20, 5)
+    obs = observation()
+    decision = SelectingPolicy(FixedBackend([0, 0, 5, 0], q), PolicyConfig(candidates=6, place="mirror")).decide([obs])[0]
+    assert decision["p1"] == tuple(obs.pixels[4]) and decision["p2"] == pytest.approx((0.0, 5.0))
+    assert decision["p2_xyz"] == pytest.approx((0.0, 0.05, 0.0))
+    obs.mask = np.zeros((32, 32), bool)  # an image 32 px wide: the mirror of pick 4 through point 5 leaves it
+    q[2] = 0.0
+    q[2, 5] = 3.0
+    decision = SelectingPolicy(FixedBackend([0, 0, 5, 0], q), PolicyConfig(candidates=6, place="mirror")).decide([obs])[0]
+    assert decision["p2"] == pytest.approx((32 - 1e-3, 5.0))
+    fling = SelectingPolicy(FixedBackend([5, 0, 0, 0], q), PolicyConfig(candidates=6, place="mirror", min_grasp_width=0.0)).decide([obs])[0]
+    unmirrored = SelectingPolicy(FixedBackend([5, 0, 0, 0], q), PolicyConfig(candidates=6, min_grasp_width=0.0)).decide([obs])[0]
+    assert fling["p2"] == unmirrored["p2"]  # only PickPlace is laid by the rule

@@ -33,6 +33,7 @@ class MethodConfig:
     selection: PolicyConfig = field(default_factory=PolicyConfig)
     features: str | None = None  # ugm: the frozen F_feat export
     template_garment: int = 0  # ugm: the flat template garment (a training garment)
+    oracle_place: str | None = None  # oracle: None (where a flap belongs) | point | mirror (confined to a place head over the cloud, see OraclePolicy)
 
 
 @dataclass
@@ -71,7 +72,7 @@ def make_method(method: MethodConfig, config: EvalConfig):
     from fcbv.data.collect import OraclePolicy, RandomPolicy
 
     if method.policy == "oracle":
-        return OraclePolicy()
+        return OraclePolicy(place=method.oracle_place)
     if method.policy == "random":
         return RandomPolicy(config.seed)
     if method.policy == "fcbv":

@@ -16,6 +16,8 @@ PAIR_HEADS: dict[str, tuple[int, int]] = {"fling": (0, 0), "drag": (3, 3), "pick
 TWO_GRIPPER_PRIMITIVES: tuple[str, ...] = ("fling", "drag")
 #: How :func:`choose_candidates` draws candidates from a Q map (``PolicyConfig.sampling``).
 SAMPLING_MODES: tuple[str, ...] = ("spread", "topk", "stochastic")
+#: Where a PickPlace puts down what it picked (``PolicyConfig.place``, :func:`place_pixel`).
+PLACE_RULES: tuple[str, ...] = ("point", "mirror")
 
 
 @dataclass
@@ -27,6 +29,11 @@ class PolicyConfig:
     grippers cannot close on one spot, and a fling needs the garment held spread. 0.15 m is the
     fling primitive's own narrowest gripper width (``FlingConfig.min_width`` of the simulator):
     a closer pair would be pulled apart as the fling lifts it.
+
+    ``place`` says where a PickPlace lays what it picked (:func:`place_pixel`): on the place
+    head's chosen point (``"point"``), or mirrored through it (``"mirror"``). The place head
+    scores the observed garment's points, while a flap folded over belongs on bare table; its
+    labels put that table target on the garment point nearest to it, which is on the fold.
     """
 
     candidates: int = 32  # our choice: points per head taken from its Q map (32 x 32 = 1,024 pairs for NN_Q)
@@ -36,6 +43,7 @@ class PolicyConfig:
     min_grasp_width: float = 0.15  # metres, our choice: Fling/Drag grasps at least this far apart in 3D (the fling's narrowest width)
     num_points: int | None = None  # our choice: resample clouds to this many points (None: as observed; ONNX sets its graphs' N)
     seed: int = 0  # our choice: seeds resampling and stochastic candidates
+    place: str = "point"  # our choice: point (lay it on the place head's point) | mirror (the pick mirrored through that point)
 
     def __post_init__(self) -> None:
         if self.sampling not in SAMPLING_MODES:
@@ -46,6 +54,32 @@ class PolicyConfig:
             raise ValueError(f"candidates must be >= 1, got {self.candidates}")
         if self.min_grasp_width < 0:
             raise ValueError(f"min_grasp_width must be >= 0 (metres), got {self.min_grasp_width}")
+        if self.place not in PLACE_RULES:
+            raise ValueError(f"place must be one of {', '.join(map(repr, PLACE_RULES))}, got {self.place!r}")
+
+
+def place_pixel(pick: Sequence[float], place: Sequence[float], rule: str, image_size: int | None = None) -> tuple[float, float]:
+    """Where a PickPlace lays what it picked at pixel ``pick``, given the place pixel ``place``
+    that a place head chose on the garment.
+
+    - ``"point"``: at ``place`` itself.
+    - ``"mirror"``: at ``2 * place - pick``, the pick mirrored through the place point. A flap
+      folded over lies mirrored across its fold line; its place label (the bare-table point
+      where the flap's pick belongs, moved to the nearest garment point) marks the foot of the
+      fold on that line, so the mirror through it is where the pick belongs. The camera looks
+      straight down, so the image is a scaled copy of the table plane and the mirror is taken
+      in pixels.
+
+    With ``image_size`` the result is kept inside the ``image_size x image_size`` image.
+    """
+    if rule not in PLACE_RULES:
+        raise ValueError(f"place rule must be one of {', '.join(map(repr, PLACE_RULES))}, got {rule!r}")
+    u, v = (float(place[0]), float(place[1])) if rule == "point" else \
+        (2.0 * float(place[0]) - float(pick[0]), 2.0 * float(place[1]) - float(pick[1]))
+    if image_size is not None:
+        limit = image_size - 1e-3
+        u, v = min(max(u, 0.0), limit), min(max(v, 0.0), limit)
+    return u, v
 
 
 def resample_points(count: int | None, rng: np.random.Generator, *arrays: np.ndarray | None) -> tuple:
@@ -282,8 +316,21 @@ class SelectingPolicy:
                 i, j = decision["index"]
                 decision.update(p1=tuple(map(float, pixels[b][i])), p2=tuple(map(float, pixels[b][j])),
                                 p1_xyz=tuple(map(float, points[b][i])), p2_xyz=tuple(map(float, points[b][j])))
+                self.lay(decision, observations[b])
             out.append(decision)
         return out
+
+    def lay(self, decision: dict, observation) -> None:
+        """Move a PickPlace decision's ``p2`` (and ``p2_xyz``) to where ``config.place`` lays the
+        pick (:func:`place_pixel`; inside the observation's image when it has one). Mirrored,
+        ``p2_xyz`` is the table point ``2 * p2_xyz - p1_xyz`` at ``z = 0``."""
+        if decision["primitive"] != "pick_place" or self.config.place == "point":
+            return
+        mask = getattr(observation, "mask", None)
+        size = None if mask is None else int(np.asarray(mask).shape[-1])
+        decision["p2"] = place_pixel(decision["p1"], decision["p2"], self.config.place, size)
+        (x1, y1, _), (x2, y2, _) = decision["p1_xyz"], decision["p2_xyz"]
+        decision["p2_xyz"] = (2.0 * x2 - x1, 2.0 * y2 - y1, 0.0)
 
     def act(self, observation):
         """The action for one observation."""
@@ -379,6 +426,7 @@ class ImageSelectingPolicy(SelectingPolicy):
                 for key, flat in zip(("p1", "p2"), decision["index"]):
                     decision[key] = tuple(map(float, pixels[flat]))
                     decision[f"{key}_xyz"] = tuple(map(float, points[flat]))
+                self.lay(decision, obs)
             out.append(decision)
         return out
 
