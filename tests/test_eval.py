@@ -90,6 +90,30 @@ def test_trial_starts_are_identical_across_methods(tmp_path: Path) -> None:
     assert main(args[:1] + ["--evaluate.conditions", "[elsewhere]"]) == 2
 
 
+def test_two_workers_evaluate_exactly_as_one(tmp_path: Path) -> None:
+    """Methods evaluated in two spawned processes give the one-process results, in config order."""
+    from conftest import coarse_sim_config
+    from fcbv.cli import main
+
+    sim = coarse_sim_config()
+    results = {}
+    for workers in (1, 2):
+        out = tmp_path / f"eval-{workers}"
+        args = ["evaluate", "--evaluate.methods", '[{name: Random, policy: random}, {name: Oracle, policy: oracle}]',
+                "--evaluate.conditions", "[unseen]", "--evaluate.trials", "2", "--evaluate.max_actions", "2",
+                "--evaluate.workers", str(workers), "--evaluate.out", str(out),
+                "--evaluate.sim.garments.edge_length", str(sim.garments.edge_length), "--evaluate.sim.camera.num_points", "300",
+                "--evaluate.sim.primitives.grasp_radius", "0.04"]
+        assert main(args) == 0
+        results[workers] = json.loads((out / "results.json").read_text())
+    one, two = results[1], results[2]
+    assert list(two["methods"]) == ["Random", "Oracle"]
+    for method in ("Random", "Oracle"):
+        for key in ("starts", "trajectories", "action_log"):
+            assert two["methods"][method]["unseen"][key] == one["methods"][method]["unseen"][key], (method, key)
+    assert two["table"] == one["table"]
+
+
 def test_ugm_policy_transfer_flings_by_the_template_matches(tmp_path: Path) -> None:
     """Shown the flat template garment itself, UGM grasps exactly the template's shoulder points
     (a unit feature is most similar to itself); one-trial evaluations of it run through

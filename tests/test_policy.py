@@ -249,3 +249,26 @@ def test_a_mirrored_pick_place_lays_the_pick_across_the_place_point() -> None:
     fling = SelectingPolicy(FixedBackend([5, 0, 0, 0], q), PolicyConfig(candidates=6, place="mirror", min_grasp_width=0.0)).decide([obs])[0]
     unmirrored = SelectingPolicy(FixedBackend([5, 0, 0, 0], q), PolicyConfig(candidates=6, min_grasp_width=0.0)).decide([obs])[0]
     assert fling["p2"] == unmirrored["p2"]  # only PickPlace is laid by the rule
+
+
+def test_a_decision_depends_on_its_observation_alone() -> None:
+    """Resampled and stochastic draws come from the observation's own generator: the same cloud
+    is decided the same way alone, after other clouds, or beside them in a batch."""
+    rng = np.random.default_rng(0)
+    clouds = []
+    for _ in range(3):
+        points = rng.uniform(0, 0.5, (40, 3)).astype(np.float32)
+        clouds.append(SimpleNamespace(points=points, colors=np.zeros((40, 3), np.float32), pixels=points[:, :2] * 100))
+    q = rng.normal(size=(4, 20)).astype(np.float32)
+    config = PolicyConfig(num_points=20, sampling="stochastic", candidates=5, min_grasp_width=0.0)
+
+    def decide(batch):
+        return SelectingPolicy(FixedBackend([5, 0, 0, 0], q), config).decide(batch)
+
+    alone = decide([clouds[0]])[0]
+    policy = SelectingPolicy(FixedBackend([5, 0, 0, 0], q), config)
+    policy.decide([clouds[1]])
+    assert policy.decide([clouds[0]])[0]["p1"] == alone["p1"]
+    batched = decide([clouds[2], clouds[0], clouds[1]])
+    assert batched[1]["p1"] == alone["p1"] and batched[1]["p2"] == alone["p2"]
+    assert len({decide([c])[0]["p1"] for c in clouds}) > 1  # the draws do depend on the cloud

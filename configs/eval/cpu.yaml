@@ -6,7 +6,6 @@
 # seeded starts; the two FCBV-Net ablations measure what F_feat is worth at equal data.
 methods:
   - {name: FCBV-Net (CPU scale), policy: fcbv, checkpoint: runs/fcbv-cpu/last.ckpt, selection: {num_points: 1024}}
-  - {name: FCBV-Net place mirrored, policy: fcbv, checkpoint: runs/fcbv-cpu/last.ckpt, selection: {num_points: 1024, place: mirror}}
   - {name: FCBV-Net random-init F_feat, policy: fcbv, checkpoint: runs/fcbv-cpu-random/last.ckpt, selection: {num_points: 1024}}
   - {name: FCBV-Net xyz only, policy: fcbv, checkpoint: runs/fcbv-cpu-xyz/last.ckpt, selection: {num_points: 1024}}
   - {name: Sim-SF (CPU scale), policy: sim_sf, checkpoint: runs/sim-sf-cpu/last.ckpt}   # configs/sim-sf-cpu.yaml

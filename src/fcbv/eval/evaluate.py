@@ -46,6 +46,7 @@ class EvalConfig:
     final_actions: int = 5  # paper: FinalCovH5
     seed: int = 0
     batch_size: int = 8
+    workers: int = 1  # our choice: processes evaluating methods side by side (spawned; a CPU gives each a core); 1: this process
     out: str = "runs/eval"
     device: str = "cpu"
     model_device: str = "cpu"
@@ -65,6 +66,8 @@ class EvalConfig:
             self.conditions = [*self.conditions, "meshes"]
         if not self.methods:
             raise ValueError("no methods to evaluate")
+        if self.workers < 1:
+            raise ValueError(f"workers must be >= 1, got {self.workers}")
 
 
 def make_method(method: MethodConfig, config: EvalConfig):
@@ -110,40 +113,81 @@ def condition_garments(env: GarmentEnv, condition: str, config: EvalConfig) -> l
 
 
 def evaluate(config: EvalConfig, progress: bool = True) -> dict:
-    env = GarmentEnv(config.sim, device=config.device)
-    policies = {m.name: make_method(m, config) for m in config.methods}
+    """Every method on every condition's seeded starts; writes the outputs under ``config.out``
+    and returns the results. With ``config.workers > 1`` methods run side by side in spawned
+    processes (one method per process at a time, each with its own environment): every method
+    sees the same starts and a fresh policy either way, so the results equal one process's."""
     results: dict = {"config": asdict(config), "methods": {}}
-    total = len(policies) * len(config.conditions) * config.trials
+    total = len(config.methods) * len(config.conditions) * config.trials
     bar = _progress(total) if progress else None
     done = 0
-    for name, policy in policies.items():
-        results["methods"][name] = {}
-        for condition in config.conditions:
-            garments = condition_garments(env, condition, config)
-            order = np.random.default_rng([config.seed, ("seen", "unseen", "meshes").index(condition)]).permutation(len(garments))
-            starts = [(garments[int(k)], s) for k, s in trial_starts(order, config.trials, config.seed)]
 
-            def advance(count, _base=done):
-                if bar is not None:
-                    bar[0].update(bar[1], completed=_base + count, description=f"{name} {condition}")
+    def advance(count: int, name: str = "") -> None:
+        if bar is not None:
+            bar[0].update(bar[1], completed=done + count, description=name)
 
-            trajectories, action_log = rollout_with_log(env, policy, starts, config.max_actions, config.batch_size, advance)
-            padded = np.stack([pad_trajectory(t, config.max_actions) for t in trajectories])
-            summary = summarise(padded, config.threshold, config.final_actions)
-            summary["starts"] = [[g if isinstance(g, (int, np.integer)) else g.name, s] for g, s in starts]
-            summary["trajectories"] = trajectories
-            summary["diagnostics"] = summarise_actions(action_log)
-            summary["action_log"] = action_log
-            results["methods"][name][condition] = summary
-            done += config.trials
-        per = results["methods"][name]
-        if "seen" in per and "unseen" in per:
-            per["drop80"] = drop80(per["seen"]["steps80"], per["unseen"]["steps80"])
+    if config.workers <= 1:
+        env = GarmentEnv(config.sim, device=config.device)
+        for method in config.methods:
+            results["methods"][method.name] = evaluate_method(env, method, config,
+                                                              lambda count, _name=method.name: advance(count, _name))
+            done += len(config.conditions) * config.trials
+    else:
+        import multiprocessing
+        from concurrent.futures import ProcessPoolExecutor, as_completed
+
+        per_method: dict[str, dict] = {}
+        with ProcessPoolExecutor(min(config.workers, len(config.methods)), mp_context=multiprocessing.get_context("spawn")) as pool:
+            futures = {pool.submit(_evaluate_method_alone, method, config): method.name for method in config.methods}
+            for future in as_completed(futures):
+                per_method[futures[future]] = future.result()
+                done += len(config.conditions) * config.trials
+                advance(0, futures[future])
+        results["methods"] = {m.name: per_method[m.name] for m in config.methods}  # the config's order
     if bar is not None:
         bar[0].stop()
     results["paired"] = paired_results(results, config)
     write_outputs(results, config)
     return results
+
+
+def evaluate_method(env: GarmentEnv, method: MethodConfig, config: EvalConfig, on_trial=None) -> dict:
+    """One method's summary per condition (:func:`fcbv.eval.metrics.summarise` plus its starts,
+    trajectories, action log and diagnostics), and ``drop80`` when both seen and unseen ran.
+    One fresh policy runs the conditions in order; ``on_trial(count)`` counts trials done."""
+    policy = make_method(method, config)
+    per: dict = {}
+    finished = 0
+    for condition in config.conditions:
+        garments = condition_garments(env, condition, config)
+        order = np.random.default_rng([config.seed, ("seen", "unseen", "meshes").index(condition)]).permutation(len(garments))
+        starts = [(garments[int(k)], s) for k, s in trial_starts(order, config.trials, config.seed)]
+        progress = None if on_trial is None else (lambda count, _base=finished: on_trial(_base + count))
+        trajectories, action_log = rollout_with_log(env, policy, starts, config.max_actions, config.batch_size, progress)
+        padded = np.stack([pad_trajectory(t, config.max_actions) for t in trajectories])
+        summary = summarise(padded, config.threshold, config.final_actions)
+        summary["starts"] = [[g if isinstance(g, (int, np.integer)) else g.name, s] for g, s in starts]
+        summary["trajectories"] = trajectories
+        summary["diagnostics"] = summarise_actions(action_log)
+        summary["action_log"] = action_log
+        per[condition] = summary
+        finished += config.trials
+    if "seen" in per and "unseen" in per:
+        per["drop80"] = drop80(per["seen"]["steps80"], per["unseen"]["steps80"])
+    return per
+
+
+def _evaluate_method_alone(method: MethodConfig, config: EvalConfig) -> dict:
+    """:func:`evaluate_method` in a worker process: its own environment, one torch thread (the
+    processes share the cores)."""
+    import sys
+
+    env = GarmentEnv(config.sim, device=config.device)
+    if "torch" not in sys.modules and method.policy in ("fcbv", "sim_sf", "ugm"):
+        import torch  # noqa: F401  (the policy imports it anyway; set its threads first)
+    if "torch" in sys.modules:
+        sys.modules["torch"].set_num_threads(1)
+    return evaluate_method(env, method, config)
 
 
 def paired_results(results: dict, config: EvalConfig) -> dict:

@@ -12,7 +12,7 @@ import numpy as np
 import torch
 
 from fcbv.models.features import load_frozen_features
-from fcbv.policy.select import resample_points
+from fcbv.policy.select import observation_rng, resample_points
 from fcbv.sim.primitives import Primitive
 
 #: The template points: landmarks of the flat template garment.
@@ -35,7 +35,7 @@ class UGMPolicyTransfer:
     def __init__(self, features: str, template_garment: int = 0, num_points: int | None = None, device: str = "cpu", seed: int = 0) -> None:
         self.features = load_frozen_features(features, device)
         self.template_garment, self.num_points, self.device = template_garment, num_points, device
-        self.rng = np.random.default_rng([seed, 17])
+        self.seed = seed
         self.template: torch.Tensor | None = None  # (2, D) shoulder features, made on first use
 
     def _features(self, points: np.ndarray, colors: np.ndarray) -> torch.Tensor:
@@ -44,7 +44,7 @@ class UGMPolicyTransfer:
         return self.features(p, c if self.features.use_rgb else None)[0]
 
     def _resample(self, obs) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        return resample_points(self.num_points, self.rng, obs.points, obs.colors, obs.pixels)
+        return resample_points(self.num_points, observation_rng(self.seed, 17, obs.points), obs.points, obs.colors, obs.pixels)
 
     def make_template(self, env) -> torch.Tensor:
         """Render the flat template garment in a one-environment copy of ``env``'s settings and

@@ -3,6 +3,7 @@ the torch and ONNX Runtime policies of FCBV-Net and by the image policy of the S
 
 from __future__ import annotations
 
+import zlib
 from dataclasses import dataclass
 from typing import Protocol, Sequence
 
@@ -80,6 +81,14 @@ def place_pixel(pick: Sequence[float], place: Sequence[float], rule: str, image_
         limit = image_size - 1e-3
         u, v = min(max(u, 0.0), limit), min(max(v, 0.0), limit)
     return u, v
+
+
+def observation_rng(seed: int, salt: int, points: np.ndarray) -> np.random.Generator:
+    """A generator seeded by ``(seed, salt)`` and the observed ``points`` ``(N, 3)`` themselves
+    (their float32 bytes' CRC-32): a policy that draws from it decides a given observation the
+    same way whichever observations share its batch, or came before it."""
+    digest = zlib.crc32(np.ascontiguousarray(points, np.float32).tobytes())
+    return np.random.default_rng([seed, salt, digest])
 
 
 def resample_points(count: int | None, rng: np.random.Generator, *arrays: np.ndarray | None) -> tuple:
@@ -300,18 +309,23 @@ class SelectingPolicy:
 
     def __init__(self, backend: ScoringBackend, config: PolicyConfig | None = None) -> None:
         self.backend, self.config = backend, config or PolicyConfig()
-        self.rng = np.random.default_rng([self.config.seed, 13])
+
+    def rng(self, observation) -> np.random.Generator:
+        """The generator of an observation's random draws (resampling, stochastic candidates):
+        :func:`observation_rng` of its points, so a decision depends on the observation alone."""
+        return observation_rng(self.config.seed, 13, observation.points)
 
     def decide(self, observations: Sequence) -> list[dict]:
         """Per observation: ``primitive``, ``p1``/``p2`` pixels, ``p1_xyz``/``p2_xyz`` their
         points, ``index`` their point indices, ``value`` (NN_Q logit of the pair; ``None`` for
         Done) and the primitive ``probabilities``."""
-        points, colors, pixels = self._inputs(observations)
+        rngs = [self.rng(obs) for obs in observations]
+        points, colors, pixels = self._inputs(observations, rngs)
         scores = self.backend.scores(points, colors, pixels)
         out = []
         for b in range(len(points)):
             decision = select_action(scores["logits"][b], scores["q"][b], scores["descriptors"][b], points[b], self.backend,
-                                     self.config, self.rng)
+                                     self.config, rngs[b])
             if decision["primitive"] != "done":
                 i, j = decision["index"]
                 decision.update(p1=tuple(map(float, pixels[b][i])), p2=tuple(map(float, pixels[b][j])),
@@ -341,12 +355,12 @@ class SelectingPolicy:
 
         return [Action(d["primitive"], d["p1"], d["p2"]) for d in self.decide(observations)]
 
-    def _inputs(self, observations: Sequence) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def _inputs(self, observations: Sequence, rngs: Sequence[np.random.Generator]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         n = self.config.num_points
         points, colors, pixels = [], [], []
-        for obs in observations:
+        for obs, rng in zip(observations, rngs):
             p, c, px = (np.asarray(a, np.float32) for a in (obs.points, obs.colors, obs.pixels))
-            p, c, px = resample_points(n, self.rng, p, c, px)
+            p, c, px = resample_points(n, rng, p, c, px)
             points.append(p), colors.append(c), pixels.append(px)
         if len({len(p) for p in points}) != 1:
             raise ValueError("observations of one batch must have equal point counts; set PolicyConfig.num_points")
@@ -421,7 +435,7 @@ class ImageSelectingPolicy(SelectingPolicy):
             points = self.pixel_points(obs, pixels, valid) if PRIMITIVE_NAMES[int(np.argmax(scores["logits"][b]))] != "done" \
                 else np.zeros((len(pixels), 3), np.float32)  # Done: no pair, no points needed
             decision = select_action(scores["logits"][b], scores["q"][b], scores["descriptors"][b], points, self.backend,
-                                     self.config, self.rng, valid)
+                                     self.config, self.rng(obs), valid)
             if decision["primitive"] != "done":
                 for key, flat in zip(("p1", "p2"), decision["index"]):
                     decision[key] = tuple(map(float, pixels[flat]))
