@@ -4,7 +4,7 @@
 # paper's; network widths, points and epochs are our CPU-scale choices.
 seed_everything: 0
 trainer:
-  max_epochs: 15
+  max_epochs: 8              # our choice: the equal budget of the CPU-scale table (FCBV-Net, its ablations, Sim-SF); configs/fcbv-cpu-long.yaml trains 14
   accelerator: cpu
   reload_dataloaders_every_n_epochs: 1   # fresh augmentation draws every epoch
   log_every_n_steps: 5

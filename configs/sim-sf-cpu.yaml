@@ -6,7 +6,7 @@
 # choices (a ResNeXt-50 step of 8 images takes ~7-15 s on 2 shared cores).
 seed_everything: 0
 trainer:
-  max_epochs: 15             # our choice: as configs/fcbv-cpu.yaml (about 1 minute an epoch on 2 idle cores)
+  max_epochs: 8              # our choice: as configs/fcbv-cpu.yaml (on 2 CPU cores an epoch takes 20-30 min: a GPU job)
   accelerator: cpu
   reload_dataloaders_every_n_epochs: 1   # fresh augmentation draws every epoch
   log_every_n_steps: 5

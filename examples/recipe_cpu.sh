@@ -3,12 +3,12 @@
 # killed run, started again, continues where it stopped.
 #   features: F_feat on drag-only self-play pools, two pre-training stages   -> runs/f_feat-cpu.pt
 #   data:     oracle transitions (configs/collect/cpu-oracle.yaml)            -> data/cpu/oracle
-#   fit:      FCBV-Net, its two ablations (random-init F_feat, xyz only) and Sim-SF, all on the
-#             same transitions                                                -> runs/*/last.ckpt
+#   fit:      FCBV-Net (8 and 14 epochs), its two ablations (random-init F_feat, xyz only) and
+#             Sim-SF, all on the same transitions                             -> runs/*/last.ckpt
 #   eval:     every method on identical seeded starts (configs/eval/cpu.yaml) -> runs/eval-cpu
 # Usage: [DEVICE=cpu|cuda:0] [STAGES="features data fit eval"] [JOBS=1] bash examples/recipe_cpu.sh
 #   DEVICE=cuda:0 runs the same CPU-scale models on one GPU (simulation and training); JOBS=4 fits
-#   the four models side by side (on a GPU they are launch-bound, so they overlap well).
+#   four models side by side (on a GPU they are launch-bound, so they overlap well).
 #   FEATURE_STAGES=1 stops F_feat after its first (drag-only) stage, for a short GPU window.
 #   POOL_ARGS, PRETRAIN_ARGS, COLLECT_ARGS, FIT_ARGS, EVAL_ARGS (env) are appended to the stage's
 #   commands (e.g. COLLECT_ARGS="--collect.target 200" for a quick run).
@@ -63,6 +63,7 @@ fit() {  # NAME CONFIG...: one model, unless its checkpoint exists (each config 
 if has fit; then
   models=(
     "fcbv-cpu configs/fcbv-cpu.yaml"
+    "fcbv-cpu-long configs/fcbv-cpu.yaml configs/fcbv-cpu-long.yaml"
     "fcbv-cpu-random configs/fcbv-cpu.yaml configs/fcbv-cpu-random.yaml"
     "fcbv-cpu-xyz configs/fcbv-cpu.yaml configs/fcbv-cpu-xyz.yaml"
     "sim-sf-cpu configs/sim-sf-cpu.yaml"

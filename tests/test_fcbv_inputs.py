@@ -147,3 +147,21 @@ def test_place_ceiling_config_runs_the_oracle_with_each_place_rule() -> None:
     config = EvalConfig(**{k: v for k, v in raw.items() if k != "sim"})
     places = [make_method(m, config).place for m in config.methods]
     assert places == [None, "point", "mirror"] and config.paired_with == ["Oracle"]
+
+
+def test_the_long_overlay_changes_only_the_epochs_and_the_run_folder(capsys) -> None:
+    import yaml
+
+    from fcbv.cli import main
+
+    root = Path(__file__).parents[1] / "configs"
+    configs = {}
+    for name, stack in (("base", ["fcbv-cpu.yaml"]), ("long", ["fcbv-cpu.yaml", "fcbv-cpu-long.yaml"])):
+        args = ["fit"] + [a for c in stack for a in ("--config", str(root / c))] + ["--print_config"]
+        assert main(args) == 0
+        configs[name] = yaml.safe_load(capsys.readouterr().out)
+    base, long = configs["base"], configs["long"]
+    assert (base["trainer"]["max_epochs"], long["trainer"]["max_epochs"]) == (8, 14)
+    assert long["model"] == base["model"] and long["data"] == base["data"]
+    assert long["trainer"]["default_root_dir"] == "runs/fcbv-cpu-long"
+    assert long["trainer"]["callbacks"][0]["init_args"]["dirpath"] == "runs/fcbv-cpu-long/checkpoints"

@@ -6,6 +6,7 @@
 # seeded starts; the two FCBV-Net ablations measure what F_feat is worth at equal data.
 methods:
   - {name: FCBV-Net (CPU scale), policy: fcbv, checkpoint: runs/fcbv-cpu/last.ckpt, selection: {num_points: 1024}}
+  - {name: FCBV-Net 14 epochs, policy: fcbv, checkpoint: runs/fcbv-cpu-long/last.ckpt, selection: {num_points: 1024}}
   - {name: FCBV-Net random-init F_feat, policy: fcbv, checkpoint: runs/fcbv-cpu-random/last.ckpt, selection: {num_points: 1024}}
   - {name: FCBV-Net xyz only, policy: fcbv, checkpoint: runs/fcbv-cpu-xyz/last.ckpt, selection: {num_points: 1024}}
   - {name: Sim-SF (CPU scale), policy: sim_sf, checkpoint: runs/sim-sf-cpu/last.ckpt}   # configs/sim-sf-cpu.yaml
@@ -17,6 +18,7 @@ trials: 20
 max_actions: 8
 seed: 0
 batch_size: 4
+workers: 2          # our choice: methods side by side, one per core of a 2-core CPU (results as one process)
 out: runs/eval-cpu
 paired_with: [Random, Sim-SF (CPU scale)]   # the must-beat references, trial by trial
 sim:
