@@ -7,8 +7,8 @@
 #             Sim-SF, all on the same transitions                             -> runs/*/last.ckpt
 #   eval:     every method on identical seeded starts (configs/eval/cpu.yaml) -> runs/eval-cpu
 # Usage: [DEVICE=cpu|cuda:0] [STAGES="features data fit eval"] [JOBS=1] bash examples/recipe_cpu.sh
-#   DEVICE=cuda:0 runs the same CPU-scale models on one GPU (simulation and training); JOBS=4 fits
-#   four models side by side (on a GPU they are launch-bound, so they overlap well).
+#   DEVICE=cuda:0 runs the same CPU-scale models on one GPU (simulation and training); JOBS=5 fits
+#   the five models side by side (on a GPU they are launch-bound, so they overlap well).
 #   FEATURE_STAGES=1 stops F_feat after its first (drag-only) stage, for a short GPU window.
 #   POOL_ARGS, PRETRAIN_ARGS, COLLECT_ARGS, FIT_ARGS, EVAL_ARGS (env) are appended to the stage's
 #   commands (e.g. COLLECT_ARGS="--collect.target 200" for a quick run).
