@@ -165,3 +165,15 @@ def test_the_long_overlay_changes_only_the_epochs_and_the_run_folder(capsys) -> 
     assert long["model"] == base["model"] and long["data"] == base["data"]
     assert long["trainer"]["default_root_dir"] == "runs/fcbv-cpu-long"
     assert long["trainer"]["callbacks"][0]["init_args"]["dirpath"] == "runs/fcbv-cpu-long/checkpoints"
+
+
+def test_primitives_ablation_config_differs_only_in_the_allowed_primitives() -> None:
+    import yaml
+
+    from fcbv.policy.select import PolicyConfig
+
+    raw = yaml.safe_load((Path(__file__).parents[1] / "configs/eval/primitives-cpu.yaml").read_text())
+    base, ablation = (PolicyConfig(**m["selection"]) for m in raw["methods"])
+    assert "pick_place" in base.primitives and ablation.primitives == ("fling", "drag", "done")
+    assert {k for k in base.__dict__ if base.__dict__[k] != ablation.__dict__[k]} == {"primitives"}
+    assert raw["methods"][0]["checkpoint"] == raw["methods"][1]["checkpoint"] and raw["paired_with"] == [raw["methods"][0]["name"]]

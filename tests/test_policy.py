@@ -272,3 +272,16 @@ def test_a_decision_depends_on_its_observation_alone() -> None:
     batched = decide([clouds[2], clouds[0], clouds[1]])
     assert batched[1]["p1"] == alone["p1"] and batched[1]["p2"] == alone["p2"]
     assert len({decide([c])[0]["p1"] for c in clouds}) > 1  # the draws do depend on the cloud
+
+
+def test_primitives_outside_the_allowed_set_are_never_chosen() -> None:
+    q = np.zeros((4, 6), np.float32)
+    q[0, 0], q[0, 5] = 2.0, 1.0
+    obs = observation()
+    backend = FixedBackend([1, 0, 5, 3], q)  # PickPlace most likely, then Done, then Fling
+    assert SelectingPolicy(backend, PolicyConfig(candidates=6)).act(obs).primitive is Primitive.PICK_PLACE
+    assert SelectingPolicy(backend, PolicyConfig(candidates=6, primitives=("fling", "drag", "done"))).act(obs).primitive is Primitive.DONE
+    fling = SelectingPolicy(backend, PolicyConfig(candidates=6, min_grasp_width=0.0, primitives=["fling"])).decide([obs])[0]
+    assert fling["primitive"] == "fling" and fling["index"] == (0, 5)
+    with pytest.raises(ValueError, match="primitives must be"):
+        PolicyConfig(primitives=("fling", "fold"))

@@ -45,6 +45,7 @@ class PolicyConfig:
     num_points: int | None = None  # our choice: resample clouds to this many points (None: as observed; ONNX sets its graphs' N)
     seed: int = 0  # our choice: seeds resampling and stochastic candidates
     place: str = "point"  # our choice: point (lay it on the place head's point) | mirror (the pick mirrored through that point)
+    primitives: tuple[str, ...] = PRIMITIVE_NAMES  # the primitives it may choose (the most likely of these); an ablation switch
 
     def __post_init__(self) -> None:
         if self.sampling not in SAMPLING_MODES:
@@ -57,6 +58,16 @@ class PolicyConfig:
             raise ValueError(f"min_grasp_width must be >= 0 (metres), got {self.min_grasp_width}")
         if self.place not in PLACE_RULES:
             raise ValueError(f"place must be one of {', '.join(map(repr, PLACE_RULES))}, got {self.place!r}")
+        self.primitives = tuple(self.primitives)
+        unknown = [p for p in self.primitives if p not in PRIMITIVE_NAMES]
+        if unknown or not self.primitives:
+            raise ValueError(f"primitives must be a non-empty subset of {', '.join(PRIMITIVE_NAMES)}, got {list(self.primitives)}")
+
+
+def choose_primitive(logits: np.ndarray, config: PolicyConfig) -> str:
+    """The most likely primitive of ``config.primitives`` under the ``(4,)`` primitive logits."""
+    allowed = np.array([name in config.primitives for name in PRIMITIVE_NAMES])
+    return PRIMITIVE_NAMES[int(np.argmax(np.where(allowed, np.asarray(logits, np.float64), -np.inf)))]
 
 
 def place_pixel(pick: Sequence[float], place: Sequence[float], rule: str, image_size: int | None = None) -> tuple[float, float]:
@@ -282,7 +293,7 @@ def select_action(logits: np.ndarray, q: np.ndarray, descriptors: np.ndarray, po
     logits = np.asarray(logits, dtype=np.float64)
     probabilities = np.exp(logits - logits.max())
     probabilities /= probabilities.sum()
-    primitive = PRIMITIVE_NAMES[int(np.argmax(logits))]
+    primitive = choose_primitive(logits, config)
     decision = {"primitive": primitive, "probabilities": probabilities.tolist(), "value": None,
                 "p1": (0.0, 0.0), "p2": (0.0, 0.0), "p1_xyz": None, "p2_xyz": None, "index": (-1, -1)}
     if primitive != "done":
@@ -432,7 +443,7 @@ class ImageSelectingPolicy(SelectingPolicy):
         out = []
         for b, obs in enumerate(observations):
             valid = mask[b].ravel()
-            points = self.pixel_points(obs, pixels, valid) if PRIMITIVE_NAMES[int(np.argmax(scores["logits"][b]))] != "done" \
+            points = self.pixel_points(obs, pixels, valid) if choose_primitive(scores["logits"][b], self.config) != "done" \
                 else np.zeros((len(pixels), 3), np.float32)  # Done: no pair, no points needed
             decision = select_action(scores["logits"][b], scores["q"][b], scores["descriptors"][b], points, self.backend,
                                      self.config, self.rng(obs), valid)
