@@ -48,26 +48,6 @@ def test_drag_below_drags_a_half_open_garment_open_by_two_visible_points(env) ->
     assert hit[below].all(), "both drag grasps must land on the garment"
 
 
-def test_a_folded_flap_is_picked_and_laid_back(env) -> None:
-    env.reset([0], seed=0, crumpled=False)
-    q = env.sim.rest_state()
-    # fold the left 30 % of the garment over onto the rest, like a closed book cover
-    x = q[:, 0]
-    hinge = x.min() + 0.3 * (x.max() - x.min())
-    flap = x < hinge
-    q[flap, 0] = 2 * hinge - x[flap]
-    q[flap, 2] = q[flap, 2].max() + 0.03 + (q[flap, 2] - q[flap, 2].min())
-    env.sim.reset(q)
-    env.coverage = env.current_coverage()
-    assert env.coverage[0] < 0.9
-    action = Oracle(env).act()[0]
-    assert action.primitive.value == "pick_place"
-    pick = env.camera.pixel_rays(np.array([action.p1]))[0][0]  # a point on the ray through p1
-    place_world = env.table_points(np.array([action.p2]))[0]
-    # the pick lies on the flap (right of the hinge now) and the place back where it came from
-    assert pick[0] > hinge - 0.02 and place_world[0] < hinge
-
-
 def fold_left_flap(env) -> float:
     """Fold the left 30 % of garment 0 over onto the rest, like a closed book cover; the hinge x."""
     env.reset([0], seed=0, crumpled=False)
@@ -80,6 +60,17 @@ def fold_left_flap(env) -> float:
     env.sim.reset(q)
     env.coverage = env.current_coverage()
     return hinge
+
+
+def test_a_folded_flap_is_picked_and_laid_back(env) -> None:
+    hinge = fold_left_flap(env)
+    assert env.coverage[0] < 0.9
+    action = Oracle(env).act()[0]
+    assert action.primitive.value == "pick_place"
+    pick = env.camera.pixel_rays(np.array([action.p1]))[0][0]  # a point on the ray through p1
+    place_world = env.table_points(np.array([action.p2]))[0]
+    # the pick lies on the flap (right of the hinge now) and the place back where it came from
+    assert pick[0] > hinge - 0.02 and place_world[0] < hinge
 
 
 def test_the_oracle_confined_to_garment_points_places_on_the_fold_or_mirrors_across_it(env) -> None:

@@ -183,10 +183,10 @@ def _evaluate_method_alone(method: MethodConfig, config: EvalConfig) -> dict:
     import sys
 
     env = GarmentEnv(config.sim, device=config.device)
-    if "torch" not in sys.modules and method.policy in ("fcbv", "sim_sf", "ugm"):
-        import torch  # noqa: F401  (the policy imports it anyway; set its threads first)
-    if "torch" in sys.modules:
-        sys.modules["torch"].set_num_threads(1)
+    if method.policy in ("fcbv", "sim_sf", "ugm") or "torch" in sys.modules:  # the learned policies import torch anyway
+        import torch
+
+        torch.set_num_threads(1)
     return evaluate_method(env, method, config)
 
 
