@@ -122,6 +122,25 @@ def test_bad_names_and_manifests_are_clear_errors(tmp_path: Path) -> None:
         zoo.list_models(tmp_path / "bad.json")
 
 
+@pytest.mark.parametrize("field, value", [("file", "../../outside.bin"), ("file", "ABSOLUTE"), ("name", "../up"),
+                                          ("version", ".."), ("version", "1/../../x")])
+def test_manifest_names_that_leave_the_cache_are_refused(tmp_path: Path, field: str, value: str) -> None:
+    payload = b"w" * 10
+    (tmp_path / "model.bin").write_bytes(payload)
+    manifest = write_manifest(tmp_path, "model.bin", payload)
+    data = json.loads(manifest.read_text())
+    entry = data["models"][0]
+    if field == "file":  # ABSOLUTE: a path in another folder of tmp_path
+        entry["files"][0]["name"] = str(tmp_path / "elsewhere.bin") if value == "ABSOLUTE" else value
+    else:
+        entry[field] = value
+    manifest.write_text(json.dumps(data))
+    cache = tmp_path / "home" / "cache"
+    with pytest.raises(zoo.ZooError, match=f"{field if field != 'file' else 'file name'} .*not a plain file or folder name"):
+        zoo.download(entry["name"], manifest, cache)
+    assert not cache.exists() and sorted(p.name for p in tmp_path.rglob("*.bin")) == ["model.bin"]
+
+
 def test_the_shipped_manifest_lists_verifiable_entries() -> None:
     for entry in zoo.list_models():
         for f in entry.files:

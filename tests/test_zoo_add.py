@@ -125,3 +125,19 @@ def test_zoo_add_command_and_bad_input(shipped, capsys) -> None:
     assert "no such file" in capsys.readouterr().err
     assert not (manifest.parent / "other").exists()
     assert np.array_equal([e.name for e in zoo.list_models(manifest)], ["tiny"])
+
+
+def test_zoo_add_refuses_a_previous_version_that_names_a_folder_outside_the_zoo(shipped) -> None:
+    """A forged manifest whose entry's version is ``../../victim``: re-adding that name would
+    otherwise remove <zoo>/tiny/../../victim, a folder outside the zoo."""
+    checkpoint, config, results, manifest, _ = shipped
+    victim = manifest.parent.parent / "victim"
+    victim.mkdir()
+    (victim / "keep.txt").write_text("mine")
+    forged = manifest.parent / "forged.json"
+    data = json.loads(manifest.read_text())
+    data["models"][0]["version"] = "../../victim"
+    forged.write_text(json.dumps(data))
+    with pytest.raises(zoo.ZooError, match="version '../../victim' is not a plain file or folder name"):
+        ship.add_model(checkpoint, "tiny", config, results, manifest=forged, version="9")
+    assert (victim / "keep.txt").read_text() == "mine" and json.loads(forged.read_text()) == data

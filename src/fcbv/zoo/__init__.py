@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import shutil
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -24,6 +25,21 @@ DEFAULT_MANIFEST = Path(__file__).resolve().parents[3] / "checkpoints" / "manife
 
 class ZooError(Exception):
     """A missing entry, an unreadable manifest or a failed/rejected download, named."""
+
+
+#: A manifest's names, versions and file names become folder and file names in the cache and in
+#: the zoo's folder: one path component each, starting with a letter or digit (so never ``..``).
+PATH_COMPONENT = re.compile(r"[A-Za-z0-9][A-Za-z0-9._-]*")
+
+
+def path_component(value, what: str) -> str:
+    """``value`` as a string if it is one safe path component (:data:`PATH_COMPONENT`), else a
+    :class:`ZooError` naming ``what`` it is."""
+    text = str(value)
+    if not PATH_COMPONENT.fullmatch(text):
+        raise ZooError(f"{what} {text!r} is not a plain file or folder name (letters, digits, '.', '-', '_'; "
+                       f"no '/', no leading '.'): refused, it could point outside the zoo")
+    return text
 
 
 @dataclass(frozen=True)
@@ -60,8 +76,11 @@ def read_manifest(path: str | Path | None = None) -> list[ModelEntry]:
         base = path.resolve().parent.as_uri() + "/"
         entries = []
         for e in data["models"]:
-            files = tuple(ModelFile(f["name"], urljoin(base, f["url"]), f["sha256"].lower(), int(f["size"])) for f in e["files"])
-            entries.append(ModelEntry(e["name"], str(e["version"]), e.get("description", ""), files, e.get("config", ""),
+            name = path_component(e["name"], f"{path}: model name")
+            version = path_component(e["version"], f"{path}: {name}: version")
+            files = tuple(ModelFile(path_component(f["name"], f"{path}: {name}: file name"), urljoin(base, f["url"]),
+                                    f["sha256"].lower(), int(f["size"])) for f in e["files"])
+            entries.append(ModelEntry(name, version, e.get("description", ""), files, e.get("config", ""),
                                       e.get("metrics", {}), e.get("kind", "fcbv")))
     except FileNotFoundError:
         raise ZooError(f"{path}: no model-zoo manifest (set FCBV_ZOO_MANIFEST)") from None

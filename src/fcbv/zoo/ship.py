@@ -27,7 +27,7 @@ import tempfile
 from pathlib import Path
 
 from fcbv.data.shards import atomic_write_bytes
-from fcbv.zoo import ZooError, file_entry, manifest_path
+from fcbv.zoo import ZooError, file_entry, manifest_path, path_component
 
 #: Zoo names are folder and cache names: lower-case letters, digits, dots, dashes, underscores.
 NAME_PATTERN = re.compile(r"[a-z0-9][a-z0-9._-]*")
@@ -128,6 +128,8 @@ def add_model(checkpoint: str | Path, name: str, config: str | Path, metrics: st
     data = _read_raw(manifest)
     entries = data.setdefault("models", [])
     previous = next((e for e in entries if e.get("name") == name), None)
+    if previous is not None:  # its folder is replaced or removed below
+        path_component(previous.get("version"), f"{manifest}: {name}: version")
     if version is None:
         version = str(int(previous["version"]) + 1) if previous is not None and str(previous["version"]).isdigit() else "1"
     if not NAME_PATTERN.fullmatch(str(version)):
