@@ -105,6 +105,50 @@ def test_lightning_subcommands_go_to_lightning_cli(capsys) -> None:
     assert "whatever.yaml" in capsys.readouterr().err
 
 
+class _RunsCode:
+    """Unpickling this writes its marker file: what a hostile checkpoint would do."""
+
+    def __init__(self, marker: Path) -> None:
+        self.marker = marker
+
+    def __reduce__(self):
+        return (Path.write_text, (self.marker, "ran"))
+
+
+def test_a_checkpoint_url_is_refused_before_anything_is_fetched(tmp_path: Path, capsys) -> None:
+    import http.server
+    import pickle
+    import threading
+
+    marker = tmp_path / "ran.txt"
+    (tmp_path / "evil.ckpt").write_bytes(pickle.dumps(_RunsCode(marker)))
+    requests = []
+
+    class Handler(http.server.SimpleHTTPRequestHandler):
+        def __init__(self, *a, **k):
+            super().__init__(*a, directory=str(tmp_path), **k)
+
+        def do_GET(self):
+            requests.append(self.path)
+            super().do_GET()
+
+        def log_message(self, *a):
+            pass
+
+    server = http.server.ThreadingHTTPServer(("127.0.0.1", 0), Handler)
+    threading.Thread(target=server.serve_forever, daemon=True).start()
+    url = f"http://127.0.0.1:{server.server_address[1]}/evil.ckpt"
+    root = Path(__file__).resolve().parents[1]
+    try:
+        for command in ("validate", "fit"):
+            assert main([command, "--config", str(root / "configs/pretrain-cpu.yaml"), "--ckpt_path", url,
+                         "--trainer.logger", "false"]) == 2
+            assert f"--ckpt_path {url}: a checkpoint from a URL is refused" in capsys.readouterr().err
+    finally:
+        server.shutdown()
+    assert requests == [] and not marker.exists()
+
+
 @pytest.mark.parametrize("base, stage", [("pretrain-cpu", "pretrain-cpu-drag"), ("pretrain", "pretrain-drag")])
 def test_curriculum_stage_configs_overlay_their_base(base: str, stage: str, capsys) -> None:
     """A stage config changes the pool and the run folder and keeps the rest of its base."""

@@ -38,11 +38,28 @@ def default_logger(save_dir: str = RUNS_DIR, name: str | None = None):
     return CSVLogger(save_dir, name=name or PROJECT)
 
 
+def remote_checkpoint_error(ckpt_path) -> str | None:
+    """Why ``ckpt_path`` is refused, or ``None``: Lightning reads an ``http(s)://`` checkpoint
+    with ``weights_only=False`` (unpickling it can run code it carries) and keeps it in torch
+    hub's cache under its file name; other URL schemes would reach the network at run time. Local
+    files (and ``file://``) are read with ``weights_only=True``."""
+    if not isinstance(ckpt_path, str) or "://" not in ckpt_path or ckpt_path.startswith("file://"):
+        return None
+    return (f"--ckpt_path {ckpt_path}: a checkpoint from a URL is refused (Lightning would unpickle it with "
+            f"weights_only=False, which can run code it carries); download it and pass the local file, which is "
+            f"read with weights_only=True")
+
+
 class FcbvCLI(LightningCLI):
-    """LightningCLI with fcbv's default logger."""
+    """LightningCLI with fcbv's default logger; a ``--ckpt_path`` URL is refused
+    (:func:`remote_checkpoint_error`)."""
 
     def before_instantiate_classes(self) -> None:
         config = self.config[self.subcommand] if self.subcommand else self.config
+        refused = remote_checkpoint_error(config.get("ckpt_path"))
+        if refused is not None:
+            print(f"fcbv {self.subcommand}: error: {refused}", file=sys.stderr)
+            raise SystemExit(2)
         self._default_logger_dir = None
         if config.trainer.get("logger") in (None, True):
             config.trainer.logger = None
