@@ -11,6 +11,7 @@ import pytest
 
 from fcbv.eval.metrics import (coverage_after, drop80, mean_ci95, pad_trajectory, paired_comparison, paired_difference, steps_to,
                                summarise)
+from fcbv.eval.evaluate import EvalConfig, MethodConfig
 from fcbv.eval.rollout import trial_starts
 
 
@@ -112,6 +113,53 @@ def test_two_workers_evaluate_exactly_as_one(tmp_path: Path) -> None:
         for key in ("starts", "trajectories", "action_log"):
             assert two["methods"][method]["unseen"][key] == one["methods"][method]["unseen"][key], (method, key)
     assert two["table"] == one["table"]
+
+
+def test_an_evaluation_resumes_with_the_rows_it_kept(tmp_path: Path, monkeypatch) -> None:
+    """A run stopped after its first method (here: a config of that method alone), run again
+    with both, evaluates only the second and writes what one uninterrupted run writes; a
+    changed setting or a retrained checkpoint file evaluates again."""
+    from conftest import coarse_sim_config
+    from fcbv.eval import evaluate as evaluation
+    from fcbv.sim.camera import CameraConfig
+
+    sim = coarse_sim_config(camera=CameraConfig(num_points=300))
+    methods = [MethodConfig("Random", "random"), MethodConfig("Oracle", "oracle")]
+
+    def config(out: Path, chosen, **changes) -> EvalConfig:
+        settings = dict(methods=chosen, conditions=["unseen"], trials=2, max_actions=2, out=str(out), sim=sim)
+        return EvalConfig(**{**settings, **changes})
+
+    evaluation.evaluate(config(tmp_path / "whole", methods), progress=False)
+    ran = []
+    real = evaluation.evaluate_method
+    monkeypatch.setattr(evaluation, "evaluate_method", lambda env, method, *a, **k: ran.append(method.name) or real(env, method, *a, **k))
+    evaluation.evaluate(config(tmp_path / "resumed", methods[:1]), progress=False)
+    evaluation.evaluate(config(tmp_path / "resumed", methods), progress=False)
+    assert ran == ["Random", "Oracle"]  # Random once, from the first call; kept for the second
+    for name in ("results.json", "table.md", "diagnostics.md", "results.csv"):
+        whole, resumed = ((tmp_path / run / name).read_text() for run in ("whole", "resumed"))
+        assert resumed.replace("resumed", "whole") == whole, name
+    evaluation.evaluate(config(tmp_path / "resumed", methods, max_actions=3), progress=False)
+    assert ran[2:] == ["Random", "Oracle"]
+    checkpoint = tmp_path / "model.ckpt"
+    checkpoint.write_bytes(b"weights 1")
+    first = evaluation.method_fingerprint(MethodConfig("A", "fcbv", checkpoint=str(checkpoint)), config(tmp_path, methods))
+    renamed = evaluation.method_fingerprint(MethodConfig("B", "fcbv", checkpoint=str(checkpoint)), config(tmp_path, methods))
+    checkpoint.write_bytes(b"weights 2")
+    retrained = evaluation.method_fingerprint(MethodConfig("A", "fcbv", checkpoint=str(checkpoint)), config(tmp_path, methods))
+    assert first == renamed != retrained
+
+
+def test_an_unwritable_output_folder_fails_before_any_rollout(tmp_path: Path, capsys, monkeypatch) -> None:
+    from fcbv.cli import main
+    from fcbv.eval import evaluate as evaluation
+
+    monkeypatch.setattr(evaluation, "GarmentEnv", lambda *a, **k: pytest.fail("a rollout started"))
+    blocked = tmp_path / "file"
+    blocked.write_text("not a folder")
+    assert main(["evaluate", "--evaluate.out", str(blocked / "eval")]) == 2
+    assert f"--evaluate.out {blocked / 'eval'}: cannot write results there" in capsys.readouterr().err
 
 
 def test_ugm_policy_transfer_flings_by_the_template_matches(tmp_path: Path) -> None:

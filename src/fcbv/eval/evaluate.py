@@ -5,19 +5,27 @@ unseen: the held-out ones), at most ``max_actions`` actions, stopping on Done. W
 ``out``: ``table.md``, ``results.csv``, ``results.json`` (with each condition's action log and
 ``diagnostics``, see :mod:`fcbv.eval.diagnostics`), ``diagnostics.md`` and ``coverage.png``
 (mean +- std per action, one panel per condition, one line per method).
+
+A killed or extended evaluation resumes: each method's rows are kept under ``out/methods/`` as
+soon as they are done, with a fingerprint of everything that decides them (the method's
+settings, the content of the files it loads, the evaluation's settings); a run of the same
+config, or of one with methods added, evaluates only the methods without matching rows. The
+outputs equal those of one uninterrupted run.
 """
 
 from __future__ import annotations
 
 import csv
+import hashlib
 import io
 import json
+import tempfile
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
 import numpy as np
 
-from fcbv.data.shards import atomic_write_bytes
+from fcbv.data.shards import atomic_write_bytes, sha256_of
 from fcbv.eval.diagnostics import format_diagnostics, summarise_actions
 from fcbv.eval.metrics import drop80, pad_trajectory, paired_comparison, summarise
 from fcbv.eval.rollout import rollout_with_log, trial_starts
@@ -99,13 +107,22 @@ def make_method(method: MethodConfig, config: EvalConfig):
     raise ValueError(f"method {method.name!r}: unknown policy {method.policy!r}; expected fcbv, sim_sf, ugm, oracle or random")
 
 
+#: Mesh files a ``meshes`` folder contributes (by suffix, any case).
+MESH_SUFFIXES = (".obj", ".ply", ".off", ".stl", ".glb")
+
+
+def mesh_files(folder: Path) -> list[Path]:
+    """The mesh files of a ``meshes`` folder, sorted (none if it is not a folder)."""
+    return sorted(f for f in folder.glob("*") if f.suffix.lower() in MESH_SUFFIXES) if folder.is_dir() else []
+
+
 def condition_garments(env: GarmentEnv, condition: str, config: EvalConfig) -> list:
     """Registry ids (seen, unseen) or loaded garments (meshes) of a condition."""
     if condition == "meshes":
         from fcbv.sim.garments import load_garment
 
         folder = Path(config.meshes)
-        files = sorted(f for f in folder.glob("*") if f.suffix.lower() in (".obj", ".ply", ".off", ".stl", ".glb")) if folder.is_dir() else []
+        files = mesh_files(folder)
         if not files:
             raise ValueError(f"--meshes {folder}: no .obj/.ply meshes there")
         return [load_garment(f, env.config.garments, up_axis=config.meshes_up_axis) for f in files]
@@ -116,39 +133,99 @@ def evaluate(config: EvalConfig, progress: bool = True) -> dict:
     """Every method on every condition's seeded starts; writes the outputs under ``config.out``
     and returns the results. With ``config.workers > 1`` methods run side by side in spawned
     processes (one method per process at a time, each with its own environment): every method
-    sees the same starts and a fresh policy either way, so the results equal one process's."""
+    sees the same starts and a fresh policy either way, so the results equal one process's.
+    Methods whose rows ``out/methods/`` already holds for the same fingerprint
+    (:func:`method_fingerprint`) are read from there, not run again."""
+    out = prepare_output(Path(config.out))
     results: dict = {"config": asdict(config), "methods": {}}
+    per_method = {m.name: kept for m in config.methods if (kept := read_kept_rows(out, m, config)) is not None}
+    pending = [m for m in config.methods if m.name not in per_method]
     total = len(config.methods) * len(config.conditions) * config.trials
     bar = _progress(total) if progress else None
-    done = 0
+    done = len(per_method) * len(config.conditions) * config.trials
 
     def advance(count: int, name: str = "") -> None:
         if bar is not None:
             bar[0].update(bar[1], completed=done + count, description=name)
 
-    if config.workers <= 1:
-        env = GarmentEnv(config.sim, device=config.device)
-        for method in config.methods:
-            results["methods"][method.name] = evaluate_method(env, method, config,
-                                                              lambda count, _name=method.name: advance(count, _name))
-            done += len(config.conditions) * config.trials
+    def finished(method: MethodConfig, per: dict) -> None:
+        nonlocal done
+        per_method[method.name] = keep_rows(out, method, config, per)
+        done += len(config.conditions) * config.trials
+        advance(0, method.name)
+
+    if config.workers <= 1 or len(pending) <= 1:
+        env = GarmentEnv(config.sim, device=config.device) if pending else None
+        for method in pending:
+            finished(method, evaluate_method(env, method, config, lambda count, _name=method.name: advance(count, _name)))
     else:
         import multiprocessing
         from concurrent.futures import ProcessPoolExecutor, as_completed
 
-        per_method: dict[str, dict] = {}
-        with ProcessPoolExecutor(min(config.workers, len(config.methods)), mp_context=multiprocessing.get_context("spawn")) as pool:
-            futures = {pool.submit(_evaluate_method_alone, method, config): method.name for method in config.methods}
+        with ProcessPoolExecutor(min(config.workers, len(pending)), mp_context=multiprocessing.get_context("spawn")) as pool:
+            futures = {pool.submit(_evaluate_method_alone, method, config): method for method in pending}
             for future in as_completed(futures):
-                per_method[futures[future]] = future.result()
-                done += len(config.conditions) * config.trials
-                advance(0, futures[future])
-        results["methods"] = {m.name: per_method[m.name] for m in config.methods}  # the config's order
+                finished(futures[future], future.result())
     if bar is not None:
         bar[0].stop()
+    results["methods"] = {m.name: per_method[m.name] for m in config.methods}  # the config's order
     results["paired"] = paired_results(results, config)
     write_outputs(results, config)
     return results
+
+
+def prepare_output(out: Path) -> Path:
+    """``out`` created and checked to take files, before any rollout runs (an unwritable
+    folder is an :class:`OSError` naming it now, not after the evaluation)."""
+    try:
+        (out / "methods").mkdir(parents=True, exist_ok=True)
+        with tempfile.TemporaryFile(dir=out / "methods"):
+            pass
+    except OSError as error:
+        raise OSError(f"--evaluate.out {out}: cannot write results there ({error.strerror or error})") from None
+    return out
+
+
+#: Evaluation settings that do not change a method's rows (everything else is fingerprinted).
+UNFINGERPRINTED = ("methods", "out", "workers", "paired_with")
+
+
+def method_fingerprint(method: MethodConfig, config: EvalConfig) -> str:
+    """sha256 of what decides a method's rows: its settings but its name, the sha256 of the
+    checkpoint and features files it loads, the evaluation's settings (starts, limits,
+    simulator, devices, batch size) but :data:`UNFINGERPRINTED`, and the mesh files' sha256."""
+    settings = asdict(method)
+    settings.pop("name")
+    for key in ("checkpoint", "features"):
+        path = settings.get(key)
+        settings[key] = None if not path else {"path": path, "sha256": sha256_of(Path(path)) if Path(path).is_file() else None}
+    settings["evaluation"] = {k: v for k, v in asdict(config).items() if k not in UNFINGERPRINTED}
+    if config.meshes is not None:
+        settings["mesh_files"] = {f.name: sha256_of(f) for f in mesh_files(Path(config.meshes))}
+    return hashlib.sha256(json.dumps(settings, sort_keys=True, default=str).encode()).hexdigest()
+
+
+def _kept_path(out: Path, method: MethodConfig) -> Path:
+    slug = "".join(c if c.isalnum() or c in "-_" else "-" for c in method.name)[:60]
+    return out / "methods" / f"{slug}-{hashlib.sha256(method.name.encode()).hexdigest()[:8]}.json"
+
+
+def keep_rows(out: Path, method: MethodConfig, config: EvalConfig, per: dict) -> dict:
+    """Write a method's finished rows with their fingerprint (atomically); returns them as
+    stored (JSON types), so kept and fresh rows are the same data."""
+    text = json.dumps({"method": method.name, "fingerprint": method_fingerprint(method, config), "rows": per}, default=str)
+    atomic_write_bytes(_kept_path(out, method), lambda f: f.write(text.encode()))
+    return json.loads(text)["rows"]
+
+
+def read_kept_rows(out: Path, method: MethodConfig, config: EvalConfig) -> dict | None:
+    """A method's kept rows if ``out/methods/`` has them for its current fingerprint."""
+    path = _kept_path(out, method)
+    try:
+        kept = json.loads(path.read_text())
+    except (OSError, ValueError):
+        return None
+    return kept["rows"] if isinstance(kept, dict) and kept.get("fingerprint") == method_fingerprint(method, config) else None
 
 
 def evaluate_method(env: GarmentEnv, method: MethodConfig, config: EvalConfig, on_trial=None) -> dict:
