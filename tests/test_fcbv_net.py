@@ -23,11 +23,12 @@ from test_models_ops import tiny_network
 SIZE = 32  # heatmap side in these tests
 
 
-def tiny_net(feature_dim: int = 16) -> FCBVConfig:
+def tiny_net(feature_dim: int = 16, global_level: bool = False) -> FCBVConfig:
     decoder = PointNet2Config(
         in_channels=3 + feature_dim,
         set_abstractions=[dict(samples=32, radius=0.3, neighbours=8, mlp=[16]), dict(samples=8, radius=0.6, neighbours=8, mlp=[32])],
-        global_mlp=None, propagations=[dict(k=3, mlp=[32]), dict(k=3, mlp=[16])], head=[16],
+        global_mlp=[32] if global_level else None,
+        propagations=([dict(k=1, mlp=[32])] if global_level else []) + [dict(k=3, mlp=[32]), dict(k=3, mlp=[16])], head=[16],
     )
     return FCBVConfig(decoder=decoder, head_mlp=[16], primitive_mlp=[16], pair_mlp=[16], image_size=SIZE)
 
@@ -57,10 +58,12 @@ def fake_batch(count: int = 4, n: int = 100, seed: int = 0) -> dict[str, torch.T
     }
 
 
-def trained_checkpoint(features_file: Path, path: Path, steps: int = 1, batch_size: int = 4) -> tuple[FCBVNet, Path]:
-    """A tiny FCBVNet trained ``steps`` steps on the fake batch, and its Lightning checkpoint."""
+def trained_checkpoint(features_file: Path, path: Path, steps: int = 1, batch_size: int = 4,
+                       net: FCBVConfig | None = None) -> tuple[FCBVNet, Path]:
+    """A tiny FCBVNet (default :func:`tiny_net`) trained ``steps`` steps on the fake batch, and
+    its Lightning checkpoint."""
     torch.manual_seed(0)
-    model = FCBVNet(str(features_file), net=tiny_net())
+    model = FCBVNet(str(features_file), net=net or tiny_net())
     trainer = L.Trainer(max_steps=steps, accelerator="cpu", logger=False, enable_checkpointing=False,
                         enable_progress_bar=False, enable_model_summary=False, limit_val_batches=0)
     items = [{k: v[i] for k, v in fake_batch().items()} for i in range(4)]
@@ -83,6 +86,33 @@ def test_shapes_through_the_network(features_file) -> None:
     with pytest.raises(ValueError, match="in_channels must be 3 \\+ D = 19"):
         FCBVNet(str(features_file), net=tiny_net(feature_dim=8))
 
+
+@pytest.mark.parametrize("global_level", [False, True])
+def test_a_global_level_lets_a_point_see_the_whole_garment(features_file, global_level: bool) -> None:
+    """Two clusters 2 m apart, beyond the decoder's radii (0.1 and 0.2 m): reshaping the far
+    cluster changes the near cluster's Q only when the trunk has a global level (float rounding
+    otherwise); the primitive head reads the last set abstraction either way."""
+    decoder = PointNet2Config(
+        in_channels=3 + 16,
+        set_abstractions=[dict(samples=32, radius=0.1, neighbours=8, mlp=[16]), dict(samples=8, radius=0.2, neighbours=8, mlp=[32])],
+        global_mlp=[32] if global_level else None,
+        propagations=([dict(k=1, mlp=[32])] if global_level else []) + [dict(k=3, mlp=[32]), dict(k=3, mlp=[16])], head=[16],
+    )
+    torch.manual_seed(0)
+    model = FCBVNet(str(features_file), net=FCBVConfig(decoder=decoder, head_mlp=[16], primitive_mlp=[16], pair_mlp=[16],
+                                                       image_size=SIZE)).eval()
+    g = torch.Generator().manual_seed(1)
+    near, far = torch.rand(1, 50, 3, generator=g) * 0.1, torch.rand(1, 50, 3, generator=g) * 0.1
+    x_in = torch.randn(1, 100, 3 + 16, generator=g)
+    away = torch.tensor([2.0, 0.0, 0.0])
+    cloud, reshaped = torch.cat([near, far + away], 1), torch.cat([near, far * torch.tensor([4.0, 4.0, 1.0]) + away], 1)
+    samples = model.decoder.trunk.sample_indices(cloud)  # the same centres for both clouds
+    with torch.no_grad():
+        q, _, (x_last, _) = model.decoder(cloud, x_in, samples)
+        q_reshaped, _, _ = model.decoder(reshaped, x_in, samples)
+    assert x_last.shape == (1, 8, 32)  # the last set abstraction's centres, not the pooled vector
+    change = (q - q_reshaped)[..., :50].abs().max()
+    assert (change > 1e-3) if global_level else (change < 2e-5)
 
 def test_descriptor_is_q_then_normalised_pixel_then_embedding() -> None:
     q = torch.tensor([[[0.7]]])

@@ -15,7 +15,7 @@ from fcbv.models.fcbv_net import FCBVNet
 from fcbv.models.ops import farthest_point_sample
 from fcbv.policy.sampling import farthest_point_sample as numpy_fps
 from fcbv.policy.select import PolicyConfig
-from test_fcbv_net import fake_batch, features_file, framed_features_file, trained_checkpoint  # noqa: F401  (fixtures)
+from test_fcbv_net import fake_batch, features_file, framed_features_file, tiny_net, trained_checkpoint  # noqa: F401  (fixtures)
 
 N = 100  # points of the fake clouds
 
@@ -92,12 +92,16 @@ def test_onnx_and_torch_policies_share_the_selection_and_its_grasp_width(exporte
                 assert np.linalg.norm(np.subtract(x["p1_xyz"], x["p2_xyz"])) >= config.min_grasp_width
 
 
-def test_a_principal_frame_f_feat_exports_with_the_policy(framed_features_file, tmp_path: Path) -> None:  # noqa: F811
+@pytest.mark.parametrize("variant", ["principal-frame F_feat", "global decoder level"])
+def test_model_variants_export_with_the_policy(features_file, framed_features_file, tmp_path: Path, variant: str) -> None:  # noqa: F811
     from fcbv.policy.export import export_onnx
     from fcbv.policy.onnx import OnnxBackend
     from fcbv.policy.torch_backend import TorchBackend
 
-    trained_checkpoint(framed_features_file, tmp_path / "m.ckpt", steps=1, batch_size=2)
+    if variant == "global decoder level":
+        trained_checkpoint(features_file, tmp_path / "m.ckpt", steps=1, batch_size=2, net=tiny_net(global_level=True))
+    else:
+        trained_checkpoint(framed_features_file, tmp_path / "m.ckpt", steps=1, batch_size=2)
     folder = export_onnx(tmp_path / "m.ckpt", tmp_path / "export", num_points=N)
     batch = fake_batch(seed=7)
     args = [batch[k].numpy() for k in ("points", "colors", "pixels")]

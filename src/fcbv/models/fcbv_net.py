@@ -87,7 +87,14 @@ class FCBVConfig:
 
 class ValueDecoder(nn.Module):
     """``points (B, N, 3)``, ``x_in (B, N, 3 + D)`` -> per-head ``q (B, 4, N)`` and
-    ``embedding (B, 4, N, M_e)``, and the last set abstraction's ``(x, pos)``."""
+    ``embedding (B, 4, N, M_e)``, and the last set abstraction's ``(x, pos)`` (the primitive
+    head's input, also when the trunk has a global level above it).
+
+    Without a global level (``decoder.global_mlp=None``) a point's outputs depend on the points
+    within the set abstractions' radii of it (summed: 0.42 m at CPU scale, 0.35 m at paper
+    scale, less than a top's 0.5-0.8 m; beyond them only through the propagations' k nearest
+    centres); with one, its pooled vector is propagated to every point, so each point's value
+    can depend on the whole garment."""
 
     def __init__(self, config: FCBVConfig) -> None:
         super().__init__()
@@ -103,7 +110,7 @@ class ValueDecoder(nn.Module):
         levels = self.trunk.encode(x_in, pos, sample_indices)
         trunk = self.trunk.decode(levels).transpose(1, 2)  # (B, C, N) for the 1D convolutions
         out = torch.stack([head(trunk) for head in self.heads], dim=1)  # (B, 4, 1 + M_e, N)
-        return out[:, :, 0], out[:, :, 1:].transpose(2, 3), levels[-1]
+        return out[:, :, 0], out[:, :, 1:].transpose(2, 3), levels[len(self.trunk.abstractions)]
 
 
 def _conv1d_mlp(widths: list[int]) -> list[nn.Module]:
