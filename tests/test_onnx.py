@@ -159,8 +159,14 @@ def test_infer_prints_the_action_and_rejects_bad_clouds(exported, tmp_path: Path
     assert decision["primitive"] in ("fling", "drag", "pick_place", "done") and len(decision["probabilities"]) == 4
     if decision["primitive"] != "done":
         assert any(np.allclose(decision["p1_xyz"], p) for p in points)
-    bad = {"nan.npz": np.where(np.arange(150)[:, None] == 3, np.nan, points), "empty.npz": np.zeros((0, 3)), "flat.npz": points[:, :2]}
-    messages = {"nan.npz": "NaN or infinite", "empty.npz": "at least 64 are needed", "flat.npz": r"must be \(N, 3\)"}
+    bad = {"nan.npz": np.where(np.arange(150)[:, None] == 3, np.nan, points), "empty.npz": np.zeros((0, 3)), "flat.npz": points[:, :2],
+           "far.npz": points + np.array([100.0, 0.0, 0.0], np.float32), "same.npz": np.tile(points[:1], (150, 1)),
+           "millimetres.npz": points * 1000.0, "edge.npz": points + np.array([0.9, 0.0, 0.0], np.float32)}
+    messages = {"nan.npz": "NaN or infinite", "empty.npz": "at least 64 are needed", "flat.npz": r"must be \(N, 3\)",
+                "far.npz": r"far.npz: \d+ % of the points project outside the camera's 192x192 image; fcbv infer takes points in metres",
+                "same.npz": r"the points span 0 m across the table; a garment spans 0.1-3 m",
+                "millimetres.npz": r"points lie at or above the camera \(z >= 2 m\).*millimetres",
+                "edge.npz": r"edge.npz: \d+ % of the points project outside"}
     import re
 
     for name, array in bad.items():

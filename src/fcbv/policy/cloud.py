@@ -13,6 +13,12 @@ from fcbv.policy.select import resample_points
 
 #: Fewer points than this cannot describe a garment for the network.
 MIN_POINTS = 64
+#: Metres, our choice: how wide (the larger side of its footprint on the table) a garment's cloud
+#: may be; outside this it is in other units or not a garment.
+GARMENT_SPAN = (0.1, 3.0)
+#: Our choice: the share of a cloud's points that must project inside the camera's image (a
+#: garment the camera sees; a cloud in another frame projects elsewhere).
+MIN_IN_IMAGE = 0.95
 
 
 class CloudError(ValueError):
@@ -58,9 +64,34 @@ def load_cloud(path: str | Path) -> tuple[np.ndarray, np.ndarray | None]:
     return points.astype(np.float32), None if colors is None else colors.astype(np.float32)
 
 
+def check_cloud_in_view(points: np.ndarray, camera, name: str = "cloud") -> None:
+    """A :class:`CloudError` unless ``points`` ``(N, 3)`` can be the garment the policy's camera
+    sees: metres in the table frame (table at z = 0, the camera ``camera.config.height`` above
+    the origin looking down), every point below the camera, a footprint :data:`GARMENT_SPAN`
+    wide, and at least :data:`MIN_IN_IMAGE` of the points inside its image. Each message says
+    what is wrong and how to fix it."""
+    height, size = camera.config.height, camera.config.image_size
+    frame = (f"fcbv infer takes points in metres in the table frame: the table at z = 0, the camera {height:g} m above "
+             f"the origin looking down")
+    above = int((points[:, 2] >= height).sum())
+    if above:
+        raise CloudError(f"{name}: {above} of {len(points)} points lie at or above the camera (z >= {height:g} m); {frame} "
+                         f"(a cloud in millimetres or in the camera's own frame must be converted first)")
+    span = float((points[:, :2].max(axis=0) - points[:, :2].min(axis=0)).max())
+    if not GARMENT_SPAN[0] <= span <= GARMENT_SPAN[1]:
+        raise CloudError(f"{name}: the points span {span:.3g} m across the table; a garment spans {GARMENT_SPAN[0]:g}-"
+                         f"{GARMENT_SPAN[1]:g} m ({frame}; check the units)")
+    uv = camera.project(points)
+    inside = float(((uv >= 0) & (uv < size)).all(axis=1).mean())
+    if inside < MIN_IN_IMAGE:
+        raise CloudError(f"{name}: {100 * (1 - inside):.0f} % of the points project outside the camera's {size}x{size} image; "
+                         f"{frame} (centre the garment under the camera)")
+
+
 def cloud_observation(points: np.ndarray, colors: np.ndarray | None, num_points: int, camera, seed: int = 0, name: str = "cloud"):
     """An observation-like object (points, colors, pixels) with exactly ``num_points`` points;
-    pixels are the camera's projection of the points."""
+    pixels are the camera's projection of the points (checked first: :func:`check_cloud_in_view`)."""
+    check_cloud_in_view(points, camera, name)
     rng = np.random.default_rng(seed)
     if len(points) != num_points:
         warnings.warn(f"{name}: resampled from {len(points)} to {num_points} points (the model's N)", stacklevel=2)
