@@ -1,4 +1,5 @@
-"""Config helpers: dataclass <-> plain dict / YAML, and locating the shipped ``configs/`` files.
+"""Config helpers: range checks of numeric fields, dataclass <-> plain dict / YAML, and locating
+the shipped ``configs/`` files.
 
 ``configs/sim/default.yaml`` is :func:`dataclass_yaml` of ``SimConfig()``: regenerate it with
 
@@ -11,7 +12,11 @@ from __future__ import annotations
 
 import dataclasses
 import inspect
+import math
+import numbers
+import operator
 import re
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -32,6 +37,78 @@ def plain(value: Any) -> Any:
     if hasattr(value, "item") and not isinstance(value, (str, bytes)):
         return value.item()
     return value
+
+
+_NUMBER = r"[-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?"
+_BOUND = re.compile(rf"(>=|<=|>|<)\s*({_NUMBER})")
+_INTERVAL = re.compile(rf"({_NUMBER})\.\.({_NUMBER})")
+_COMPARE = {">": operator.gt, ">=": operator.ge, "<": operator.lt, "<=": operator.le}
+
+_Condition = tuple[str, Callable[[float], bool]]
+
+
+def _parse_rule(rule: str) -> tuple[bool, list[_Condition]]:
+    """``rule`` -> (is it a ``range`` rule, [(description, test), ...])."""
+    text = rule.strip()
+    is_range = text.startswith("range")
+    conditions: list[_Condition] = []
+    for part in text.removeprefix("range").split(" and "):
+        part = part.strip()
+        if match := _INTERVAL.fullmatch(part):
+            low, high = float(match[1]), float(match[2])
+            conditions.append((f"in [{match[1]}, {match[2]}]", lambda x, low=low, high=high: low <= x <= high))
+        elif match := _BOUND.fullmatch(part):
+            compare, bound = _COMPARE[match[1]], float(match[2])
+            conditions.append((f"{match[1]} {match[2]}", lambda x, compare=compare, bound=bound: compare(x, bound)))
+        else:
+            raise ValueError(f"unknown range rule {rule!r}")
+    return is_range, conditions
+
+
+def _satisfies(value: Any, conditions: list[_Condition]) -> bool:
+    if isinstance(value, bool) or not isinstance(value, numbers.Real):
+        return False
+    if not isinstance(value, numbers.Integral) and not math.isfinite(value):
+        return False
+    return all(test(value) for _, test in conditions)
+
+
+def check_ranges(config: Any, **rules: str) -> None:
+    """Raise ``ValueError`` unless every field named in ``rules`` satisfies its rule.
+
+    Called from a config dataclass's ``__post_init__``, e.g.
+    ``check_ranges(self, num_points=">=1", inside_mix="0..1", drop_height="range>0")``.
+    The error names class, field, rule and value:
+    ``CameraConfig.num_points must be >= 1, got -5``.
+
+    Rule grammar::
+
+        rule      := ["range"] condition (" and " condition)*
+        condition := (">" | ">=" | "<" | "<=") NUMBER     e.g. ">0", ">=1", "<180"
+                   | NUMBER ".." NUMBER                     closed interval, e.g. "0..1"
+
+    A ``range`` rule takes a ``(low, high)`` pair: both ends must satisfy the conditions and
+    ``low <= high``. A plain rule on a tuple or list applies to every element. Non-numbers
+    (``bool`` included) and non-finite floats (nan, inf) fail every rule.
+    """
+    cls = type(config).__name__
+    for name, rule in rules.items():
+        value = getattr(config, name)
+        is_range, conditions = _parse_rule(rule)
+        wanted = " and ".join(description for description, _ in conditions)
+        if is_range:
+            ok = (
+                isinstance(value, (tuple, list))
+                and len(value) == 2
+                and all(_satisfies(end, conditions) for end in value)
+                and value[0] <= value[1]
+            )
+            wanted = f"a (low, high) range with low <= high and both ends {wanted}"
+        else:
+            items = value if isinstance(value, (tuple, list)) else (value,)
+            ok = all(_satisfies(item, conditions) for item in items)
+        if not ok:
+            raise ValueError(f"{cls}.{name} must be {wanted}, got {value!r}")
 
 
 def _field_comments(cls: type) -> dict[str, str]:

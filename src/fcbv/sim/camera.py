@@ -33,6 +33,7 @@ from typing import Sequence, Union
 import numpy as np
 import warp as wp
 
+from fcbv.config import check_ranges
 from fcbv.sim.batch import GarmentBatch
 from fcbv.sim.garments import Garment
 
@@ -91,6 +92,22 @@ class CameraConfig:
     # our choice: Lambert shading, light from above and slightly front-left, plus ambient term
     light_direction: tuple[float, float, float] = (-0.3, 0.2, 1.0)
     ambient: float = 0.35
+
+    def __post_init__(self) -> None:
+        check_ranges(
+            self,
+            image_size=">=1",
+            height=">0",
+            fov_deg=">0 and <180",
+            num_points=">=1",
+            max_resample_rounds=">=0",
+            below_table_depth=">=0",
+            env_spacing=">0",
+            inside_mix="0..1",
+            texture_period=">0",
+            texture_contrast="0..1",
+            ambient="0..1",
+        )
 
 
 @dataclass(frozen=True)

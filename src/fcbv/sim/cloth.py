@@ -14,6 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 import warp as wp
 
+from fcbv.config import check_ranges
 from fcbv.sim import kernels
 from fcbv.sim.batch import GarmentBatch
 from fcbv.sim.kernels import FREE, FROZEN
@@ -59,11 +60,32 @@ class ClothConfig:
     use_cuda_graph: bool = True  # record a frame's substeps as a CUDA graph on GPU devices
 
     def __post_init__(self) -> None:
-        if min(self.substeps, self.iterations, self.fps, self.contact_list_interval, self.contact_capacity) < 1:
-            raise ValueError(
-                "ClothConfig: fps, substeps, iterations, contact_list_interval and contact_capacity must be >= 1"
-            )
-        if self.contact_distance_ratio <= 3**-0.5:
+        check_ranges(
+            self,
+            fps=">=1",
+            substeps=">=1",
+            iterations=">=1",
+            areal_density=">0",
+            stretch_compliance=">=0",
+            bend_compliance=">=0",
+            bend_reference_edge=">0",
+            relaxation=">0",
+            velocity_damping=">=0",
+            air_drag=">=0",
+            max_speed=">0",
+            self_friction=">=0",
+            table_thickness=">=0",
+            table_static_friction=">=0",
+            table_kinetic_friction=">=0",
+            position_bound=">0",
+            max_strain=">1",
+            contact_margin_ratio=">=0",
+            contact_list_interval=">=1",
+            contact_capacity=">=1",
+            tether_slack=">=1",
+            hash_grid_dim=">=1",
+        )
+        if not self.contact_distance_ratio > 3**-0.5:  # also rejects nan
             raise ValueError(
                 "ClothConfig.contact_distance_ratio must exceed 1/sqrt(3) (~0.577) or particles pass "
                 f"through triangles, got {self.contact_distance_ratio}"

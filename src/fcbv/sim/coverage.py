@@ -21,6 +21,7 @@ from dataclasses import dataclass
 import numpy as np
 import warp as wp
 
+from fcbv.config import check_ranges
 from fcbv.sim.batch import GarmentBatch
 from fcbv.sim.camera import Positions, batch_arrays, device_positions, env_bounds
 from fcbv.sim.garments import Garment
@@ -36,6 +37,9 @@ class CoverageConfig:
     cell_size: float = 0.004
     # paper: reward r = max(tanh(alpha * delta_coverage), 0) with alpha = 2
     reward_alpha: float = 2.0
+
+    def __post_init__(self) -> None:
+        check_ranges(self, cell_size=">0", reward_alpha=">0")
 
 
 #: Barycentric slack of the point-in-triangle test. A cell centre that lies on an edge shared by

@@ -12,6 +12,7 @@ from typing import Sequence
 
 import numpy as np
 
+from fcbv.config import check_ranges
 from fcbv.sim import primitives as prim
 from fcbv.sim.cloth import ClothSim
 
@@ -31,6 +32,21 @@ class CrumpleConfig:
     drop_wait: float = 0.6  # s the dropped garment falls before the next lift
     speed: float = 1.0  # m/s of the lifting gripper
     centre_offset: float = 0.1  # m; the settled garment is shifted to a random point this close to the origin
+
+    def __post_init__(self) -> None:
+        check_ranges(
+            self,
+            drops="range>=0",
+            drop_height="range>0",
+            drop_offset=">=0",
+            twist_probability="0..1",
+            twist_height="range>0",
+            twist_angle="range>=0",
+            twist_steps=">=1",
+            drop_wait=">=0",
+            speed=">0",
+            centre_offset=">=0",
+        )
 
 
 def crumple_script(

@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import math
 import re
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
 from typing import Mapping, Sequence
 
@@ -24,6 +24,8 @@ import trimesh
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
+
+from fcbv.config import check_ranges
 
 #: Names of the semantic landmarks a generated garment carries in ``Garment.labels``.
 LANDMARKS: tuple[str, ...] = (
@@ -191,6 +193,11 @@ class ParamRanges:
     sleeve_angle_deg: tuple[float, float] = (15.0, 35.0)  # sleeve axis below horizontal
     strap_width: tuple[float, float] = (0.05, 0.08)  # tank-top strap width at the shoulder
 
+    def __post_init__(self) -> None:
+        # positive lengths and ratios; a straight hem and a horizontal sleeve are 0
+        rules = {f.name: "range>0" for f in fields(self)}
+        check_ranges(self, **{**rules, "hem_flare": "range>=0", "sleeve_angle_deg": "range>=0"})
+
 
 def _default_unseen_ranges() -> ParamRanges:
     # Each range overlaps the training range and reaches beyond it on one or both ends, so unseen
@@ -251,6 +258,30 @@ class GarmentConfig:
     metre_extent_range: tuple[float, float] = (0.3, 1.5)  # largest extent of a real top (m)
     unit_candidates: tuple[float, ...] = (0.01, 0.001)  # cm, then mm, as metre factors
     seam_band_ratio: float = 0.1  # |depth| below this * half the depth extent -> seam vertex
+
+    def __post_init__(self) -> None:
+        check_ranges(
+            self,
+            edge_length=">0",
+            layer_gap_ratio=">0",
+            min_angle=">=0 and <60",  # no triangle has all angles above 60 degrees
+            max_area_factor=">0",
+            min_clearance_ratio=">=0",
+            landmark_radius_ratio=">0",
+            base_seed=">=0",
+            num_train=">=0",
+            num_unseen=">=0",
+            unseen_only_style_prob="0..1",
+            max_sample_tries=">=1",
+            batwing_armhole_ratio="range>0",
+            batwing_sleeve_length="range>0",
+            batwing_sleeve_angle_deg="range>=0",
+            merge_tolerance=">=0",
+            metre_max_extent=">0",
+            metre_extent_range="range>0",
+            unit_candidates=">0",
+            seam_band_ratio="0..1",
+        )
 
     @property
     def num_garments(self) -> int:

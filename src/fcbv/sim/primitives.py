@@ -18,6 +18,7 @@ from typing import Callable, Generator, Iterable, Sequence, Union
 
 import numpy as np
 
+from fcbv.config import check_ranges
 from fcbv.sim.cloth import GRIPPERS_PER_ENV, ClothSim
 
 
@@ -62,6 +63,26 @@ class FlingConfig:
     lay_speed: float = 1.0  # m/s; our choice: pull back and down while the garment floats
     max_back_distance: float = 0.5  # m; our choice: bound on the pull-back
 
+    def __post_init__(self) -> None:
+        check_ranges(
+            self,
+            lift_height=">0",
+            lift_speed=">0",
+            min_width=">=0",
+            max_width=">0",
+            stretch_ratio=">0",
+            stretch_speed=">0",
+            forward_distance=">=0",
+            fling_speed=">0",
+            lay_height=">=0",
+            lay_speed=">0",
+            max_back_distance=">=0",
+        )
+        if self.min_width > self.max_width:
+            raise ValueError(
+                f"FlingConfig.min_width must be <= max_width ({self.max_width!r}), got {self.min_width!r}"
+            )
+
 
 @dataclass
 class DragConfig:
@@ -71,6 +92,9 @@ class DragConfig:
     distance: float = 0.2  # m; our choice
     speed: float = 0.3  # m/s; our choice
 
+    def __post_init__(self) -> None:
+        check_ranges(self, height=">=0", distance=">=0", speed=">0")
+
 
 @dataclass
 class PickPlaceConfig:
@@ -79,6 +103,9 @@ class PickPlaceConfig:
     height: float = 0.15  # m; our choice: carry height
     place_height: float = 0.02  # m; our choice: release height above the table
     speed: float = 0.5  # m/s; our choice
+
+    def __post_init__(self) -> None:
+        check_ranges(self, height=">=0", place_height=">=0", speed=">0")
 
 
 @dataclass
@@ -92,6 +119,17 @@ class PrimitiveConfig:
     fling: FlingConfig = field(default_factory=FlingConfig)
     drag: DragConfig = field(default_factory=DragConfig)
     pick_place: PickPlaceConfig = field(default_factory=PickPlaceConfig)
+
+    def __post_init__(self) -> None:
+        check_ranges(
+            self,
+            grasp_radius=">0",
+            grasp_patch_ratio=">0",
+            approach_speed=">0",
+            settle_time=">=0",
+            settle_speed=">=0",
+            settle_check_interval=">0",
+        )
 
 
 # ----------------------------------------------------------------- commands
