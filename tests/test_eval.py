@@ -64,7 +64,7 @@ def test_trial_starts_are_identical_across_methods(tmp_path: Path) -> None:
     sim = coarse_sim_config(camera=CameraConfig(num_points=300))
     out = tmp_path / "eval"
     args = ["evaluate", "--evaluate.methods", '[{name: Oracle, policy: oracle}, {name: Random, policy: random}]',
-            "--evaluate.conditions", "[seen, unseen]", "--evaluate.trials", "2", "--evaluate.max_actions", "1",
+            "--evaluate.conditions", "[seen, unseen]", "--evaluate.trials", "2", "--evaluate.max_actions", "1", "--evaluate.final_actions", "1",
             "--evaluate.out", str(out), "--evaluate.sim.garments.edge_length", str(sim.garments.edge_length),
             "--evaluate.sim.camera.num_points", "300", "--evaluate.sim.primitives.grasp_radius", "0.04"]
     assert main(args) == 0
@@ -101,7 +101,7 @@ def test_two_workers_evaluate_exactly_as_one(tmp_path: Path) -> None:
     for workers in (1, 2):
         out = tmp_path / f"eval-{workers}"
         args = ["evaluate", "--evaluate.methods", '[{name: Random, policy: random}, {name: Oracle, policy: oracle}]',
-                "--evaluate.conditions", "[unseen]", "--evaluate.trials", "2", "--evaluate.max_actions", "2",
+                "--evaluate.conditions", "[unseen]", "--evaluate.trials", "2", "--evaluate.max_actions", "2", "--evaluate.final_actions", "2",
                 "--evaluate.workers", str(workers), "--evaluate.out", str(out),
                 "--evaluate.sim.garments.edge_length", str(sim.garments.edge_length), "--evaluate.sim.camera.num_points", "300",
                 "--evaluate.sim.primitives.grasp_radius", "0.04"]
@@ -127,7 +127,7 @@ def test_an_evaluation_resumes_with_the_rows_it_kept(tmp_path: Path, monkeypatch
     methods = [MethodConfig("Random", "random"), MethodConfig("Oracle", "oracle")]
 
     def config(out: Path, chosen, **changes) -> EvalConfig:
-        settings = dict(methods=chosen, conditions=["unseen"], trials=2, max_actions=2, out=str(out), sim=sim)
+        settings = dict(methods=chosen, conditions=["unseen"], trials=2, max_actions=2, final_actions=2, out=str(out), sim=sim)
         return EvalConfig(**{**settings, **changes})
 
     evaluation.evaluate(config(tmp_path / "whole", methods), progress=False)
@@ -149,6 +149,21 @@ def test_an_evaluation_resumes_with_the_rows_it_kept(tmp_path: Path, monkeypatch
     checkpoint.write_bytes(b"weights 2")
     retrained = evaluation.method_fingerprint(MethodConfig("A", "fcbv", checkpoint=str(checkpoint)), config(tmp_path, methods))
     assert first == renamed != retrained
+
+
+@pytest.mark.parametrize("flags, message", [
+    (["--evaluate.trials", "0"], "EvalConfig.trials must be >= 1, got 0"),
+    (["--evaluate.batch_size", "0"], "EvalConfig.batch_size must be >= 1, got 0"),
+    (["--evaluate.threshold", "80"], r"EvalConfig.threshold must be in \[0, 1\], got 80"),
+    (["--evaluate.max_actions", "3"], r"EvalConfig.final_actions \(5\) must be <= max_actions \(3\)"),
+])
+def test_bad_evaluation_settings_exit_2_with_the_field(flags, message: str, capsys) -> None:
+    import re
+
+    from fcbv.cli import main
+
+    assert main(["evaluate", *flags]) == 2
+    assert re.search(message, capsys.readouterr().err)
 
 
 def test_an_unwritable_output_folder_fails_before_any_rollout(tmp_path: Path, capsys, monkeypatch) -> None:
@@ -187,7 +202,7 @@ def test_ugm_policy_transfer_flings_by_the_template_matches(tmp_path: Path) -> N
         nearest = int(np.argmin(np.linalg.norm(obs.points - rest[garment.labels[name]].mean(axis=0), axis=1)))
         assert np.allclose(pixel, obs.pixels[nearest]), name
     args = ["evaluate", "--evaluate.methods", f'[{{name: UGM, policy: ugm, features: {features}}}]', "--evaluate.conditions", "[unseen]",
-            "--evaluate.trials", "1", "--evaluate.max_actions", "1", "--evaluate.out", str(tmp_path / "eval"),
+            "--evaluate.trials", "1", "--evaluate.max_actions", "1", "--evaluate.final_actions", "1", "--evaluate.out", str(tmp_path / "eval"),
             "--evaluate.sim.garments.edge_length", str(sim.garments.edge_length), "--evaluate.sim.camera.num_points", "300",
             "--evaluate.sim.primitives.grasp_radius", "0.04"]
     assert main(args) == 0
@@ -208,7 +223,7 @@ def test_a_folder_of_meshes_is_a_third_condition(tmp_path: Path) -> None:
         registry[gid].to_trimesh().export(meshes / f"top-{gid}.obj")
     out = tmp_path / "eval"
     args = ["evaluate", "--evaluate.methods", "[{name: Random, policy: random}]", "--evaluate.conditions", "[unseen]",
-            "--evaluate.meshes", str(meshes), "--evaluate.meshes_up_axis", "y", "--evaluate.trials", "2", "--evaluate.max_actions", "1",
+            "--evaluate.meshes", str(meshes), "--evaluate.meshes_up_axis", "y", "--evaluate.trials", "2", "--evaluate.max_actions", "1", "--evaluate.final_actions", "1",
             "--evaluate.out", str(out), "--evaluate.sim.garments.edge_length", str(sim.garments.edge_length),
             "--evaluate.sim.camera.num_points", "300", "--evaluate.sim.primitives.grasp_radius", "0.04"]
     assert main(args) == 0

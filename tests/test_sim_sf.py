@@ -298,7 +298,7 @@ def test_one_trial_evaluation_of_sim_sf(tmp_path: Path) -> None:
     sim = coarse_sim_config()
     out = tmp_path / "eval"
     args = ["evaluate", "--evaluate.methods", f"[{{name: Sim-SF, policy: sim_sf, checkpoint: {checkpoint}}}]",
-            "--evaluate.conditions", "[unseen]", "--evaluate.trials", "1", "--evaluate.max_actions", "1", "--evaluate.out", str(out),
+            "--evaluate.conditions", "[unseen]", "--evaluate.trials", "1", "--evaluate.max_actions", "1", "--evaluate.final_actions", "1", "--evaluate.out", str(out),
             "--evaluate.sim.garments.edge_length", str(sim.garments.edge_length), "--evaluate.sim.camera.num_points", "300",
             "--evaluate.sim.primitives.grasp_radius", "0.04"]
     assert main(args) == 0

@@ -25,6 +25,7 @@ from pathlib import Path
 
 import numpy as np
 
+from fcbv.config import check_ranges
 from fcbv.data.shards import atomic_write_bytes, sha256_of
 from fcbv.eval.diagnostics import format_diagnostics, summarise_actions
 from fcbv.eval.metrics import drop80, pad_trajectory, paired_comparison, summarise
@@ -74,8 +75,10 @@ class EvalConfig:
             self.conditions = [*self.conditions, "meshes"]
         if not self.methods:
             raise ValueError("no methods to evaluate")
-        if self.workers < 1:
-            raise ValueError(f"workers must be >= 1, got {self.workers}")
+        check_ranges(self, trials=">=1", max_actions=">=1", threshold="0..1", final_actions=">=1", batch_size=">=1", workers=">=1")
+        if self.final_actions > self.max_actions:
+            raise ValueError(f"EvalConfig.final_actions ({self.final_actions}) must be <= max_actions ({self.max_actions}): "
+                             f"FinalCovH{self.final_actions} needs {self.final_actions} actions")
 
 
 def make_method(method: MethodConfig, config: EvalConfig):
