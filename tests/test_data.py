@@ -11,7 +11,7 @@ import pytest
 from conftest import coarse_sim_config
 from fcbv.cli import main
 from fcbv.data.collect import CollectConfig, CollectWorkerError, OraclePolicy, RandomPolicy, collect, episode_seed
-from fcbv.data.shards import FIELDS, ShardError, ShardWriter, read_shard, read_manifest, read_shards
+from fcbv.data.shards import FIELDS, TEMP_PREFIX, ShardError, ShardWriter, read_shard, read_manifest, read_shards
 from fcbv.sim.camera import CameraConfig
 from fcbv.sim.primitives import Primitive
 
@@ -105,13 +105,13 @@ def test_killed_collector_resumes_to_the_target_without_duplicates(tmp_path: Pat
         collect(config, policy=CrashingPolicy(crash_at=4), progress=False)  # dies in its 2nd batch
     first = ShardWriter(config.out).count
     assert first == 4  # one batch: 2 episodes x 2 steps; the batch in progress is lost
-    (Path(config.out) / ".shard-00001.npz.tmp").write_bytes(b"half written")
+    (Path(config.out) / f"{TEMP_PREFIX}shard-00001.npz.k1ll3d.tmp").write_bytes(b"half written")
     writer = collect(config, policy=RandomPolicy(seed=0), progress=False)
     data, errors = read_shards(config.out)
     assert writer.count == 7 and len(data["reward"]) == 7 and errors == []
     keys = set(zip(data["garment_id"].tolist(), data["seed"].tolist(), data["step"].tolist()))
     assert len(keys) == 7
-    assert not list(Path(config.out).glob(".*.tmp"))
+    assert not list(Path(config.out).glob(f"{TEMP_PREFIX}*"))
     assert set(data["source"]) == {"self_supervised"}
 
 

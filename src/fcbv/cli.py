@@ -261,9 +261,21 @@ def _data_job(config, job):
 
 
 def run_collect(cfg: Namespace) -> int:
-    from fcbv.data.collect import collect
+    """Collect; each repair of the folder is one warning line, and Ctrl-C (exit 130) says what
+    is stored and that the same command resumes."""
+    import warnings
 
-    writer = _data_job(cfg.collect, collect)
+    from fcbv.data.collect import collect, interrupted_message
+    from fcbv.data.shards import ShardWarning
+
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("always", ShardWarning)
+            warnings.showwarning = lambda message, *_: print(f"fcbv: warning: {_one_line(message)}", file=sys.stderr)
+            writer = _data_job(cfg.collect, collect)
+    except KeyboardInterrupt:
+        print(interrupted_message(cfg.collect), file=sys.stderr)
+        return 130
     print(f"{cfg.collect.out}: {writer.count} transitions in {len(writer.shards)} shards")
     return 0
 

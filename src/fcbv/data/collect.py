@@ -2,14 +2,20 @@
 
 Episodes are numbered 0, 1, 2, ...; episode ``k`` is always the same garment (drawn from the
 configured split with ``np.random.default_rng([seed, k])``) with crumple seed ``seed * 100003 + k``,
-so a collection is reproducible and a killed collector, run again, skips the episodes already
-in the manifest and continues to the target count without duplicates. Shards hold whole batches
-of episodes; the last one is cut to reach the target exactly.
+and every random draw of a policy comes from a generator of its episode, step and observation
+(:func:`episode_rng`), so episode ``k`` holds the same transitions whenever and wherever it runs.
+A killed collector, run again, skips the episodes already in the manifest and continues to the
+target count without duplicates, to the dataset an uninterrupted run writes. Shards hold whole
+batches of episodes; the last one is cut to reach the target exactly.
+
+One collector writes a folder at a time (:class:`~fcbv.data.shards.FolderLock`); it touches only
+its own files (:class:`~fcbv.data.shards.ShardWriter`), and the manifest keeps the settings that
+decide the data (:func:`collection_settings`): a rerun with other settings is refused, naming
+each difference, and a listed shard that is missing or changed is reported and collected again.
 
 With ``workers > 1`` the batches are simulated by that many spawned processes (batch ``j`` by
 worker ``j mod workers``) while this process alone writes the shards, in batch order: the
-dataset is the same as with one worker for a policy that is a function of the state (the
-oracle), and a killed run loses at most the batches in flight.
+dataset is the same as with one worker, and a killed run loses at most the batches in flight.
 
 Policies implement ``act(env, observations) -> list[Action]`` and name the ``source`` of their
 labels: the oracle's are ``"annotated"`` (the paper's human weights apply), every other policy's
@@ -25,14 +31,20 @@ import signal
 import threading
 import time
 import traceback
+import warnings
 from contextlib import contextmanager
-from dataclasses import dataclass, field
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
 from typing import Iterator, Protocol, Sequence
 
 import numpy as np
 
 from fcbv.data.oracle import Oracle, OracleConfig
-from fcbv.data.shards import ShardWriter, concatenate
+from fcbv.data.shards import (
+    FINGERPRINT, FolderLock, ShardError, ShardWarning, ShardWriter, concatenate, read_manifest, settings_fingerprint,
+    sha256_of,
+)
+from fcbv.policy.select import observation_rng
 from fcbv.sim.camera import Observation
 from fcbv.sim.env import Action, GarmentEnv, SimConfig
 from fcbv.sim.primitives import Primitive
@@ -84,50 +96,72 @@ class OraclePolicy:
         return out
 
 
+def episode_rng(seed: int, salt: int, env: GarmentEnv, index: int, points: np.ndarray) -> np.random.Generator:
+    """The generator of a random draw for environment ``index`` of ``env``, whose observation
+    holds ``points``: :func:`fcbv.policy.select.observation_rng` under a seed that packs
+    ``seed`` with the environment's crumple seed and step.
+
+    A draw is then a function of its episode, step and observation alone, not of the draws
+    before it in this process: a resumed collection, or one with other workers or batches,
+    draws what an uninterrupted one does; and two identical observations (flat resets of a
+    deformation pool, an action that moved nothing) still draw afresh.
+    """
+    return observation_rng(_packed(seed, env.seeds[index], env.steps[index]), salt, points)
+
+
+def _packed(*values: int) -> int:
+    """Integers packed into one non-negative integer, 64 bits each (an entropy for SeedSequence)."""
+    return sum((int(v) % 2**64) << (64 * i) for i, v in enumerate(values))
+
+
 class RandomPolicy:
     """A random primitive with two random pixels of the garment mask (PickPlace places at a
-    random pixel of the image)."""
+    random pixel of the image), drawn from :func:`episode_rng`."""
 
     name = "random"
     source = "self_supervised"
+    salt = 7
 
     def __init__(self, seed: int = 0, config: RandomPolicyConfig | None = None) -> None:
-        self.config = config or RandomPolicyConfig()
-        self.rng = np.random.default_rng([seed, 7])
+        self.seed, self.config = seed, config or RandomPolicyConfig()
 
     def act(self, env: GarmentEnv, observations: Sequence[Observation]) -> list[Action]:
+        return [self.action(env, b, obs) for b, obs in enumerate(observations)]
+
+    def action(self, env: GarmentEnv, index: int, obs: Observation) -> Action:
+        """The random action of environment ``index``, whose observation is ``obs``."""
+        rng = episode_rng(self.seed, self.salt, env, index, obs.points)
         weights = np.asarray(self.config.primitive_weights, dtype=np.float64)
-        weights = weights / weights.sum()
-        actions = []
-        for obs in observations:
-            rows, cols = np.nonzero(obs.mask)
-            pick = self.rng.integers(len(rows), size=2)
-            p1, p2 = [(cols[i] + self.rng.random(), rows[i] + self.rng.random()) for i in pick]
-            primitive = list(Primitive)[self.rng.choice(len(weights), p=weights)]
-            if primitive is Primitive.PICK_PLACE:
-                p2 = tuple(self.rng.uniform(0.0, obs.mask.shape[1] - 1e-3, 2))
-            actions.append(Action(primitive, p1, p2))
-        return actions
+        rows, cols = np.nonzero(obs.mask)
+        pick = rng.integers(len(rows), size=2)
+        p1, p2 = [(cols[i] + rng.random(), rows[i] + rng.random()) for i in pick]
+        primitive = list(Primitive)[rng.choice(len(weights), p=weights / weights.sum())]
+        if primitive is Primitive.PICK_PLACE:
+            p2 = tuple(rng.uniform(0.0, obs.mask.shape[1] - 1e-3, 2))
+        return Action(primitive, p1, p2)
 
 
 class EpsilonMixture:
-    """With probability ``epsilon`` per environment a random action, else the base policy's."""
+    """With probability ``epsilon`` per environment a random action, else the base policy's;
+    the coin is drawn from :func:`episode_rng`, like the random action."""
 
     source = "self_supervised"
+    salt = 11
 
     def __init__(self, base: CollectPolicy, epsilon: float, seed: int = 0) -> None:
         if not 0.0 <= epsilon <= 1.0:
             raise ValueError(f"epsilon must lie in [0, 1], got {epsilon}")
-        self.base, self.epsilon = base, epsilon
+        self.base, self.epsilon, self.seed = base, epsilon, seed
         self.random = RandomPolicy(seed)
-        self.rng = np.random.default_rng([seed, 11])
         self.name = f"{base.name}+eps{epsilon:g}"
 
     def act(self, env: GarmentEnv, observations: Sequence[Observation]) -> list[Action]:
         base = self.base.act(env, observations)
-        explore = self.random.act(env, observations)
-        coin = self.rng.random(len(base)) < self.epsilon
-        return [e if c else b for b, e, c in zip(base, explore, coin)]
+        return [self.random.action(env, b, obs) if self._explores(env, b, obs) else action
+                for b, (action, obs) in enumerate(zip(base, observations))]
+
+    def _explores(self, env: GarmentEnv, index: int, obs: Observation) -> bool:
+        return bool(episode_rng(self.seed, self.salt, env, index, obs.points).random() < self.epsilon)
 
 
 @dataclass
@@ -155,15 +189,10 @@ class CollectWorkerError(RuntimeError):
     and the worker's traceback."""
 
 
-def policy_seed(seed: int, stream: int = 0) -> int:
-    """The seed of a policy's own random stream: ``seed`` for the first (the only one with
-    ``workers=1``), a distinct one per further worker so that workers draw independently."""
-    return seed + 1_000_003 * stream
-
-
-def make_policy(config: CollectConfig, stream: int = 0) -> CollectPolicy:
-    """The policy ``config.policy`` names; ``stream`` picks its random stream (worker index)."""
-    seed = policy_seed(config.seed, stream)
+def make_policy(config: CollectConfig) -> CollectPolicy:
+    """The policy ``config.policy`` names. Its random draws depend on the episode and the
+    observation only (:func:`episode_rng`), so every worker builds the same policy."""
+    seed = config.seed
     if config.policy == "oracle":
         return OraclePolicy(config.oracle)
     if config.policy == "random":
@@ -190,16 +219,42 @@ def episode_seed(config: CollectConfig, episode: int) -> int:
     return config.seed * 100003 + episode
 
 
+def collection_settings(config: CollectConfig, policy: CollectPolicy) -> dict:
+    """The settings that decide what a collection's episodes hold, as its manifest stores them
+    (with their :data:`~fcbv.data.shards.FINGERPRINT`): the acting policy's name, split, seed,
+    ``max_steps`` and simulator, and those of ``config.policy``: the oracle's settings (oracle,
+    mixture), ``epsilon`` (mixture, model) and the checkpoint's sha256 (model).
+
+    ``target``, ``batch_size``, ``workers``, ``out`` and the devices may change between runs:
+    they decide how many episodes there are and where they run, not what an episode holds.
+    """
+    settings = {"policy": policy.name, "split": config.split, "seed": config.seed, "max_steps": config.max_steps,
+                "sim": asdict(config.sim)}
+    if config.policy in ("oracle", "mixture"):
+        settings["oracle"] = asdict(config.oracle)
+    if config.policy in ("mixture", "model"):
+        settings["epsilon"] = config.epsilon
+    if config.policy == "model" and config.checkpoint:
+        settings["checkpoint_sha256"] = sha256_of(Path(config.checkpoint))
+    return {**settings, FINGERPRINT: settings_fingerprint(settings)}
+
+
 def collect(config: CollectConfig, policy: CollectPolicy | None = None, progress: bool = True) -> ShardWriter:
     """Collect until the dataset at ``config.out`` holds ``config.target`` transitions.
+
+    The folder is locked for the run (a second collector on it is refused), and a shard that
+    its manifest lists but that is missing or changed is reported (:class:`ShardWarning`) and
+    its episodes collected again.
 
     Args:
         config: The collection settings.
         policy: A policy object instead of ``config.policy`` (with ``workers > 1`` each worker
-            gets a pickled copy; by default each builds its own, with its own random stream).
+            gets a pickled copy; by default each builds its own).
         progress: Show a progress bar.
 
     Raises:
+        ShardError: The folder is another process's (:class:`~fcbv.data.shards.FolderLockedError`),
+            holds foreign files but no manifest, or was collected with other settings.
         CollectWorkerError: A worker process raised or died (the shards written before stay).
     """
     if config.split not in ("train", "unseen"):
@@ -208,8 +263,24 @@ def collect(config: CollectConfig, policy: CollectPolicy | None = None, progress
         raise ValueError("target must be >= 0, batch_size, max_steps and workers >= 1")
     given = policy
     policy = policy or make_policy(config)
-    metadata = {"policy": policy.name, "split": config.split, "seed": config.seed, "max_steps": config.max_steps}
-    writer = ShardWriter(config.out, metadata)
+    metadata = collection_settings(config, policy)
+    with FolderLock(config.out):
+        writer = _open_writer(config.out, metadata)
+        _collect_into(writer, config, policy, given, progress)
+    return writer
+
+
+def _open_writer(root: str | Path, metadata: dict) -> ShardWriter:
+    """The folder's writer, its bad shards left out with a :class:`ShardWarning` each."""
+    writer = ShardWriter(root, metadata)
+    for problem in writer.verify():
+        warnings.warn(problem, ShardWarning, stacklevel=3)
+    return writer
+
+
+def _collect_into(writer: ShardWriter, config: CollectConfig, policy: CollectPolicy,
+                  given: CollectPolicy | None, progress: bool) -> None:
+    """Run the episodes ``writer`` lacks until it holds ``config.target`` transitions."""
     batches = _batches(config.batch_size, writer.episodes)
     rewards: list[float] = []
     start, start_count = time.perf_counter(), writer.count
@@ -233,7 +304,18 @@ def collect(config: CollectConfig, policy: CollectPolicy | None = None, progress
                 _collect_in_parallel(pool, config, writer, batches, write)
     finally:
         bar.close()
-    return writer
+
+
+def interrupted_message(config: CollectConfig) -> str:
+    """One line for a collection stopped by Ctrl-C: what its folder holds, and how to go on."""
+    try:
+        manifest = read_manifest(config.out)
+    except ShardError:
+        held = "no transitions yet"
+    else:
+        episodes = {e for s in manifest["shards"] for e in s["episodes"]}
+        held = f"{manifest['count']} transitions of {len(episodes)} episodes (target {config.target})"
+    return f"fcbv collect: interrupted; {config.out} holds {held}; run the same command again to resume"
 
 
 def _batches(batch_size: int, done_episodes: set[int]) -> Iterator[list[int]]:
@@ -450,7 +532,7 @@ def _worker_main(worker: int, config: CollectConfig, policy: CollectPolicy | Non
     setup_error = None
     try:
         env = GarmentEnv(config.sim, device=config.device)
-        policy = policy if policy is not None else make_policy(config, stream=worker)
+        policy = policy if policy is not None else make_policy(config)
     except Exception:
         setup_error = traceback.format_exc()
     while (task := tasks.get()) is not None:
@@ -507,7 +589,15 @@ def relabel(config: RelabelConfig, progress: bool = True) -> ShardWriter:
     data, _ = read_shards(config.source)
     count = len(data["reward"])
     chosen = np.sort(np.random.default_rng(config.seed).permutation(count)[: int(round(config.share * count))])
-    writer = ShardWriter(config.out, {"relabelled_from": str(config.source), "share": config.share, "seed": config.seed})
+    settings = {"relabelled_from": str(config.source), "share": config.share, "seed": config.seed,
+                "sim": asdict(config.sim), "oracle": asdict(config.oracle)}
+    with FolderLock(config.out):
+        writer = _open_writer(config.out, {**settings, FINGERPRINT: settings_fingerprint(settings)})
+        _relabel_into(writer, config, data, chosen, progress)
+    return writer
+
+
+def _relabel_into(writer: ShardWriter, config: RelabelConfig, data: dict, chosen: np.ndarray, progress: bool) -> None:
     done = writer.episodes
     todo = [int(i) for i in chosen if int(i) not in done]  # a relabel "episode" is the source index
     env = GarmentEnv(config.sim, device=config.device)
@@ -524,7 +614,6 @@ def relabel(config: RelabelConfig, progress: bool = True) -> ShardWriter:
                        len(rewards) / max(time.perf_counter() - start, 1e-9))
     finally:
         bar.close()
-    return writer
 
 
 def _relabel_batch(env: GarmentEnv, policy: OraclePolicy, data: dict, indices: Sequence[int]) -> list[dict]:

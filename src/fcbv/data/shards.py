@@ -1,27 +1,41 @@
 """Transition shards on disk: ``.npz`` files of whole episodes plus a ``manifest.json``.
 
-A shard is written to a temporary file in the same folder and renamed into place, and the
-manifest (which lists every complete shard with its sha256) is rewritten the same way after each
-shard, so a killed writer loses at most the shard in progress and never leaves a half-written
-file behind. A reader checks every shard against the manifest; a corrupted or truncated shard
-raises :class:`ShardError` naming it, and :func:`read_shards` can skip it while the others load.
+A shard is written to a temporary file in the same folder, recorded in the manifest as
+``pending`` with its sha256, renamed into place and then listed; the manifest is rewritten the
+same way, so a killed writer loses at most the shard in progress, never leaves a half-written
+file behind, and a reopened writer tells its own shard (pending, matching hash) from anyone
+else's file. A writer touches only what it owns: the shards its manifest names, its temporary
+files (:data:`TEMP_PREFIX`) and the folder's lock (:class:`FolderLock`); it refuses a folder
+without a manifest that holds anything else. A reader checks every shard against the manifest;
+a corrupted or truncated shard raises :class:`ShardError` naming it, and :func:`read_shards`
+can skip it while the others load.
 """
 
 from __future__ import annotations
 
+import fcntl
 import hashlib
 import json
 import os
+import socket
 import tempfile
+import time
+import warnings
 import zipfile
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Iterable, Mapping
+from typing import Any, BinaryIO, Callable, Iterable, Mapping
 
 import numpy as np
 
 MANIFEST = "manifest.json"
 FORMAT_VERSION = 1
+#: The lock file of a folder being written (:class:`FolderLock`).
+LOCK = ".fcbv-lock"
+#: How the names of a writer's temporary files start; nothing else in a folder is taken for one.
+TEMP_PREFIX = ".fcbv-tmp-"
+#: The metadata key of the sha256 of a collection's settings (:func:`settings_fingerprint`).
+FINGERPRINT = "fingerprint"
 
 #: Per-transition fields and their dtypes; leading axis T (transitions).
 FIELDS: dict[str, str] = {
@@ -50,6 +64,15 @@ class ShardError(RuntimeError):
     """A shard or manifest is missing, corrupted or inconsistent; the message names the file."""
 
 
+class FolderLockedError(ShardError):
+    """Another process is writing the folder; the message names the folder and that process."""
+
+
+class ShardWarning(UserWarning):
+    """A writer repaired its folder (a stale lock taken over, a bad shard left out to be
+    written again); the message says what it did."""
+
+
 @dataclass(frozen=True)
 class ShardInfo:
     name: str
@@ -66,20 +89,167 @@ def sha256_of(path: Path) -> str:
     return digest.hexdigest()
 
 
-def atomic_write_bytes(path: Path, write) -> None:
-    """Write ``path`` through a temporary file in the same folder and an atomic rename."""
+def write_temporary(path: Path, write: Callable[[BinaryIO], Any], prefix: str = ".") -> Path:
+    """Write a temporary file beside ``path`` (named ``<prefix><name>.<random>.tmp``) with
+    ``write(file)``, flushed to disk; returns its path (nothing is left behind on an error)."""
     path = Path(path)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    fd, tmp = tempfile.mkstemp(prefix=f"{prefix}{path.name}.", suffix=".tmp", dir=path.parent)
     try:
         with os.fdopen(fd, "wb") as f:
             write(f)
             f.flush()
             os.fsync(f.fileno())
+    except BaseException:
+        _unlink_quietly(Path(tmp))
+        raise
+    return Path(tmp)
+
+
+def atomic_write_bytes(path: Path, write: Callable[[BinaryIO], Any], prefix: str = ".") -> None:
+    """Write ``path`` through a temporary file in the same folder and an atomic rename."""
+    tmp = write_temporary(path, write, prefix)
+    try:
         os.replace(tmp, path)
     except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
+        _unlink_quietly(tmp)
         raise
+
+
+def _unlink_quietly(path: Path) -> None:
+    try:
+        path.unlink()
+    except FileNotFoundError:
+        pass
+
+
+def settings_fingerprint(settings: Mapping) -> str:
+    """The sha256 of ``settings`` as canonical JSON (sorted keys)."""
+    return hashlib.sha256(json.dumps(settings, sort_keys=True, default=str).encode()).hexdigest()
+
+
+def settings_differences(stored: Mapping, current: Mapping, keys: Iterable[str] | None = None) -> list[str]:
+    """``"key: <stored> stored, <current> now"`` for every dotted key (nested mappings are
+    flattened: ``sim.cloth.substeps``) whose values differ, sorted; only ``keys`` if given.
+    The :data:`FINGERPRINT` itself is left out: it differs exactly when something else does."""
+    a, b = _flatten(stored), _flatten(current)
+    names = sorted(set(a) | set(b) if keys is None else set(keys))
+    absent = "(absent)"
+    return [f"{k}: {a.get(k, absent)} stored, {b.get(k, absent)} now"
+            for k in names if k != FINGERPRINT and a.get(k, absent) != b.get(k, absent)]
+
+
+def _flatten(mapping: Mapping, prefix: str = "") -> dict[str, Any]:
+    flat: dict[str, Any] = {}
+    for key, value in mapping.items():
+        if isinstance(value, Mapping):
+            flat.update(_flatten(value, f"{prefix}{key}."))
+        else:
+            flat[f"{prefix}{key}"] = value
+    return flat
+
+
+def _as_json(value: Any) -> Any:
+    """``value`` as it reads back from JSON (tuples become lists, paths strings)."""
+    return json.loads(json.dumps(value, default=str))
+
+
+class FolderLock:
+    """An exclusive lock on a dataset folder: one writing process at a time.
+
+    ``fcntl.flock`` on ``<root>/.fcbv-lock``, a file that records the holder's pid, host and
+    start so that a refused process can name it. The kernel drops a flock when its process ends,
+    however it ends, so a lock file whose process is gone (killed, crashed) is stale: the next
+    writer takes it over with a :class:`ShardWarning` naming that process. The file is removed
+    on :meth:`release`.
+
+    Raises:
+        FolderLockedError: On :meth:`acquire`, when another process holds the lock.
+    """
+
+    def __init__(self, root: str | Path) -> None:
+        self.root = Path(root)
+        self.path = self.root / LOCK
+        self._fd: int | None = None
+
+    def __enter__(self) -> "FolderLock":
+        return self.acquire()
+
+    def __exit__(self, *exc) -> None:
+        self.release()
+
+    @property
+    def held(self) -> bool:
+        return self._fd is not None
+
+    def acquire(self) -> "FolderLock":
+        """Take the lock (creating the folder if needed) or raise :class:`FolderLockedError`."""
+        if self.held:
+            return self
+        self.root.mkdir(parents=True, exist_ok=True)
+        fd = self._lock_current_file()
+        previous = _read_holder(fd)
+        if previous and previous.get("host") != socket.gethostname():
+            os.close(fd)  # its process may still run there: only a person can tell
+            raise FolderLockedError(
+                f"{self.root}: its lock was left by {_describe_holder(previous)}, another host; if no "
+                f"writer runs there any more, remove {self.path} and run again"
+            )
+        if previous:
+            warnings.warn(f"{self.root}: took over the lock left by {_describe_holder(previous)}, "
+                          "which no longer runs", ShardWarning, stacklevel=2)
+        holder = {"pid": os.getpid(), "host": socket.gethostname(), "started": time.strftime("%Y-%m-%d %H:%M:%S")}
+        os.ftruncate(fd, 0)
+        os.pwrite(fd, json.dumps(holder).encode(), 0)
+        os.fsync(fd)
+        self._fd = fd
+        return self
+
+    def release(self) -> None:
+        """Give the lock up and remove its file (nothing if not held)."""
+        if self._fd is None:
+            return
+        _unlink_quietly(self.path)  # while still locked: no one can hold this file meanwhile
+        os.close(self._fd)
+        self._fd = None
+
+    def _lock_current_file(self) -> int:
+        """An fd holding the flock of the file now at :attr:`path` (a file that its holder
+        removed as this process opened it is let go, and the new one tried)."""
+        while True:
+            fd = os.open(self.path, os.O_RDWR | os.O_CREAT, 0o644)
+            try:
+                fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            except BlockingIOError:
+                holder = _read_holder(fd)
+                os.close(fd)
+                raise FolderLockedError(
+                    f"{self.root} is being written by another process ({_describe_holder(holder)}); "
+                    "wait for it to finish or stop it, or write into another folder"
+                ) from None
+            except BaseException:
+                os.close(fd)
+                raise
+            try:
+                if os.fstat(fd).st_ino == os.stat(self.path).st_ino:
+                    return fd
+            except FileNotFoundError:
+                pass
+            os.close(fd)
+
+
+def _read_holder(fd: int) -> dict:
+    """The holder a lock file records (``{}`` if empty or unreadable)."""
+    try:
+        holder = json.loads(os.pread(fd, 4096, 0).decode() or "{}")
+    except (OSError, ValueError):
+        return {}
+    return holder if isinstance(holder, dict) else {}
+
+
+def _describe_holder(holder: Mapping) -> str:
+    if not holder:
+        return "a process that has not recorded itself yet"
+    return f"pid {holder.get('pid')} on {holder.get('host')}, since {holder.get('started')}"
 
 
 def validate_transitions(transitions: Mapping[str, np.ndarray]) -> int:
@@ -97,27 +267,43 @@ def validate_transitions(transitions: Mapping[str, np.ndarray]) -> int:
 class ShardWriter:
     """Appends shards to a folder and keeps its manifest current.
 
+    Opening a folder without a manifest writes one (holding ``metadata``), after checking that
+    the folder holds nothing but what a writer may have left (its lock and temporaries); a
+    folder with a manifest is reopened: its metadata must match, its shard renamed into place
+    just before a kill (the manifest's ``pending`` entry, same sha256) is listed, and the
+    writer's own temporary files are removed. Nothing else in the folder is touched, and a new
+    shard never takes the name of a file already there. Hold the folder's :class:`FolderLock`
+    while writing.
+
     Args:
         root: The dataset folder (created if needed).
-        metadata: Stored in the manifest (the collection config, say); must match on reopen.
+        metadata: Stored in the manifest (the collection's settings, say); must match on
+            reopen. With a :data:`FINGERPRINT` every key must match; a manifest written without
+            one is checked on the keys it holds.
+
+    Raises:
+        ShardError: The folder holds other files but no manifest, or its manifest was written
+            with other metadata (the message names each differing key).
     """
 
     def __init__(self, root: str | Path, metadata: Mapping | None = None) -> None:
         self.root = Path(root)
         self.root.mkdir(parents=True, exist_ok=True)
-        self.metadata = dict(metadata or {})
-        manifest = self.root / MANIFEST
+        self.metadata = _as_json(dict(metadata or {}))
         self.shards: list[ShardInfo] = []
-        if manifest.exists():
+        pending = None
+        if (self.root / MANIFEST).exists():
             stored = read_manifest(self.root)
-            if self.metadata and stored["metadata"] and stored["metadata"] != self.metadata:
-                raise ShardError(
-                    f"{manifest}: it was written with different settings; collect into a new folder "
-                    f"or use the same config (stored: {stored['metadata']})"
-                )
+            self._check_metadata(stored["metadata"])
             self.metadata = stored["metadata"] or self.metadata
-            self.shards = [ShardInfo(**{**s, "episodes": tuple(s["episodes"])}) for s in stored["shards"]]
-        self._remove_stale_temporaries()
+            self.shards = [_shard_info(s) for s in stored["shards"]]
+            pending = stored.get("pending")
+        else:
+            self._check_folder_is_free()
+        self._remove_own_temporaries()
+        if pending is not None or not (self.root / MANIFEST).exists():
+            self._settle(pending)
+            self._write_manifest()
 
     @property
     def count(self) -> int:
@@ -131,32 +317,115 @@ class ShardWriter:
         """Write one shard of whole episodes, then the manifest; returns its entry."""
         count = validate_transitions(transitions)
         arrays = {k: np.asarray(transitions[k]).astype(FIELDS[k], copy=False) for k in FIELDS}
-        name = f"shard-{len(self.shards):05d}.npz"
-        path = self.root / name
-        atomic_write_bytes(path, lambda f: np.savez(f, **arrays))
-        info = ShardInfo(name, count, sha256_of(path), tuple(int(e) for e in np.unique(arrays["episode"])))
+        path = self.root / self._next_name()
+        tmp = write_temporary(path, lambda f: np.savez(f, **arrays), TEMP_PREFIX)
+        try:
+            info = ShardInfo(path.name, count, sha256_of(tmp), tuple(int(e) for e in np.unique(arrays["episode"])))
+            self._write_manifest(pending=info)
+            os.replace(tmp, path)
+        except BaseException:
+            _unlink_quietly(tmp)
+            raise
         self.shards.append(info)
         self._write_manifest()
         return info
 
-    def _write_manifest(self) -> None:
+    def verify(self) -> list[str]:
+        """Check every listed shard against its sha256. A missing or changed shard leaves the
+        manifest (a changed file is removed: the manifest names it, so it is this writer's) and
+        its episodes count as not written; returns one message per such shard, naming it."""
+        kept, problems = [], []
+        for info in self.shards:
+            path = self.root / info.name
+            if not path.exists():
+                problem = "missing"
+            elif sha256_of(path) != info.sha256:
+                path.unlink()
+                problem = "corrupted or changed (sha256 differs from the manifest), removed"
+            else:
+                kept.append(info)
+                continue
+            problems.append(f"{path}: {problem}; its {info.count} transitions (episodes "
+                            f"{_episode_ranges(info.episodes)}) are to be written again")
+        if problems:
+            self.shards = kept
+            self._write_manifest()
+        return problems
+
+    def _check_metadata(self, stored: Mapping) -> None:
+        if not (self.metadata and stored):
+            return
+        keys = None if FINGERPRINT in stored else _flatten(stored).keys()
+        differences = settings_differences(stored, self.metadata, keys)
+        if differences:
+            raise ShardError(
+                f"{self.root / MANIFEST}: written with other settings ({'; '.join(differences)}); resume "
+                "with the stored settings, or write into a new folder"
+            )
+
+    def _check_folder_is_free(self) -> None:
+        """A folder without a manifest may hold only what a writer leaves (lock, temporaries)."""
+        foreign = sorted(p.name for p in self.root.iterdir() if not _is_own_file(p.name))
+        if foreign:
+            shown = ", ".join(foreign[:5]) + (f" and {len(foreign) - 5} more" if len(foreign) > 5 else "")
+            raise ShardError(
+                f"{self.root}: holds files that no fcbv writer wrote ({shown}) and no {MANIFEST}; "
+                "write into an empty or new folder"
+            )
+
+    def _remove_own_temporaries(self) -> None:
+        for path in self.root.glob(f"{TEMP_PREFIX}*.tmp"):
+            _unlink_quietly(path)
+
+    def _settle(self, pending: Mapping | None) -> None:
+        """List the pending shard if it was renamed into place (its file has its sha256)."""
+        if pending is None:
+            return
+        path = self.root / pending["name"]
+        if path.exists() and sha256_of(path) == pending["sha256"]:
+            self.shards.append(_shard_info(pending))
+
+    def _next_name(self) -> str:
+        listed = {s.name for s in self.shards}
+        index = len(self.shards)
+        while (name := f"shard-{index:05d}.npz") in listed or (self.root / name).exists():
+            index += 1
+        return name
+
+    def _write_manifest(self, pending: ShardInfo | None = None) -> None:
         body = {
             "format": FORMAT_VERSION,
             "metadata": self.metadata,
             "count": self.count,
-            "shards": [{"name": s.name, "count": s.count, "sha256": s.sha256, "episodes": list(s.episodes)} for s in self.shards],
+            "shards": [_shard_entry(s) for s in self.shards],
         }
-        atomic_write_bytes(self.root / MANIFEST, lambda f: f.write(json.dumps(body, indent=1).encode()))
+        if pending is not None:
+            body["pending"] = _shard_entry(pending)
+        atomic_write_bytes(self.root / MANIFEST, lambda f: f.write(json.dumps(body, indent=1).encode()), TEMP_PREFIX)
 
-    def _remove_stale_temporaries(self) -> None:
-        listed = {s.name for s in self.shards}
-        for path in self.root.glob(".*.tmp"):
-            path.unlink()
-        # a shard renamed into place by a writer killed before its manifest update is not
-        # part of the dataset: its episodes will be collected again
-        for path in self.root.glob("shard-*.npz"):
-            if path.name not in listed:
-                path.unlink()
+
+def _shard_info(entry: Mapping) -> ShardInfo:
+    return ShardInfo(entry["name"], int(entry["count"]), entry["sha256"], tuple(int(e) for e in entry["episodes"]))
+
+
+def _shard_entry(info: ShardInfo) -> dict:
+    return {"name": info.name, "count": info.count, "sha256": info.sha256, "episodes": list(info.episodes)}
+
+
+def _is_own_file(name: str) -> bool:
+    """Whether a writer may have left a file of this name in a folder without a manifest."""
+    return name == LOCK or (name.startswith(TEMP_PREFIX) and name.endswith(".tmp"))
+
+
+def _episode_ranges(episodes: Iterable[int]) -> str:
+    """``0-3, 7, 9-10`` for episodes 0, 1, 2, 3, 7, 9, 10."""
+    runs: list[list[int]] = []
+    for e in sorted(episodes):
+        if runs and e == runs[-1][1] + 1:
+            runs[-1][1] = e
+        else:
+            runs.append([e, e])
+    return ", ".join(str(a) if a == b else f"{a}-{b}" for a, b in runs) or "none"
 
 
 def read_manifest(root: str | Path) -> dict:
