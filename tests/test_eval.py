@@ -11,6 +11,7 @@ import pytest
 
 from fcbv.eval.metrics import (coverage_after, drop80, mean_ci95, pad_trajectory, paired_comparison, paired_difference, steps_to,
                                summarise)
+from fcbv.eval.diagnostics import summarise_actions
 from fcbv.eval.evaluate import EvalConfig, MethodConfig
 from fcbv.eval.rollout import trial_starts
 
@@ -149,6 +150,8 @@ def test_an_evaluation_resumes_with_the_rows_it_kept(tmp_path: Path, monkeypatch
     checkpoint.write_bytes(b"weights 2")
     retrained = evaluation.method_fingerprint(MethodConfig("A", "fcbv", checkpoint=str(checkpoint)), config(tmp_path, methods))
     assert first == renamed != retrained
+    monkeypatch.setattr(evaluation, "code_fingerprint", lambda: "other code")
+    assert evaluation.method_fingerprint(MethodConfig("A", "fcbv", checkpoint=str(checkpoint)), config(tmp_path, methods)) != retrained
 
 
 @pytest.mark.parametrize("flags, message", [
@@ -310,3 +313,26 @@ def test_diagnostics_of_a_scripted_policy() -> None:
     row = table.splitlines()[2]
     assert row.startswith("| Scripted | unseen | 8 | 2 (25 %) | 2 (25 %) | 2 (25 %) | 2 (25 %) | 0.200 |")
     assert "| 50 % (5/10) | +0.000 (2) |" in row
+
+
+def test_coverage_bands_split_actions_by_the_coverage_before_them(tmp_path: Path) -> None:
+    from fcbv.eval.diagnostics import coverage_bands, rewrite_diagnostics
+
+    def record(primitive: str, before: float, after: float) -> dict:
+        return {"primitive": primitive, "coverage_before": before, "coverage_after": after, "dcov": after - before,
+                "grasp_points": [[0.0, 0.0, 0.0], [0.3, 0.0, 0.0]], "place_point": [0.1, 0.0, 0.0], "grasped": [3, 3]}
+
+    log = [[record("fling", 0.40, 0.60), record("fling", 0.60, 0.62), record("pick_place", 0.70, 0.66), record("done", 0.66, 0.66)],
+           [record("fling", 0.55, 0.75), record("drag", 0.80, 0.85), record("done", 0.85, 0.85)]]
+    bands = coverage_bands(log)
+    assert [(b["low"], b["high"], b["actions"]) for b in bands] == [(0.0, 0.5, 1), (0.5, 0.65, 2), (0.65, 0.8, 2), (0.8, None, 2)]
+    assert bands[1]["primitives"]["fling"] == {"count": 2, "dcov_mean": pytest.approx(0.11)}
+    assert bands[2]["primitives"]["pick_place"]["dcov_mean"] == pytest.approx(-0.04)
+    assert bands[2]["primitives"]["done"] == {"count": 1, "dcov_mean": None}
+    assert bands[3]["primitives"]["drag"]["count"] == 1 and bands[3]["primitives"]["fling"]["count"] == 0
+    results = {"config": {"conditions": ["unseen"]},
+               "methods": {"Hand": {"unseen": {"diagnostics": summarise_actions(log), "action_log": log}}}}
+    (tmp_path / "results.json").write_text(json.dumps(results))
+    text = rewrite_diagnostics(tmp_path / "results.json").read_text()
+    assert "| method | condition | [0.00, 0.50) | [0.50, 0.65) | [0.65, 0.80) | >= 0.80 |" in text
+    assert "| Hand | unseen | 1: fling 1 (+0.200) | 2: fling 2 (+0.110) | 2: pick_place 1 (-0.040), done 1 | 2: drag 1 (+0.050), done 1 |" in text

@@ -14,6 +14,11 @@ trials into, per primitive:
   Drag, one per PickPlace) and how many of them held no particle; ``missed_actions``: actions
   with such a gripper, which the environment turns into no-ops.
 - ``dcov_mean``: mean coverage change of its actions (after minus before).
+
+:func:`coverage_bands` splits the same records by the coverage before each action
+(:data:`COVERAGE_BANDS`): what a policy does, and what it gains, on a crumpled, a half-smoothed
+and a nearly flat garment. ``diagnostics.md`` holds both tables; ``python -m
+fcbv.eval.diagnostics RESULTS_JSON`` writes it again from a run's ``results.json``.
 """
 
 from __future__ import annotations
@@ -27,6 +32,9 @@ from fcbv.sim.primitives import Primitive
 #: Grippers each primitive closes on the cloth (PickPlace picks with the first arm only).
 GRIPPERS = {Primitive.FLING: 2, Primitive.DRAG: 2, Primitive.PICK_PLACE: 1, Primitive.DONE: 0}
 LOW_QUANTILE = 0.1  # the "q10" of grasp widths and pick-to-place distances
+#: Our choice: band edges of the coverage before an action (crumpled | half-smoothed | nearly
+#: smooth | above the 0.8 threshold).
+COVERAGE_BANDS = (0.5, 0.65, 0.8)
 
 
 def action_record(info: dict, coverage_after: float) -> dict:
@@ -100,6 +108,24 @@ def summarise_actions(action_log: Sequence[Sequence[dict]]) -> dict:
             "empty_rate": empty / grippers if grippers else None, "primitives": primitives}
 
 
+def coverage_bands(action_log: Sequence[Sequence[dict]], edges: Sequence[float] = COVERAGE_BANDS) -> list[dict]:
+    """Per band of the coverage before an action (``[0, e0), [e0, e1), ..., [e_last, inf)``):
+    ``low``, ``high`` (``None``: open), ``actions``, and per primitive ``count`` and
+    ``dcov_mean`` (``None`` for none, and for Done)."""
+    records = [r for trial in action_log for r in trial]
+    bounds = [0.0, *edges, None]
+    out = []
+    for low, high in zip(bounds[:-1], bounds[1:]):
+        inside = [r for r in records if r["coverage_before"] >= low and (high is None or r["coverage_before"] < high)]
+        per = {}
+        for p in Primitive:
+            mine = [r for r in inside if Primitive.parse(r["primitive"]) is p]
+            dcov = float(np.mean([r["dcov"] for r in mine])) if mine and p is not Primitive.DONE else None
+            per[p.value] = {"count": len(mine), "dcov_mean": dcov}
+        out.append({"low": low, "high": high, "actions": len(inside), "primitives": per})
+    return out
+
+
 # ------------------------------------------------------------------ table
 DIAGNOSTICS_HEAD = ["method", "condition", "actions", "fling", "drag", "pick_place", "done",
                     "fling width median (m)", "drag width median (m)", "pick→place median (m)",
@@ -116,7 +142,48 @@ def format_diagnostics(results: dict, conditions: Sequence[str]) -> str:
               "pick→place: metres carried in the table plane. Empty grasps: grippers meant to grasp that held no "
               "particle (two per fling or drag, one per pick_place). dCov: mean coverage change per action (count). "
               "See docs/results.md.\n")
-    return "\n".join(lines) + "\n" + legend
+    return "\n".join(lines) + "\n" + legend + _format_bands(results, conditions)
+
+
+def _format_bands(results: dict, conditions: Sequence[str]) -> str:
+    """The :func:`coverage_bands` table (rows: method x condition; a cell per band), from the
+    runs' action logs; empty when the results hold none."""
+    rows = []
+    for name, per in results["methods"].items():
+        for condition in conditions:
+            log = per[condition].get("action_log")
+            if log is None:
+                return ""
+            bands = coverage_bands(log)
+            rows.append("| " + " | ".join([name, condition, *map(_band_cell, bands)]) + " |")
+    heads = [f"[{b['low']:.2f}, {b['high']:.2f})" if b["high"] is not None else f">= {b['low']:.2f}" for b in coverage_bands([])]
+    legend = ("\nBy the coverage before each action: actions in the band, then per primitive used: count "
+              "(mean coverage change).\n")
+    return ("\n### By coverage before the action\n\n| method | condition | " + " | ".join(heads) + " |\n|---|---|"
+            + "---|" * len(heads) + "\n" + "\n".join(rows) + "\n" + legend)
+
+
+def _band_cell(band: dict) -> str:
+    used = [f"{k} {v['count']}" + ("" if v["dcov_mean"] is None else f" ({v['dcov_mean']:+.3f})")
+            for k, v in band["primitives"].items() if v["count"]]
+    return f"{band['actions']}: " + ", ".join(used) if used else "0"
+
+
+def rewrite_diagnostics(results_path) -> "Path":
+    """``diagnostics.md`` beside a run's ``results.json``, written again from its action logs;
+    returns its path."""
+    import json
+    from pathlib import Path
+
+    from fcbv.data.shards import atomic_write_bytes
+
+    path = Path(results_path)
+    results = json.loads(path.read_text())
+    conditions = results["config"]["conditions"]
+    out = path.with_name("diagnostics.md")
+    text = format_diagnostics(results, conditions)
+    atomic_write_bytes(out, lambda f: f.write(text.encode()))
+    return out
 
 
 def _diagnostics_cells(d: dict) -> list[str]:
@@ -134,3 +201,16 @@ def _percent(x: float | None) -> str:
 
 def _metres(x: float | None) -> str:
     return "–" if x is None else f"{x:.3f}"
+
+
+if __name__ == "__main__":
+    import sys
+
+    for argument in sys.argv[1:] or ["--help"]:
+        if argument in ("-h", "--help"):
+            print("usage: python -m fcbv.eval.diagnostics RESULTS_JSON ...  (writes diagnostics.md beside each)")
+            break
+        try:
+            print(rewrite_diagnostics(argument))
+        except (OSError, ValueError, KeyError) as error:
+            sys.exit(f"fcbv.eval.diagnostics: error: {argument}: not a readable fcbv evaluate results.json ({error!r})")

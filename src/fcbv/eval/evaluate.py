@@ -8,7 +8,7 @@ unseen: the held-out ones), at most ``max_actions`` actions, stopping on Done. W
 
 A killed or extended evaluation resumes: each method's rows are kept under ``out/methods/`` as
 soon as they are done, with a fingerprint of everything that decides them (the method's
-settings, the content of the files it loads, the evaluation's settings); a run of the same
+settings, the content of the files it loads, the evaluation's settings, fcbv's code); a run of the same
 config, or of one with methods added, evaluates only the methods without matching rows. The
 outputs equal those of one uninterrupted run.
 """
@@ -193,11 +193,23 @@ def prepare_output(out: Path) -> Path:
 UNFINGERPRINTED = ("methods", "out", "workers", "paired_with")
 
 
+def code_fingerprint() -> str:
+    """sha256 of the fcbv package's Python sources (relative paths and contents): rows kept by
+    other code are evaluated again."""
+    root = Path(__file__).resolve().parents[1]
+    digest = hashlib.sha256()
+    for path in sorted(root.rglob("*.py")):
+        digest.update(path.relative_to(root).as_posix().encode() + b"\0" + path.read_bytes() + b"\0")
+    return digest.hexdigest()
+
+
 def method_fingerprint(method: MethodConfig, config: EvalConfig) -> str:
     """sha256 of what decides a method's rows: its settings but its name, the sha256 of the
     checkpoint and features files it loads, the evaluation's settings (starts, limits,
-    simulator, devices, batch size) but :data:`UNFINGERPRINTED`, and the mesh files' sha256."""
+    simulator, devices, batch size) but :data:`UNFINGERPRINTED`, the mesh files' sha256 and the
+    package's code (:func:`code_fingerprint`)."""
     settings = asdict(method)
+    settings["code"] = code_fingerprint()
     settings.pop("name")
     for key in ("checkpoint", "features"):
         path = settings.get(key)
