@@ -87,6 +87,22 @@ def test_shapes_through_the_network(features_file) -> None:
         FCBVNet(str(features_file), net=tiny_net(feature_dim=8))
 
 
+def test_input_xyz_appends_the_centred_coordinates_to_x_in(features_file) -> None:
+    net = tiny_net(feature_dim=16 + 3)
+    net.input_xyz = True
+    model = FCBVNet(str(features_file), net=net)
+    seen = {}
+    decode = model.decoder.forward
+    model.decoder.forward = lambda points, x_in, samples=None: seen.setdefault("x_in", x_in) is not None and decode(points, x_in, samples)
+    batch = fake_batch()
+    out = model(batch["points"], batch["colors"], batch["pixels"])
+    assert out["q"].shape == (4, len(HEADS), 100) and seen["x_in"].shape == (4, 100, 3 + 16 + 3)
+    centred = batch["points"] - batch["points"].mean(dim=1, keepdim=True)
+    assert torch.equal(seen["x_in"][..., -3:], centred)
+    with pytest.raises(ValueError, match=r"in_channels must be 3 \+ D \+ 3 \(input_xyz\) = 22 for this F_feat, got 19"):
+        FCBVNet(str(features_file), net=FCBVConfig(**{**vars(tiny_net()), "input_xyz": True}))
+
+
 @pytest.mark.parametrize("global_level", [False, True])
 def test_a_global_level_lets_a_point_see_the_whole_garment(features_file, global_level: bool) -> None:
     """Two clusters 2 m apart, beyond the decoder's radii (0.1 and 0.2 m): reshaping the far
@@ -515,5 +531,9 @@ def test_the_shipped_zoo_checkpoint_loads_with_every_hyper_parameter() -> None:
     for key, value in stored.items():
         if not key.startswith("_") and key != "features":
             loaded = model.hparams[key]
+            if key == "net":  # fields added since take their defaults
+                defaults = vars(FCBVConfig())
+                assert {k: v for k, v in loaded.items() if k not in value} == {k: defaults[k] for k in loaded if k not in value}
+                loaded = {k: loaded[k] for k in value}
             assert (list(loaded) if isinstance(loaded, (list, tuple)) else loaded) == (
                 list(value) if isinstance(value, (list, tuple)) else value), key

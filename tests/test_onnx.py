@@ -92,7 +92,7 @@ def test_onnx_and_torch_policies_share_the_selection_and_its_grasp_width(exporte
                 assert np.linalg.norm(np.subtract(x["p1_xyz"], x["p2_xyz"])) >= config.min_grasp_width
 
 
-@pytest.mark.parametrize("variant", ["principal-frame F_feat", "global decoder level"])
+@pytest.mark.parametrize("variant", ["principal-frame F_feat", "global decoder level", "xyz in X_in"])
 def test_model_variants_export_with_the_policy(features_file, framed_features_file, tmp_path: Path, variant: str) -> None:  # noqa: F811
     from fcbv.policy.export import export_onnx
     from fcbv.policy.onnx import OnnxBackend
@@ -100,6 +100,10 @@ def test_model_variants_export_with_the_policy(features_file, framed_features_fi
 
     if variant == "global decoder level":
         trained_checkpoint(features_file, tmp_path / "m.ckpt", steps=1, batch_size=2, net=tiny_net(global_level=True))
+    elif variant == "xyz in X_in":
+        net = tiny_net(feature_dim=16 + 3)
+        net.input_xyz = True
+        trained_checkpoint(features_file, tmp_path / "m.ckpt", steps=1, batch_size=2, net=net)
     else:
         trained_checkpoint(framed_features_file, tmp_path / "m.ckpt", steps=1, batch_size=2)
     folder = export_onnx(tmp_path / "m.ckpt", tmp_path / "export", num_points=N)

@@ -75,6 +75,7 @@ class FCBVConfig:
     image_size: int = 192  # paper: 192x192 heatmap plane
     rgb_mean: float = 0.5  # rgb_norm = (rgb - mean) / std; our choice
     rgb_std: float = 0.5
+    input_xyz: bool = False  # our choice: X_in also holds each point's centred coordinates (paper: RGB + features)
 
     def __post_init__(self) -> None:
         if isinstance(self.decoder, dict):
@@ -671,9 +672,10 @@ class FCBVNet(BimanualValueTask):
         self.hparams["features_use_rgb"] = self.features.use_rgb
         self.hparams["features_principal_frame"] = extractor is not None and extractor.principal_frame
         self.net_config = net
-        expected = 3 + self.features.dim
+        expected = 3 + self.features.dim + 3 * net.input_xyz
         if net.decoder.in_channels != expected:
-            raise ValueError(f"net.decoder.in_channels must be 3 + D = {expected} for this F_feat, got {net.decoder.in_channels}")
+            what = "3 + D + 3 (input_xyz)" if net.input_xyz else "3 + D"
+            raise ValueError(f"net.decoder.in_channels must be {what} = {expected} for this F_feat, got {net.decoder.in_channels}")
         self.decoder = ValueDecoder(net)
         self.primitive_head = PrimitiveHead(net.decoder.set_abstractions[-1].mlp[-1], net.primitive_mlp)
         self.pair_head = PairValueHead(net.descriptor_dim, net.pair_mlp)
@@ -696,7 +698,10 @@ class FCBVNet(BimanualValueTask):
         if feature_points is None or isinstance(self.features, CoordinateFeatures):
             feature_points = points  # the xyz ablation's coordinates are the decoder's geometry
         f = self.features(feature_points, colors, feature_samples)
-        x_in = torch.cat([(colors - cfg.rgb_mean) / cfg.rgb_std, f], dim=-1)
+        parts = [(colors - cfg.rgb_mean) / cfg.rgb_std, f]
+        if cfg.input_xyz:  # where on the garment a point lies, which the set abstractions see only relative to their centres
+            parts.append(points - points.mean(dim=1, keepdim=True))
+        x_in = torch.cat(parts, dim=-1)
         q, embedding, (x_last, pos_last) = self.decoder(points, x_in, decoder_samples)
         return {
             "logits": self.primitive_head(x_last, pos_last),
