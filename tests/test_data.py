@@ -181,6 +181,19 @@ def test_data_info_counts_the_labels_that_pass_the_class_gate(tmp_path: Path, ca
     assert "(annotated, or r > 0.05: the default gate) fling 3, drag 2, pick_place 1, done 1" in text
 
 
+def test_data_info_splits_transitions_by_the_coverage_before_them(tmp_path: Path, capsys) -> None:
+    data = gate_fixture()
+    data["coverage_before"] = np.array([0.3, 0.55, 0.6, 0.7, 0.9, 0.95, 0.85, 0.45], dtype=np.float32)
+    data["coverage_after"] = data["coverage_before"] + np.array([0.2, 0.1, 0.0, 0.05, -0.1, 0.0, 0.0, 0.1], dtype=np.float32)
+    ShardWriter(tmp_path / "ds").write(data)
+    assert main(["data", "info", str(tmp_path / "ds")]) == 0
+    text = capsys.readouterr().out
+    assert "[0.00, 0.50) 2: fling 2 (+0.150)" in text
+    assert "[0.50, 0.65) 2: fling 1 (+0.100), drag 1 (+0.000)" in text
+    assert "[0.65, 0.80) 1: drag 1 (+0.050)" in text
+    assert ">= 0.80 3: pick_place 1 (-0.100), done 2" in text
+
+
 def test_class_loss_uses_the_same_gate_as_data_info() -> None:
     import inspect
 

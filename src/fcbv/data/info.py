@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Sequence
 
 import numpy as np
 
@@ -12,6 +13,28 @@ from fcbv.sim.primitives import Primitive
 
 #: Reward histogram bin edges (rewards lie in [0, 1)).
 REWARD_BINS = (0.0, 0.1, 0.2, 0.3, 0.5, 0.7, 1.0)
+#: Our choice: band edges of the coverage before an action (crumpled | half-smoothed | nearly
+#: smooth | above the 0.8 threshold).
+COVERAGE_BANDS = (0.5, 0.65, 0.8)
+
+
+def coverage_bands(action_log: Sequence[Sequence[dict]], edges: Sequence[float] = COVERAGE_BANDS) -> list[dict]:
+    """Records (``primitive``, ``coverage_before``, ``dcov``), in lists (per trial or episode),
+    per band of the coverage before an action (``[0, e0), [e0, e1), ..., [e_last, inf)``):
+    ``low``, ``high`` (``None``: open), ``actions``, and per primitive ``count`` and
+    ``dcov_mean`` (``None`` for none, and for Done)."""
+    records = [r for trial in action_log for r in trial]
+    bounds = [0.0, *edges, None]
+    out = []
+    for low, high in zip(bounds[:-1], bounds[1:]):
+        inside = [r for r in records if r["coverage_before"] >= low and (high is None or r["coverage_before"] < high)]
+        per = {}
+        for p in Primitive:
+            mine = [r for r in inside if Primitive.parse(r["primitive"]) is p]
+            dcov = float(np.mean([r["dcov"] for r in mine])) if mine and p is not Primitive.DONE else None
+            per[p.value] = {"count": len(mine), "dcov_mean": dcov}
+        out.append({"low": low, "high": high, "actions": len(inside), "primitives": per})
+    return out
 
 
 def dataset_summary(path: str | Path, class_reward_threshold: float = CLASS_REWARD_THRESHOLD) -> dict:
@@ -35,9 +58,31 @@ def dataset_summary(path: str | Path, class_reward_threshold: float = CLASS_REWA
         "gated_primitives_all": gated_counts(data, class_reward_threshold, "all"),
         "reward_histogram": {f"[{a:g}, {b:g})": int(n) for a, b, n in zip(REWARD_BINS[:-1], REWARD_BINS[1:], histogram)},
         "mean_reward": float(data["reward"].mean()) if len(data["reward"]) else 0.0,
+        "coverage_bands": coverage_bands([transition_records(data)]),
         "garments": sorted(int(g) for g in np.unique(data["garment_id"])),
         "bad_shards": errors,
     }
+
+
+def transition_records(data: dict) -> list[dict]:
+    """A dataset's transitions as records of :func:`coverage_bands` (``primitive`` name,
+    ``coverage_before``, ``dcov``)."""
+    names = [p.value for p in Primitive]
+    before, after = np.asarray(data["coverage_before"], np.float64), np.asarray(data["coverage_after"], np.float64)
+    return [{"primitive": names[int(p)], "coverage_before": float(b), "dcov": float(a - b)}
+            for p, b, a in zip(data["primitive"], before, after)]
+
+
+def band_label(band: dict) -> str:
+    """``[low, high)`` of a :func:`coverage_bands` band (``>= low`` for the open last one)."""
+    return f"[{band['low']:.2f}, {band['high']:.2f})" if band["high"] is not None else f">= {band['low']:.2f}"
+
+
+def band_cell(band: dict) -> str:
+    """A band's actions, then per primitive used its count (mean coverage change)."""
+    used = [f"{k} {v['count']}" + ("" if v["dcov_mean"] is None else f" ({v['dcov_mean']:+.3f})")
+            for k, v in band["primitives"].items() if v["count"]]
+    return f"{band['actions']}: " + ", ".join(used) if used else "0"
 
 
 def format_summary(summary: dict) -> str:
@@ -50,6 +95,8 @@ def format_summary(summary: dict) -> str:
                  + ", ".join(f"{k} {v}" for k, v in summary["gated_primitives_all"].items()))
     lines.append("sources:    " + ", ".join(f"{k} {v}" for k, v in summary["sources"].items()))
     lines.append(f"reward:     mean {summary['mean_reward']:.3f}; " + ", ".join(f"{k} {v}" for k, v in summary["reward_histogram"].items()))
+    lines.append("coverage before each transition (transitions: per primitive count (mean coverage change)):")
+    lines += [f"            {band_label(b)} {band_cell(b)}" for b in summary["coverage_bands"]]
     garments = summary["garments"]
     lines.append(f"garments:   {len(garments)} ({', '.join(map(str, garments[:12]))}{' ...' if len(garments) > 12 else ''})")
     for error in summary["bad_shards"]:

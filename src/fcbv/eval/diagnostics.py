@@ -16,7 +16,7 @@ trials into, per primitive:
 - ``dcov_mean``: mean coverage change of its actions (after minus before).
 
 :func:`coverage_bands` splits the same records by the coverage before each action
-(:data:`COVERAGE_BANDS`): what a policy does, and what it gains, on a crumpled, a half-smoothed
+(:data:`fcbv.data.info.COVERAGE_BANDS`): what a policy does, and what it gains, on a crumpled, a half-smoothed
 and a nearly flat garment. ``diagnostics.md`` holds both tables; ``python -m
 fcbv.eval.diagnostics RESULTS_JSON`` writes it again from a run's ``results.json``.
 """
@@ -27,14 +27,12 @@ from typing import Sequence
 
 import numpy as np
 
+from fcbv.data.info import band_cell, band_label, coverage_bands
 from fcbv.sim.primitives import Primitive
 
 #: Grippers each primitive closes on the cloth (PickPlace picks with the first arm only).
 GRIPPERS = {Primitive.FLING: 2, Primitive.DRAG: 2, Primitive.PICK_PLACE: 1, Primitive.DONE: 0}
 LOW_QUANTILE = 0.1  # the "q10" of grasp widths and pick-to-place distances
-#: Our choice: band edges of the coverage before an action (crumpled | half-smoothed | nearly
-#: smooth | above the 0.8 threshold).
-COVERAGE_BANDS = (0.5, 0.65, 0.8)
 
 
 def action_record(info: dict, coverage_after: float) -> dict:
@@ -108,24 +106,6 @@ def summarise_actions(action_log: Sequence[Sequence[dict]]) -> dict:
             "empty_rate": empty / grippers if grippers else None, "primitives": primitives}
 
 
-def coverage_bands(action_log: Sequence[Sequence[dict]], edges: Sequence[float] = COVERAGE_BANDS) -> list[dict]:
-    """Per band of the coverage before an action (``[0, e0), [e0, e1), ..., [e_last, inf)``):
-    ``low``, ``high`` (``None``: open), ``actions``, and per primitive ``count`` and
-    ``dcov_mean`` (``None`` for none, and for Done)."""
-    records = [r for trial in action_log for r in trial]
-    bounds = [0.0, *edges, None]
-    out = []
-    for low, high in zip(bounds[:-1], bounds[1:]):
-        inside = [r for r in records if r["coverage_before"] >= low and (high is None or r["coverage_before"] < high)]
-        per = {}
-        for p in Primitive:
-            mine = [r for r in inside if Primitive.parse(r["primitive"]) is p]
-            dcov = float(np.mean([r["dcov"] for r in mine])) if mine and p is not Primitive.DONE else None
-            per[p.value] = {"count": len(mine), "dcov_mean": dcov}
-        out.append({"low": low, "high": high, "actions": len(inside), "primitives": per})
-    return out
-
-
 # ------------------------------------------------------------------ table
 DIAGNOSTICS_HEAD = ["method", "condition", "actions", "fling", "drag", "pick_place", "done",
                     "fling width median (m)", "drag width median (m)", "pick→place median (m)",
@@ -155,18 +135,12 @@ def _format_bands(results: dict, conditions: Sequence[str]) -> str:
             if log is None:
                 return ""
             bands = coverage_bands(log)
-            rows.append("| " + " | ".join([name, condition, *map(_band_cell, bands)]) + " |")
-    heads = [f"[{b['low']:.2f}, {b['high']:.2f})" if b["high"] is not None else f">= {b['low']:.2f}" for b in coverage_bands([])]
+            rows.append("| " + " | ".join([name, condition, *map(band_cell, bands)]) + " |")
+    heads = [band_label(b) for b in coverage_bands([])]
     legend = ("\nBy the coverage before each action: actions in the band, then per primitive used: count "
               "(mean coverage change).\n")
     return ("\n### By coverage before the action\n\n| method | condition | " + " | ".join(heads) + " |\n|---|---|"
             + "---|" * len(heads) + "\n" + "\n".join(rows) + "\n" + legend)
-
-
-def _band_cell(band: dict) -> str:
-    used = [f"{k} {v['count']}" + ("" if v["dcov_mean"] is None else f" ({v['dcov_mean']:+.3f})")
-            for k, v in band["primitives"].items() if v["count"]]
-    return f"{band['actions']}: " + ", ".join(used) if used else "0"
 
 
 def rewrite_diagnostics(results_path) -> "Path":
