@@ -60,6 +60,8 @@ def _add_garment_arguments(parser: ArgumentParser, default: int) -> None:
     parser.add_argument("--garment", type=int, default=default, help="Registry id 0-498 (450-498 are unseen)")
     parser.add_argument("--mesh", type=str | None, default=None, help="A garment mesh file (.obj/.ply) instead of --garment")
     parser.add_argument("--up_axis", type=str | None, default=None, help="The mesh's hem-to-collar axis (y for CLOTH3D)")
+    parser.add_argument("--scale", type=float | None, default=None,
+                        help="Metres per unit of the --mesh file (0.01 for centimetres); default: its header's units, else detected from its size")
     parser.add_argument("--seed", type=int, default=0, help="Crumpling seed")
 
 
@@ -98,11 +100,19 @@ def _check_device(device: str) -> None:
 
 
 def _garment(cfg: Namespace, sim_config):
-    """A registry id or a loaded mesh, validated before any simulation."""
-    from fcbv.sim.garments import load_garment, split_of_id
+    """A registry id or a loaded mesh, validated before any simulation; the units the loader
+    chose for a mesh are one ``fcbv: warning:`` line on stderr."""
+    import warnings
+
+    from fcbv.sim.garments import GarmentScaleWarning, load_garment, split_of_id
 
     if cfg.mesh is not None:
-        return load_garment(cfg.mesh, sim_config.garments, up_axis=cfg.up_axis)
+        with warnings.catch_warnings():
+            warnings.simplefilter("always", GarmentScaleWarning)
+            warnings.showwarning = lambda message, *_: print(f"fcbv: warning: {_one_line(message)}", file=sys.stderr)
+            return load_garment(cfg.mesh, sim_config.garments, scale=cfg.scale, up_axis=cfg.up_axis)
+    if cfg.scale is not None:
+        raise UsageError("--scale is the metres per unit of a --mesh file; it needs --mesh")
     split_of_id(cfg.garment, sim_config.garments)  # raises GarmentError naming the valid range
     return cfg.garment
 
@@ -237,7 +247,8 @@ def run_sim_show(cfg: Namespace) -> int:
         show.caption(after.rgb, f"after {action.primitive.value}  cov {after_cov:.2f}"),
     ]
     path = show.save_image(show.strip(frames), out)
-    print(f"{env.batch.garments[0].name}: flat {flat_cov:.3f}, crumpled {crumpled_cov:.3f}, "
+    garment = env.batch.garments[0]
+    print(f"{garment.name} ({garment.size:.2f} m across): flat {flat_cov:.3f}, crumpled {crumpled_cov:.3f}, "
           f"after {action.primitive.value} {after_cov:.3f} -> {path}")
     return 0
 

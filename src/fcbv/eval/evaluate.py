@@ -61,6 +61,7 @@ class EvalConfig:
     model_device: str = "cpu"
     meshes: str | None = None  # a folder of garment meshes (.obj/.ply), evaluated as a third condition
     meshes_up_axis: str | None = None  # their hem-to-collar axis ("y" for CLOTH3D), see fcbv.sim.garments.load_garment
+    meshes_scale: float | None = None  # metres per unit of their files (None: a file's header units, else detected from its size)
     sim: SimConfig = field(default_factory=SimConfig)
     # methods every other method is compared with, trial by trial on the identical starts
     # (paired differences of FinalCovH5 and Steps80); names missing from methods are skipped
@@ -112,24 +113,90 @@ def make_method(method: MethodConfig, config: EvalConfig):
 
 #: Mesh files a ``meshes`` folder contributes (by suffix, any case).
 MESH_SUFFIXES = (".obj", ".ply", ".off", ".stl", ".glb")
+#: The optional per-file loader settings of a ``meshes`` folder: ``{file name: {scale, up_axis}}``.
+MESH_SETTINGS = "meshes.yaml"
+#: The keys a file's entry in :data:`MESH_SETTINGS` may set (arguments of ``load_garment``).
+MESH_SETTING_KEYS = ("scale", "up_axis")
 
 
 def mesh_files(folder: Path) -> list[Path]:
-    """The mesh files of a ``meshes`` folder, sorted (none if it is not a folder)."""
-    return sorted(f for f in folder.glob("*") if f.suffix.lower() in MESH_SUFFIXES) if folder.is_dir() else []
+    """The files of a ``meshes`` folder that decide its garments, sorted: its mesh files (by
+    suffix) and its :data:`MESH_SETTINGS` if there is one (none if it is not a folder). The
+    fingerprint of kept rows hashes them all; :func:`condition_garments` loads the meshes."""
+    if not folder.is_dir():
+        return []
+    return sorted(f for f in folder.glob("*") if f.suffix.lower() in MESH_SUFFIXES or f.name == MESH_SETTINGS)
+
+
+def _check_mesh_setting(source: Path, name: str, key: str, value) -> None:
+    """Type checks of one :data:`MESH_SETTINGS` value (``load_garment`` checks the rest)."""
+    from fcbv.sim.garments import GarmentError
+
+    if value is None:
+        return
+    if key == "scale" and (isinstance(value, bool) or not isinstance(value, (int, float)) or not value > 0):
+        raise GarmentError(f"{source}: {name}: scale must be a positive number of metres per unit, got {value!r}")
+    if key == "up_axis" and not isinstance(value, (str, list)):
+        raise GarmentError(f"{source}: {name}: up_axis must be an axis name (y, -z, ...) or a 3-vector, got {value!r}")
+
+
+def mesh_settings(folder: Path, names: list[str]) -> dict[str, dict]:
+    """The per-file settings of ``folder/meshes.yaml`` (``{}`` without one): file name ->
+    ``{"scale": metres per unit, "up_axis": axis}``, each key optional, ``null`` for the
+    loader's default.
+
+    Raises:
+        GarmentError: naming the YAML and the key, for invalid YAML, a name not in ``names``
+            (the folder's mesh files), a key not in :data:`MESH_SETTING_KEYS` or a bad value.
+    """
+    import yaml
+
+    from fcbv.sim.garments import GarmentError
+
+    source = folder / MESH_SETTINGS
+    if not source.is_file():
+        return {}
+    try:
+        settings = yaml.safe_load(source.read_text()) or {}
+    except yaml.YAMLError as error:
+        raise GarmentError(f"{source}: not valid YAML ({' '.join(str(error).split())})") from None
+    if not isinstance(settings, dict):
+        raise GarmentError(f"{source}: expected a mapping of mesh file name -> {{scale, up_axis}}, got {type(settings).__name__}")
+    for name, entry in settings.items():
+        if name not in names:
+            raise GarmentError(f"{source}: {name!r} is not a mesh file of {folder} (its meshes: {', '.join(names)})")
+        if not isinstance(entry, dict):
+            raise GarmentError(f"{source}: {name}: expected a mapping with scale and/or up_axis, got {entry!r}")
+        for key, value in entry.items():
+            if key not in MESH_SETTING_KEYS:
+                raise GarmentError(f"{source}: {name}: unknown key {key!r}; expected {' and/or '.join(MESH_SETTING_KEYS)}")
+            _check_mesh_setting(source, name, key, value)
+    return settings
 
 
 def condition_garments(env: GarmentEnv, condition: str, config: EvalConfig) -> list:
-    """Registry ids (seen, unseen) or loaded garments (meshes) of a condition."""
-    if condition == "meshes":
-        from fcbv.sim.garments import load_garment
+    """Registry ids (seen, unseen) or loaded garments (meshes) of a condition. A mesh is loaded
+    with the folder-wide ``meshes_scale`` / ``meshes_up_axis``, overridden key by key by its
+    entry in the folder's :data:`MESH_SETTINGS`."""
+    from fcbv.sim.garments import GarmentScaleError, load_garment
 
-        folder = Path(config.meshes)
-        files = mesh_files(folder)
-        if not files:
-            raise ValueError(f"--meshes {folder}: no .obj/.ply meshes there")
-        return [load_garment(f, env.config.garments, up_axis=config.meshes_up_axis) for f in files]
-    return list(env.registry.train_ids if condition == "seen" else env.registry.unseen_ids)
+    if condition != "meshes":
+        return list(env.registry.train_ids if condition == "seen" else env.registry.unseen_ids)
+    folder = Path(config.meshes)
+    files = [f for f in mesh_files(folder) if f.name != MESH_SETTINGS]
+    if not files:
+        raise ValueError(f"--meshes {folder}: no .obj/.ply meshes there")
+    per_file = mesh_settings(folder, [f.name for f in files])
+    defaults = {"scale": config.meshes_scale, "up_axis": config.meshes_up_axis}
+    garments = []
+    for path in files:
+        settings = {**defaults, **per_file.get(path.name, {})}
+        try:
+            garments.append(load_garment(path, env.config.garments, **settings))
+        except GarmentScaleError as error:
+            raise GarmentScaleError(f"{error}; in an evaluation, set scale: for {path.name} in {folder / MESH_SETTINGS} "
+                                    "or --evaluate.meshes_scale for the whole folder") from None
+    return garments
 
 
 def evaluate(config: EvalConfig, progress: bool = True) -> dict:
@@ -141,7 +208,8 @@ def evaluate(config: EvalConfig, progress: bool = True) -> dict:
     (:func:`method_fingerprint`) are read from there, not run again."""
     out = prepare_output(Path(config.out))
     results: dict = {"config": asdict(config), "methods": {}}
-    per_method = {m.name: kept for m in config.methods if (kept := read_kept_rows(out, m, config)) is not None}
+    fingerprints = {m.name: method_fingerprint(m, config) for m in config.methods}  # of the code and files as the run starts
+    per_method = {m.name: kept for m in config.methods if (kept := read_kept_rows(out, m, fingerprints[m.name])) is not None}
     pending = [m for m in config.methods if m.name not in per_method]
     total = len(config.methods) * len(config.conditions) * config.trials
     bar = _progress(total) if progress else None
@@ -153,7 +221,7 @@ def evaluate(config: EvalConfig, progress: bool = True) -> dict:
 
     def finished(method: MethodConfig, per: dict) -> None:
         nonlocal done
-        per_method[method.name] = keep_rows(out, method, config, per)
+        per_method[method.name] = keep_rows(out, method, fingerprints[method.name], per)
         done += len(config.conditions) * config.trials
         advance(0, method.name)
 
@@ -225,22 +293,23 @@ def _kept_path(out: Path, method: MethodConfig) -> Path:
     return out / "methods" / f"{slug}-{hashlib.sha256(method.name.encode()).hexdigest()[:8]}.json"
 
 
-def keep_rows(out: Path, method: MethodConfig, config: EvalConfig, per: dict) -> dict:
+def keep_rows(out: Path, method: MethodConfig, fingerprint: str, per: dict) -> dict:
     """Write a method's finished rows with their fingerprint (atomically); returns them as
     stored (JSON types), so kept and fresh rows are the same data."""
-    text = json.dumps({"method": method.name, "fingerprint": method_fingerprint(method, config), "rows": per}, default=str)
+    text = json.dumps({"method": method.name, "fingerprint": fingerprint, "rows": per}, default=str)
     atomic_write_bytes(_kept_path(out, method), lambda f: f.write(text.encode()))
     return json.loads(text)["rows"]
 
 
-def read_kept_rows(out: Path, method: MethodConfig, config: EvalConfig) -> dict | None:
-    """A method's kept rows if ``out/methods/`` has them for its current fingerprint."""
+def read_kept_rows(out: Path, method: MethodConfig, fingerprint: str) -> dict | None:
+    """A method's kept rows if ``out/methods/`` has them for ``fingerprint``
+    (:func:`method_fingerprint`)."""
     path = _kept_path(out, method)
     try:
         kept = json.loads(path.read_text())
     except (OSError, ValueError):
         return None
-    return kept["rows"] if isinstance(kept, dict) and kept.get("fingerprint") == method_fingerprint(method, config) else None
+    return kept["rows"] if isinstance(kept, dict) and kept.get("fingerprint") == fingerprint else None
 
 
 def evaluate_method(env: GarmentEnv, method: MethodConfig, config: EvalConfig, on_trial=None) -> dict:

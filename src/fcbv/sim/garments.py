@@ -13,7 +13,9 @@ Conventions (shared by the simulator, camera, coverage and oracle):
 from __future__ import annotations
 
 import math
+import numbers
 import re
+import warnings
 from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
 from typing import Mapping, Sequence
@@ -257,6 +259,8 @@ class GarmentConfig:
     metre_max_extent: float = 5.0  # a garment larger than this (m) must be in cm or mm
     metre_extent_range: tuple[float, float] = (0.3, 1.5)  # largest extent of a real top (m)
     unit_candidates: tuple[float, ...] = (0.01, 0.001)  # cm, then mm, as metre factors
+    plausible_size_range: tuple[float, float] = (0.2, 2.0)  # size across a loaded top (m), else
+    #   an error asking for its scale; our choice: a child's tank top to a T-pose long sleeve, with margin
     seam_band_ratio: float = 0.1  # |depth| below this * half the depth extent -> seam vertex
 
     def __post_init__(self) -> None:
@@ -280,6 +284,7 @@ class GarmentConfig:
             metre_max_extent=">0",
             metre_extent_range="range>0",
             unit_candidates=">0",
+            plausible_size_range="range>0",
             seam_band_ratio="0..1",
         )
 
@@ -1002,13 +1007,76 @@ def _clean_mesh(vertices: np.ndarray, faces: np.ndarray, config: GarmentConfig, 
     return merged[used], merged_to_new[faces], merged_to_new[old_to_merged]
 
 
-def _unit_scale(vertices: np.ndarray, scale: float | None, config: GarmentConfig, path: Path) -> float:
-    """Metres per file unit: ``scale`` if given, else cm / mm when the garment is implausibly big."""
-    if scale is not None:
-        if not (math.isfinite(scale) and scale > 0):
-            raise GarmentError(f"{path}: scale must be a positive number, got {scale!r}")
-        return float(scale)
-    extent = float((vertices.max(axis=0) - vertices.min(axis=0)).max())
+class GarmentScaleError(GarmentError):
+    """A loaded garment's size across is implausible for a top: its file's units need ``scale``."""
+
+
+class GarmentScaleWarning(UserWarning):
+    """The loader chose a file's units itself (from its header or its size); ``scale`` overrides."""
+
+
+#: Units a file header may state, as (metres per unit, name, spellings).
+_UNITS: tuple[tuple[float, str, tuple[str, ...]], ...] = (
+    (1.0, "metres", ("m", "meter", "meters", "metre", "metres")),
+    (0.1, "decimetres", ("dm", "decimeter", "decimeters", "decimetre", "decimetres")),
+    (0.01, "centimetres", ("cm", "centimeter", "centimeters", "centimetre", "centimetres")),
+    (0.001, "millimetres", ("mm", "millimeter", "millimeters", "millimetre", "millimetres")),
+    (0.0254, "inches", ("in", "inch", "inches")),
+    (0.3048, "feet", ("ft", "foot", "feet")),
+)
+_UNIT_FACTORS = {word: factor for factor, _, words in _UNITS for word in words}
+_UNIT_NAMES = {factor: name for factor, name, _ in _UNITS}
+#: A comment that states units: ``units: cm``, ``Units = millimetres``, ``unit m``, ``units in mm``.
+_UNITS_COMMENT = re.compile(
+    r"^units?\b(?:\s*[:=]|\s+in\b)?\s*(" + "|".join(sorted(_UNIT_FACTORS, key=len, reverse=True)) + r")\b",
+    re.IGNORECASE,
+)
+_PLY_HEADER_LINES = 1000  # a .ply header longer than this is not read for units
+_OVERRIDE = "pass --scale to override"
+
+
+def _unit_name(factor: float) -> str:
+    """``"centimetres"`` for 0.01, ``"units of 0.005 m"`` for a factor without a name."""
+    return _UNIT_NAMES.get(factor, f"units of {factor:g} m")
+
+
+def _header_comments(path: Path) -> list[str]:
+    """Comment texts of a file's header: ``#`` lines before the first vertex of an .obj,
+    ``comment`` / ``obj_info`` lines of a .ply header; none for other formats."""
+    suffix = path.suffix.lower()
+    comments: list[str] = []
+    if suffix == ".obj":
+        with open(path, encoding="utf-8", errors="replace") as fh:
+            for line in fh:
+                text = line.strip()
+                if text.startswith("#"):
+                    comments.append(text[1:].strip())
+                elif text[:1] in ("v", "f"):
+                    break
+    elif suffix == ".ply":
+        with open(path, "rb") as fh:
+            for _ in range(_PLY_HEADER_LINES):
+                words = fh.readline().decode("ascii", errors="replace").split(maxsplit=1)
+                if not words or words[0] == "end_header":
+                    break
+                if words[0] in ("comment", "obj_info") and len(words) > 1:
+                    comments.append(words[1].strip())
+    return comments
+
+
+def _header_units(path: Path) -> tuple[float, str] | None:
+    """``(metres per unit, the comment)`` of the first header comment that states units."""
+    for comment in _header_comments(path):
+        match = _UNITS_COMMENT.match(comment)
+        if match:
+            return _UNIT_FACTORS[match.group(1).lower()], comment
+    return None
+
+
+def _detected_unit(extent: float, config: GarmentConfig) -> float:
+    """Metres per unit for a largest extent of ``extent`` file units: metres up to
+    ``metre_max_extent``, else the first of ``unit_candidates`` that puts the extent in
+    ``metre_extent_range``, else the one that lands nearest it (in log scale)."""
     if extent <= config.metre_max_extent:
         return 1.0
     low, high = config.metre_extent_range
@@ -1021,6 +1089,43 @@ def _unit_scale(vertices: np.ndarray, scale: float | None, config: GarmentConfig
         return max(math.log(low) - size, size - math.log(high), 0.0)
 
     return min(config.unit_candidates, key=distance)
+
+
+def _unit_scale(
+    vertices: np.ndarray, scale: float | None, config: GarmentConfig, path: Path
+) -> tuple[float, str, str | None]:
+    """Metres per file unit, where it came from, and the report of a choice made here.
+
+    Returns:
+        ``(factor, source, report)``: ``source`` is ``"given"`` (``scale``), ``"from the header"``
+        (a comment stating units, see :func:`_header_units`) or ``"detected"`` (from the extent,
+        see :func:`_detected_unit`); ``report`` is ``None`` for a given scale.
+    """
+    if scale is not None:
+        if isinstance(scale, bool) or not isinstance(scale, numbers.Real) or not (math.isfinite(scale) and scale > 0):
+            raise GarmentError(f"{path}: scale must be a positive number of metres per unit, got {scale!r}")
+        return float(scale), "given", None
+    stated = _header_units(path)
+    if stated is not None:
+        factor, comment = stated
+        unit = _unit_name(factor)
+        return factor, "from the header", f"{path}: read as {unit} (scale {factor:g}), as its header says ({comment!r}); {_OVERRIDE}"
+    extent = float((vertices.max(axis=0) - vertices.min(axis=0)).max())
+    factor = _detected_unit(extent, config)
+    unit = _unit_name(factor)
+    return factor, "detected", f"{path}: {extent:.3g} units across; read as {unit} (scale {factor:g}); {_OVERRIDE}"
+
+
+def _check_size(flat: np.ndarray, factor: float, source: str, config: GarmentConfig, path: Path) -> None:
+    """Raise :class:`GarmentScaleError` unless the flat garment's size across (its largest xy
+    extent, metres) lies in ``config.plausible_size_range``."""
+    size = float(np.ptp(flat[:, :2], axis=0).max())
+    low, high = config.plausible_size_range
+    if not low <= size <= high:
+        raise GarmentScaleError(
+            f"{path}: {size:.3g} m across after scale {factor:g} ({source}); a top is {low:g}-{high:g} m across: "
+            "pass --scale METRES_PER_UNIT (0.01 for centimetres, 0.001 for millimetres)"
+        )
 
 
 _AXES = {"x": 0, "y": 1, "z": 2}
@@ -1165,7 +1270,10 @@ def load_garment(
     Args:
         path: The mesh file (CLOTH3D tops are .obj, y up, metres).
         config: Tolerances and the layer-gap ratio; defaults to ``GarmentConfig()``.
-        scale: Metres per file unit; ``None`` detects cm / mm from the extent.
+        scale: Metres per file unit (0.01 for centimetres); ``None`` honours a header comment
+            that states units (``# units: cm`` in an .obj, ``comment units mm`` in a .ply), else
+            detects metres / cm / mm from the extent, and reports the choice as a
+            :class:`GarmentScaleWarning`.
         up_axis: The file's hem-to-collar direction (``"y"``, ``"-z"``, or a 3-vector);
             recommended (``"y"`` for CLOTH3D), since without it the longer principal axis is
             used, which for a T-pose top runs along the sleeves.
@@ -1180,16 +1288,21 @@ def load_garment(
     Raises:
         GarmentError: missing file, unreadable or empty mesh, non-triangular faces, NaN / inf
             vertices, only degenerate faces, bad ``scale`` / ``up_axis`` / ``labels``.
+        GarmentScaleError: the flat garment's size across (metres) lies outside
+            ``config.plausible_size_range``; the message gives the size and the scale used.
     """
     config = config or GarmentConfig()
     path = Path(path)
     raw_vertices, raw_faces = _read_mesh(path)
     vertices, faces, old_to_new = _clean_mesh(raw_vertices, raw_faces, config, path)
-    factor = _unit_scale(vertices, scale, config, path)
+    factor, source, report = _unit_scale(vertices, scale, config, path)
     vertices = vertices * factor
     frame = _garment_frame(vertices, up_axis, path)
     local = (vertices - vertices.mean(axis=0)) @ frame.T
     flat, side, layer_gap = _flatten(local, faces, config)
+    _check_size(flat, factor, source, config, path)
+    if report is not None:
+        warnings.warn(report, GarmentScaleWarning, stacklevel=2)
     faces = _orient_outward(flat, faces, side)
     found = _derived_labels(flat, faces, config)
     if labels:
