@@ -56,6 +56,7 @@ garments:
   metre_max_extent: 5.0  # a garment larger than this (m) must be in cm or mm
   metre_extent_range: [0.3, 1.5]  # largest extent of a real top (m)
   unit_candidates: [0.01, 0.001]  # cm, then mm, as metre factors
+  plausible_size_range: [0.2, 2.0]  # size across a loaded top (m), else an error asking for its scale; our choice: a child's tank top to a T-pose long sleeve, with margin
   seam_band_ratio: 0.1  # |depth| below this * half the depth extent -> seam vertex
 cloth:
   fps: 60  # our choice: frame rate at which grippers get new targets and states are checked

@@ -120,12 +120,8 @@ MESH_SETTING_KEYS = ("scale", "up_axis")
 
 
 def mesh_files(folder: Path) -> list[Path]:
-    """The files of a ``meshes`` folder that decide its garments, sorted: its mesh files (by
-    suffix) and its :data:`MESH_SETTINGS` if there is one (none if it is not a folder). The
-    fingerprint of kept rows hashes them all; :func:`condition_garments` loads the meshes."""
-    if not folder.is_dir():
-        return []
-    return sorted(f for f in folder.glob("*") if f.suffix.lower() in MESH_SUFFIXES or f.name == MESH_SETTINGS)
+    """The mesh files of a ``meshes`` folder (by suffix), sorted (none if it is not a folder)."""
+    return sorted(f for f in folder.glob("*") if f.suffix.lower() in MESH_SUFFIXES) if folder.is_dir() else []
 
 
 def _check_mesh_setting(source: Path, name: str, key: str, value) -> None:
@@ -183,7 +179,7 @@ def condition_garments(env: GarmentEnv, condition: str, config: EvalConfig) -> l
     if condition != "meshes":
         return list(env.registry.train_ids if condition == "seen" else env.registry.unseen_ids)
     folder = Path(config.meshes)
-    files = [f for f in mesh_files(folder) if f.name != MESH_SETTINGS]
+    files = mesh_files(folder)
     if not files:
         raise ValueError(f"--meshes {folder}: no .obj/.ply meshes there")
     per_file = mesh_settings(folder, [f.name for f in files])
@@ -284,7 +280,9 @@ def method_fingerprint(method: MethodConfig, config: EvalConfig) -> str:
         settings[key] = None if not path else {"path": path, "sha256": sha256_of(Path(path)) if Path(path).is_file() else None}
     settings["evaluation"] = {k: v for k, v in asdict(config).items() if k not in UNFINGERPRINTED}
     if config.meshes is not None:
-        settings["mesh_files"] = {f.name: sha256_of(f) for f in mesh_files(Path(config.meshes))}
+        folder = Path(config.meshes)
+        decisive = [*mesh_files(folder), *[f for f in [folder / MESH_SETTINGS] if f.is_file()]]
+        settings["mesh_files"] = {f.name: sha256_of(f) for f in decisive}
     return hashlib.sha256(json.dumps(settings, sort_keys=True, default=str).encode()).hexdigest()
 
 
