@@ -1,0 +1,11 @@
+# configs/fcbv-cpu.yaml with another seed (stack after it): the same data and budget, other
+# initial weights, batch order and augmentation draws, so the spread of one training run is
+# measured beside the ablations.
+#   fcbv fit --config configs/fcbv-cpu.yaml --config configs/fcbv-cpu-seed1.yaml
+seed_everything: 1
+trainer:
+  default_root_dir: runs/fcbv-cpu-s1
+  callbacks:
+    - class_path: lightning.pytorch.callbacks.ModelCheckpoint
+      init_args: {dirpath: runs/fcbv-cpu-s1/checkpoints, monitor: val/loss, mode: min, save_last: true, filename: "{epoch}-{val/loss:.3f}", auto_insert_metric_name: false}
+    - class_path: lightning.pytorch.callbacks.LearningRateMonitor
