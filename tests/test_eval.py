@@ -169,6 +169,16 @@ def test_bad_evaluation_settings_exit_2_with_the_field(flags, message: str, caps
     assert re.search(message, capsys.readouterr().err)
 
 
+def test_a_missing_checkpoint_fails_before_any_rollout(tmp_path: Path, capsys, monkeypatch) -> None:
+    from fcbv.cli import main
+    from fcbv.eval import evaluate as evaluation
+
+    monkeypatch.setattr(evaluation, "GarmentEnv", lambda *a, **k: pytest.fail("a rollout started"))
+    methods = f"[{{name: Random, policy: random}}, {{name: Late, policy: fcbv, checkpoint: {tmp_path}/none.ckpt}}]"
+    assert main(["evaluate", "--evaluate.methods", methods, "--evaluate.workers", "2", "--evaluate.out", str(tmp_path / "eval")]) == 2
+    assert f"no such file for method 'Late': checkpoint {tmp_path}/none.ckpt" in capsys.readouterr().err
+
+
 def test_an_unwritable_output_folder_fails_before_any_rollout(tmp_path: Path, capsys, monkeypatch) -> None:
     from fcbv.cli import main
     from fcbv.eval import evaluate as evaluation

@@ -202,6 +202,7 @@ def evaluate(config: EvalConfig, progress: bool = True) -> dict:
     sees the same starts and a fresh policy either way, so the results equal one process's.
     Methods whose rows ``out/methods/`` already holds for the same fingerprint
     (:func:`method_fingerprint`) are read from there, not run again."""
+    check_method_files(config.methods)
     out = prepare_output(Path(config.out))
     results: dict = {"config": asdict(config), "methods": {}}
     fingerprints = {m.name: method_fingerprint(m, config) for m in config.methods}  # of the code and files as the run starts
@@ -239,6 +240,15 @@ def evaluate(config: EvalConfig, progress: bool = True) -> dict:
     results["paired"] = paired_results(results, config)
     write_outputs(results, config)
     return results
+
+
+def check_method_files(methods: list[MethodConfig]) -> None:
+    """A ``ValueError`` naming every method whose checkpoint or features file is missing, before
+    any rollout runs (with workers, a late method would otherwise fail after the others ran)."""
+    missing = [f"{m.name!r}: {key} {path}" for m in methods for key, path in (("checkpoint", m.checkpoint), ("features", m.features))
+               if path and not Path(path).is_file()]
+    if missing:
+        raise ValueError("no such file for method " + "; ".join(missing))
 
 
 def prepare_output(out: Path) -> Path:

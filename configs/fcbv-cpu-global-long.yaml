@@ -1,0 +1,11 @@
+# configs/fcbv-cpu-global.yaml trained on to 14 epochs, as configs/fcbv-cpu-long.yaml does for the
+# model without a global level (stack after both; resume from the 8-epoch checkpoint):
+#   fcbv fit --config configs/fcbv-cpu.yaml --config configs/fcbv-cpu-global.yaml \
+#     --config configs/fcbv-cpu-global-long.yaml --ckpt_path runs/fcbv-cpu-global/last.ckpt
+trainer:
+  max_epochs: 14             # our choice, as configs/fcbv-cpu-long.yaml
+  default_root_dir: runs/fcbv-cpu-global-long
+  callbacks:
+    - class_path: lightning.pytorch.callbacks.ModelCheckpoint
+      init_args: {dirpath: runs/fcbv-cpu-global-long/checkpoints, monitor: val/loss, mode: min, save_last: true, filename: "{epoch}-{val/loss:.3f}", auto_insert_metric_name: false}
+    - class_path: lightning.pytorch.callbacks.LearningRateMonitor
