@@ -1,11 +1,8 @@
-# The value decoder's context, continued: X_in with centred coordinates beside F_feat
-# (configs/fcbv-cpu-f-feat-xyz.yaml, 8 epochs) against the 8-epoch model, and the global level
-# trained to 14 epochs (configs/fcbv-cpu-global-long.yaml) against the 14-epoch model (the zoo's
-# fcbv-cpu), on the CPU table's 20 unseen starts (configs/eval/cpu.yaml).
+# The global decoder level trained to 14 epochs (configs/fcbv-cpu-global-long.yaml) against the
+# 14-epoch model without it (the zoo's fcbv-cpu), on the CPU table's 20 unseen starts
+# (configs/eval/cpu.yaml).
 #   fcbv evaluate --config configs/eval/decoder-long-cpu.yaml
 methods:
-  - {name: FCBV-Net (CPU scale), policy: fcbv, checkpoint: runs/fcbv-cpu/last.ckpt, selection: {num_points: 1024}}
-  - {name: FCBV-Net F_feat + xyz, policy: fcbv, checkpoint: runs/fcbv-cpu-f-feat-xyz/last.ckpt, selection: {num_points: 1024}}
   - {name: FCBV-Net 14 epochs, policy: fcbv, checkpoint: runs/fcbv-cpu-long/last.ckpt, selection: {num_points: 1024}}
   - {name: FCBV-Net global level 14 epochs, policy: fcbv, checkpoint: runs/fcbv-cpu-global-long/last.ckpt, selection: {num_points: 1024}}
 conditions: [unseen]
@@ -15,7 +12,7 @@ seed: 0
 batch_size: 4
 workers: 2
 out: runs/eval-decoder-long-cpu
-paired_with: [FCBV-Net (CPU scale), FCBV-Net 14 epochs]
+paired_with: [FCBV-Net 14 epochs]
 sim:
   garments: {edge_length: 0.025}
   camera: {num_points: 2048}
