@@ -90,6 +90,16 @@ def test_help(argv, capsys) -> None:
     assert ("--sim.cloth.substeps" in out) == (argv[-2:] != ["sim", "--help"] and argv != ["--help"])
 
 
+def test_version(capsys) -> None:
+    from importlib.metadata import version
+
+    from fcbv import __version__
+
+    assert main(["--version"]) == 0
+    assert capsys.readouterr().out == f"fcbv {__version__}\n"
+    assert version("fcbv") == __version__  # pyproject reads it from fcbv.__version__
+
+
 def test_unknown_subcommand(capsys) -> None:
     assert main(["sim", "bake"]) == 2
     assert "unknown subcommand 'sim bake'" in capsys.readouterr().err

@@ -609,6 +609,11 @@ def main(args: Sequence[str] | None = None) -> int:
 
     # the CLI reports progress itself; Warp's per-module "load ... (compiled)" lines are noise here
     wp.config.log_level = getattr(wp, "LOG_WARNING", 30)
+    if args[:1] in (["--version"], ["-V"]):
+        from fcbv import __version__
+
+        print(f"fcbv {__version__}")
+        return 0
     if not args or args[0] in ("-h", "--help"):
         print(usage())
         return 0 if args else 2
