@@ -177,6 +177,17 @@ def test_infer_prints_the_action_and_rejects_bad_clouds(exported, tmp_path: Path
         np.savez(tmp_path / name, points=array)
         assert main(["infer", str(tmp_path / name), "--model", str(folder)]) == 2
         assert re.search(messages[name], capsys.readouterr().err), name
+    (tmp_path / "garbage.npz").write_bytes(b"not a zip archive")
+    np.savez(tmp_path / "strings.npz", points=np.array([["a", "b", "c"]] * 80))
+    for name, message in (("garbage.npz", "garbage.npz: not a readable .npz archive of arrays"),
+                          ("strings.npz", "'points' and 'colors' must be numeric arrays")):
+        assert main(["infer", str(tmp_path / name), "--model", str(folder)]) == 2
+        assert message in capsys.readouterr().err, name
+    with open(tmp_path / "CLOUD.NPZ", "wb") as f:  # suffixes in any case (np.savez would append .npz to a path)
+        np.savez(f, points=points)
+    with pytest.warns(UserWarning, match="resampled"):
+        assert main(["infer", str(tmp_path / "CLOUD.NPZ"), "--model", str(folder)]) == 0
+    capsys.readouterr()
     assert main(["infer", str(tmp_path / "cloud.npz"), "--model", "no-such-model"]) == 2
 
 

@@ -31,13 +31,22 @@ def load_cloud(path: str | Path) -> tuple[np.ndarray, np.ndarray | None]:
     if not path.is_file():
         raise CloudError(f"{path}: no such file")
     colors = None
-    if path.suffix == ".npz":
-        with np.load(path) as data:
-            if "points" not in data:
-                raise CloudError(f"{path}: an .npz cloud needs an array 'points' (N, 3); it has {sorted(data.files)}")
-            points = np.asarray(data["points"])
-            colors = np.asarray(data["colors"]) if "colors" in data else None
-    elif path.suffix in (".ply", ".obj", ".off", ".stl", ".glb"):
+    suffix = path.suffix.lower()
+    if suffix == ".npz":
+        try:
+            with np.load(path, allow_pickle=False) as data:
+                if "points" not in data:
+                    raise CloudError(f"{path}: an .npz cloud needs an array 'points' (N, 3); it has {sorted(data.files)}")
+                points = np.asarray(data["points"])
+                colors = np.asarray(data["colors"]) if "colors" in data else None
+        except CloudError:
+            raise
+        except Exception as error:  # not a zip, a truncated file, pickled objects
+            raise CloudError(f"{path}: not a readable .npz archive of arrays ({error})") from None
+        if not (np.issubdtype(points.dtype, np.number) and (colors is None or np.issubdtype(colors.dtype, np.number))):
+            raise CloudError(f"{path}: 'points' and 'colors' must be numeric arrays, got {points.dtype}"
+                             + ("" if colors is None else f" and {colors.dtype}"))
+    elif suffix in (".ply", ".obj", ".off", ".stl", ".glb"):
         import trimesh
 
         try:
