@@ -53,6 +53,8 @@ def test_sim_show_writes_three_panels(tmp_path: Path, capsys) -> None:
         (["sim", "show", "--sim.cloth.substeps", "many"], "sim.cloth.substeps"),
         (["sim", "show", "--sim.cloth.substeps", "0"], "substeps"),
         (["sim", "show", "--device", "tpu:7"], "--device 'tpu:7'"),
+        (["sim", "show", "--seed", "-1"], "--seed must be >= 0, got -1"),
+        (["demo", "--seed", "-3"], "--seed must be >= 0, got -3"),
     ],
 )
 def test_bad_input_exits_2_with_one_clear_line(argv, fault, tmp_path: Path, capsys) -> None:

@@ -146,6 +146,16 @@ def test_bad_export_folders_are_clear_errors(exported, tmp_path: Path) -> None:
     (bad / "pair_value.onnx").write_bytes((folder / "pair_value.onnx").read_bytes())
     with pytest.raises(ValueError, match="scores.onnx: not a valid ONNX graph"):
         OnnxBackend(bad)
+    import json
+
+    spec = json.loads((folder / "policy.json").read_text())
+    del spec["decoder_samples"]
+    (bad / "policy.json").write_text(json.dumps(spec))
+    with pytest.raises(ValueError, match="policy.json: lacks decoder_samples"):
+        OnnxBackend(bad)
+    (bad / "policy.json").write_text("{not json")
+    with pytest.raises(ValueError, match="policy.json: not valid JSON"):
+        OnnxBackend(bad)
 
 
 def test_infer_prints_the_action_and_rejects_bad_clouds(exported, tmp_path: Path, capsys) -> None:

@@ -106,6 +106,8 @@ def _garment(cfg: Namespace, sim_config):
 
     from fcbv.sim.garments import GarmentScaleWarning, load_garment, split_of_id
 
+    if cfg.seed < 0:  # numpy seeds are non-negative
+        raise UsageError(f"--seed must be >= 0, got {cfg.seed}")
     if cfg.mesh is not None:
         with warnings.catch_warnings():
             warnings.simplefilter("always", GarmentScaleWarning)

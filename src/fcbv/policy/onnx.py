@@ -17,6 +17,8 @@ from fcbv.policy.select import PolicyConfig, SelectingPolicy
 
 #: ``policy.json``'s format tag, written by :mod:`fcbv.policy.export`.
 EXPORT_FORMAT = "fcbv-onnx/1"
+#: The ``policy.json`` keys the back end reads.
+SPEC_KEYS = ("num_points", "feature_samples", "decoder_samples", "inputs")
 
 
 class OnnxBackend:
@@ -38,9 +40,16 @@ class OnnxBackend:
         spec_path = folder / "policy.json"
         if not spec_path.is_file():
             raise FileNotFoundError(f"{spec_path}: not an fcbv ONNX export (write one with fcbv export)")
-        self.spec = json.loads(spec_path.read_text())
-        if self.spec.get("format") != EXPORT_FORMAT:
-            raise ValueError(f"{spec_path}: format {self.spec.get('format')!r}, expected {EXPORT_FORMAT!r}")
+        try:
+            self.spec = json.loads(spec_path.read_text())
+        except ValueError as error:
+            raise ValueError(f"{spec_path}: not valid JSON ({error})") from None
+        if not isinstance(self.spec, dict) or self.spec.get("format") != EXPORT_FORMAT:
+            found = self.spec.get("format") if isinstance(self.spec, dict) else type(self.spec).__name__
+            raise ValueError(f"{spec_path}: format {found!r}, expected {EXPORT_FORMAT!r}")
+        missing = [key for key in SPEC_KEYS if key not in self.spec]
+        if missing:
+            raise ValueError(f"{spec_path}: lacks {', '.join(missing)} (export it again with fcbv export)")
         if threads < 0:
             raise ValueError(f"threads must be >= 0 (0: ONNX Runtime's default), got {threads}")
         options = ort.SessionOptions()
