@@ -179,6 +179,34 @@ def test_a_missing_checkpoint_fails_before_any_rollout(tmp_path: Path, capsys, m
     assert f"no such file for method 'Late': checkpoint {tmp_path}/none.ckpt" in capsys.readouterr().err
 
 
+def test_ctrl_c_in_fcbv_evaluate_names_the_kept_methods_and_exits_130(tmp_path: Path, capsys, monkeypatch) -> None:
+    """Interrupted during its second method, an evaluation says the first is kept; the same
+    command then evaluates only the second."""
+    from conftest import coarse_sim_config
+    from fcbv.cli import main
+    from fcbv.eval import evaluate as evaluation
+
+    sim = coarse_sim_config()
+    args = ["evaluate", "--evaluate.methods", "[{name: Random, policy: random}, {name: Oracle, policy: oracle}]",
+            "--evaluate.conditions", "[unseen]", "--evaluate.trials", "2", "--evaluate.max_actions", "1", "--evaluate.final_actions", "1",
+            "--evaluate.out", str(tmp_path / "eval"), "--evaluate.sim.garments.edge_length", str(sim.garments.edge_length),
+            "--evaluate.sim.camera.num_points", "300", "--evaluate.sim.primitives.grasp_radius", "0.04"]
+    real, ran = evaluation.evaluate_method, []
+
+    def interrupted_at_the_oracle(env, method, *a, **k):
+        ran.append(method.name)
+        if method.name == "Oracle" and len(ran) == 2:
+            raise KeyboardInterrupt
+        return real(env, method, *a, **k)
+
+    monkeypatch.setattr(evaluation, "evaluate_method", interrupted_at_the_oracle)
+    assert main(args) == 130
+    err = capsys.readouterr().err
+    assert f"fcbv evaluate: interrupted; methods finished and kept in {tmp_path / 'eval' / 'methods'}: 'Random'; run the same command again" in err
+    assert "Traceback" not in err
+    assert main(args) == 0 and ran == ["Random", "Oracle", "Oracle"]
+
+
 def test_an_unwritable_output_folder_fails_before_any_rollout(tmp_path: Path, capsys, monkeypatch) -> None:
     from fcbv.cli import main
     from fcbv.eval import evaluate as evaluation

@@ -384,9 +384,15 @@ def _evaluate_arguments(parser: ArgumentParser) -> None:
 
 
 def run_evaluate(cfg: Namespace) -> int:
-    from fcbv.eval.evaluate import evaluate
+    """Evaluate; Ctrl-C (exit 130) says which methods are kept and that the same command
+    resumes."""
+    from fcbv.eval.evaluate import evaluate, interrupted_message
 
-    results = _data_job(cfg.evaluate, evaluate)
+    try:
+        results = _data_job(cfg.evaluate, evaluate)
+    except KeyboardInterrupt:
+        print(interrupted_message(cfg.evaluate), file=sys.stderr)
+        return 130
     print(results["table"], end="")
     print(f"-> {cfg.evaluate.out}/table.md, diagnostics.md, results.csv, results.json, coverage.png")
     return 0

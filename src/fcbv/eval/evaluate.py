@@ -242,6 +242,15 @@ def evaluate(config: EvalConfig, progress: bool = True) -> dict:
     return results
 
 
+def interrupted_message(config: EvalConfig) -> str:
+    """What an interrupted evaluation kept, and how to resume it."""
+    folder = Path(config.out) / "methods"
+    kept = sorted(json.loads(p.read_text()).get("method", p.stem) for p in folder.glob("*.json")) if folder.is_dir() else []
+    done = ", ".join(repr(name) for name in kept if name in {m.name for m in config.methods}) or "none"
+    return (f"fcbv evaluate: interrupted; methods finished and kept in {folder}: {done}; "
+            f"run the same command again to evaluate the rest")
+
+
 def check_method_files(methods: list[MethodConfig]) -> None:
     """A ``ValueError`` naming every method whose checkpoint or features file is missing, before
     any rollout runs (with workers, a late method would otherwise fail after the others ran)."""
