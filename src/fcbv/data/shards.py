@@ -18,15 +18,16 @@ import hashlib
 import json
 import os
 import socket
-import tempfile
 import time
 import warnings
 import zipfile
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, BinaryIO, Callable, Iterable, Mapping
+from typing import Any, Iterable, Mapping
 
 import numpy as np
+
+from fcbv.io import atomic_write_bytes, sha256_of, unlink_quietly, write_temporary  # noqa: F401  (also imported from here)
 
 MANIFEST = "manifest.json"
 FORMAT_VERSION = 1
@@ -79,47 +80,6 @@ class ShardInfo:
     count: int
     sha256: str
     episodes: tuple[int, ...]
-
-
-def sha256_of(path: Path) -> str:
-    digest = hashlib.sha256()
-    with open(path, "rb") as f:
-        for block in iter(lambda: f.read(1 << 20), b""):
-            digest.update(block)
-    return digest.hexdigest()
-
-
-def write_temporary(path: Path, write: Callable[[BinaryIO], Any], prefix: str = ".") -> Path:
-    """Write a temporary file beside ``path`` (named ``<prefix><name>.<random>.tmp``) with
-    ``write(file)``, flushed to disk; returns its path (nothing is left behind on an error)."""
-    path = Path(path)
-    fd, tmp = tempfile.mkstemp(prefix=f"{prefix}{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "wb") as f:
-            write(f)
-            f.flush()
-            os.fsync(f.fileno())
-    except BaseException:
-        _unlink_quietly(Path(tmp))
-        raise
-    return Path(tmp)
-
-
-def atomic_write_bytes(path: Path, write: Callable[[BinaryIO], Any], prefix: str = ".") -> None:
-    """Write ``path`` through a temporary file in the same folder and an atomic rename."""
-    tmp = write_temporary(path, write, prefix)
-    try:
-        os.replace(tmp, path)
-    except BaseException:
-        _unlink_quietly(tmp)
-        raise
-
-
-def _unlink_quietly(path: Path) -> None:
-    try:
-        path.unlink()
-    except FileNotFoundError:
-        pass
 
 
 def settings_fingerprint(settings: Mapping) -> str:
@@ -208,7 +168,7 @@ class FolderLock:
         """Give the lock up and remove its file (nothing if not held)."""
         if self._fd is None:
             return
-        _unlink_quietly(self.path)  # while still locked: no one can hold this file meanwhile
+        unlink_quietly(self.path)  # while still locked: no one can hold this file meanwhile
         os.close(self._fd)
         self._fd = None
 
@@ -324,7 +284,7 @@ class ShardWriter:
             self._write_manifest(pending=info)
             os.replace(tmp, path)
         except BaseException:
-            _unlink_quietly(tmp)
+            unlink_quietly(tmp)
             raise
         self.shards.append(info)
         self._write_manifest()
@@ -375,7 +335,7 @@ class ShardWriter:
 
     def _remove_own_temporaries(self) -> None:
         for path in self.root.glob(f"{TEMP_PREFIX}*.tmp"):
-            _unlink_quietly(path)
+            unlink_quietly(path)
 
     def _settle(self, pending: Mapping | None) -> None:
         """List the pending shard if it was renamed into place (its file has its sha256)."""

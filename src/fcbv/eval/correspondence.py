@@ -24,7 +24,7 @@ import torch
 from torch import Tensor
 
 from fcbv.data.augment import AugmentConfig
-from fcbv.data.shards import atomic_write_bytes
+from fcbv.io import atomic_write_bytes
 from fcbv.models.features import FeatureExtractor, canonical_distances, load_frozen_features, match_share, nearest_by_features
 from fcbv.models.ops import gather_points
 from fcbv.sim.env import SimConfig

@@ -23,11 +23,14 @@ fcbv.eval.diagnostics RESULTS_JSON`` writes it again from a run's ``results.json
 
 from __future__ import annotations
 
+import json
+from pathlib import Path
 from typing import Sequence
 
 import numpy as np
 
 from fcbv.data.info import band_cell, band_label, coverage_bands
+from fcbv.io import atomic_write_bytes
 from fcbv.sim.primitives import Primitive
 
 #: Grippers each primitive closes on the cloth (PickPlace picks with the first arm only).
@@ -143,14 +146,9 @@ def _format_bands(results: dict, conditions: Sequence[str]) -> str:
             + "---|" * len(heads) + "\n" + "\n".join(rows) + "\n" + legend)
 
 
-def rewrite_diagnostics(results_path) -> "Path":
+def rewrite_diagnostics(results_path: str | Path) -> Path:
     """``diagnostics.md`` beside a run's ``results.json``, written again from its action logs;
     returns its path."""
-    import json
-    from pathlib import Path
-
-    from fcbv.data.shards import atomic_write_bytes
-
     path = Path(results_path)
     results = json.loads(path.read_text())
     conditions = results["config"]["conditions"]

@@ -26,7 +26,7 @@ from pathlib import Path
 import numpy as np
 
 from fcbv.config import check_ranges
-from fcbv.data.shards import atomic_write_bytes, sha256_of
+from fcbv.io import atomic_write_bytes, sha256_of
 from fcbv.eval.diagnostics import format_diagnostics, summarise_actions
 from fcbv.eval.metrics import drop80, pad_trajectory, paired_comparison, summarise
 from fcbv.eval.rollout import rollout_with_log, trial_starts

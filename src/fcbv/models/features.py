@@ -20,7 +20,7 @@ import torch
 import torch.nn.functional as F
 from torch import Tensor, nn
 
-from fcbv.data.shards import atomic_write_bytes
+from fcbv.io import atomic_write_bytes
 from fcbv.models.ops import gather_points, principal_turn
 from fcbv.models.pointnet2 import PointNet2, PointNet2Config
 

@@ -28,7 +28,7 @@ import numpy as np
 import torch
 from torch import Tensor, nn
 
-from fcbv.data.shards import atomic_write_bytes
+from fcbv.io import atomic_write_bytes, ordinary_file_mode
 from fcbv.models.fcbv_net import FCBVNet
 from fcbv.models.pointnet2 import set_grouping
 from fcbv.policy.onnx import EXPORT_FORMAT
@@ -160,7 +160,7 @@ def _export(module: nn.Module, args: tuple, path: Path, inputs: list[str], outpu
             del node.metadata_props[:]
             node.doc_string = ""
         onnx.save(graph, tmp)
-        os.chmod(tmp, 0o644)  # mkstemp's 0600 would make a shipped file private
+        os.chmod(tmp, ordinary_file_mode())  # mkstemp's 0600 would make a shipped file private
         os.replace(tmp, path)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)

@@ -6,7 +6,6 @@
 
 from __future__ import annotations
 
-import os
 import tempfile
 from pathlib import Path
 from typing import Sequence
@@ -14,6 +13,7 @@ from typing import Sequence
 import numpy as np
 from PIL import Image, ImageDraw, ImageFont
 
+from fcbv.io import atomic_write_bytes
 from fcbv.sim.env import Action
 from fcbv.sim.primitives import Primitive
 
@@ -77,20 +77,10 @@ def check_writable(folder: str | Path) -> Path:
 
 
 def atomic_write(path: Path, save) -> Path:
-    """Call ``save(binary_file)`` on a temp file in ``path``'s folder, then ``os.replace`` it."""
-    path = Path(path)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        umask = os.umask(0)
-        os.umask(umask)
-        os.fchmod(fd, 0o666 & ~umask)  # mkstemp creates 0600; give the file ordinary permissions
-        with os.fdopen(fd, "wb") as handle:
-            save(handle)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-    return path
+    """Call ``save(binary_file)`` on a temporary file beside ``path``, then rename it into place
+    (:func:`fcbv.io.atomic_write_bytes`); returns ``path``."""
+    atomic_write_bytes(Path(path), save)
+    return Path(path)
 
 
 def save_image(image: np.ndarray, path: str | Path) -> Path:

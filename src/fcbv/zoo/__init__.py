@@ -193,7 +193,7 @@ def load(name: str, manifest: str | Path | None = None, cache: str | Path | None
 
 def file_entry(path: str | Path, url: str | None = None) -> dict:
     """A manifest ``files`` item for a local file (its sha256 and size)."""
-    from fcbv.data.shards import sha256_of
+    from fcbv.io import sha256_of
 
     path = Path(path)
     return {"name": path.name, "url": url or path.name, "sha256": sha256_of(path), "size": path.stat().st_size}

@@ -26,7 +26,7 @@ import shutil
 import tempfile
 from pathlib import Path
 
-from fcbv.data.shards import atomic_write_bytes
+from fcbv.io import atomic_write_bytes
 from fcbv.zoo import ZooError, file_entry, manifest_path, path_component
 
 #: Zoo names are folder and cache names: lower-case letters, digits, dots, dashes, underscores.
