@@ -351,6 +351,15 @@ def test_loader_round_trip_scale_and_orientation(garments: list[Garment], tmp_pa
         assert np.linalg.norm(offset) < 0.03, name
 
 
+def test_loader_refuses_a_file_of_several_separate_meshes(garments: list[Garment], tmp_path) -> None:
+    """Two tops side by side in one file (as a two-mesh scene exports) are two garments, not one."""
+    g = garments[0]
+    one = to_cloth3d_frame(g)
+    export_obj(np.concatenate([one, one + [150.0, 0.0, 0.0]]), np.concatenate([g.faces, g.faces + len(one)]), tmp_path / "two.obj")
+    with pytest.raises(GarmentError, match=rf"two.obj: 2 separate parts \({len(g.faces)}, {len(g.faces)} faces\); fcbv simulates one"):
+        load_garment(tmp_path / "two.obj", up_axis="y")
+
+
 def test_loader_explicit_scale_and_ply(garments: list[Garment], tmp_path) -> None:
     g = garments[4]
     path = tmp_path / "top.ply"

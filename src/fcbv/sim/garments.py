@@ -1007,6 +1007,22 @@ def _clean_mesh(vertices: np.ndarray, faces: np.ndarray, config: GarmentConfig, 
     return merged[used], merged_to_new[faces], merged_to_new[old_to_merged]
 
 
+def _check_one_piece(vertices: np.ndarray, faces: np.ndarray, path: Path) -> None:
+    """A ``GarmentError`` unless the faces form one connected surface: a file holding several
+    meshes (a scene, separate parts) would otherwise be simulated as one garment."""
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+
+    edges = np.concatenate([faces[:, [0, 1]], faces[:, [1, 2]]])
+    graph = coo_matrix((np.ones(len(edges)), (edges[:, 0], edges[:, 1])), shape=(len(vertices), len(vertices)))
+    count, label = connected_components(graph, directed=False)
+    if count > 1:
+        sizes = np.sort(np.bincount(label[faces[:, 0]], minlength=count))[::-1]
+        shown = ", ".join(map(str, sizes[:5])) + (" ..." if count > 5 else "")
+        raise GarmentError(f"{path}: {count} separate parts ({shown} faces); fcbv simulates one connected garment "
+                           "per file: export the garment alone, or join its parts along their seams")
+
+
 class GarmentScaleError(GarmentError):
     """A loaded garment's size across is implausible for a top: its file's units need ``scale``."""
 
@@ -1295,6 +1311,7 @@ def load_garment(
     path = Path(path)
     raw_vertices, raw_faces = _read_mesh(path)
     vertices, faces, old_to_new = _clean_mesh(raw_vertices, raw_faces, config, path)
+    _check_one_piece(vertices, faces, path)
     factor, source, report = _unit_scale(vertices, scale, config, path)
     vertices = vertices * factor
     frame = _garment_frame(vertices, up_axis, path)
