@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 import warp as wp
 
+from fcbv.data.collect import RandomPolicy
 from fcbv.sim.camera import CameraConfig
 from fcbv.sim.env import SimConfig
 from fcbv.sim.garments import GarmentConfig, GarmentRegistry
@@ -44,3 +45,19 @@ def corner_vertex(garment, label: str) -> int:
     idx = garment.labels[label]
     xy = garment.vertices[idx, :2]
     return int(idx[np.argmax(np.linalg.norm(xy - garment.vertices[:, :2].mean(axis=0), axis=1))])
+
+
+
+class InterruptedPolicy(RandomPolicy):
+    """The collector's random policy, hit by Ctrl-C (``KeyboardInterrupt``) on its
+    ``interrupt_at``-th call, like a collector killed mid-run."""
+
+    def __init__(self, interrupt_at: int) -> None:
+        super().__init__(seed=0)
+        self.calls, self.interrupt_at = 0, interrupt_at
+
+    def act(self, env, observations):
+        self.calls += 1
+        if self.calls == self.interrupt_at:
+            raise KeyboardInterrupt("interrupted")
+        return super().act(env, observations)

@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from conftest import COARSE_EDGE, COARSE_PRIMITIVES, coarse_sim_config
+from conftest import COARSE_EDGE, COARSE_PRIMITIVES, InterruptedPolicy, coarse_sim_config
 from fcbv.cli import main
 from fcbv.data import collect as collection
 from fcbv.data.collect import CollectConfig, RandomPolicy, collect
@@ -61,20 +61,6 @@ class BlockingPolicy(RandomPolicy):
     def act(self, env, observations):
         self.acting.set()
         assert self.go.wait(timeout=120)
-        return super().act(env, observations)
-
-
-class InterruptedPolicy(RandomPolicy):
-    """A random policy hit by Ctrl-C on its n-th call."""
-
-    def __init__(self, interrupt_at: int) -> None:
-        super().__init__(seed=0)
-        self.calls, self.interrupt_at = 0, interrupt_at
-
-    def act(self, env, observations):
-        self.calls += 1
-        if self.calls == self.interrupt_at:
-            raise KeyboardInterrupt
         return super().act(env, observations)
 
 

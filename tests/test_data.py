@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from conftest import coarse_sim_config
+from conftest import InterruptedPolicy, coarse_sim_config
 from fcbv.cli import main
 from fcbv.data.collect import CollectConfig, CollectWorkerError, OraclePolicy, RandomPolicy, collect, episode_seed
 from fcbv.data.shards import FIELDS, TEMP_PREFIX, ShardError, ShardWriter, read_shard, read_manifest, read_shards
@@ -85,24 +85,10 @@ def small_collect_config(out: Path, **kw) -> CollectConfig:
     return CollectConfig(**{"out": str(out), "policy": "random", "batch_size": 2, "max_steps": 2, "sim": sim, **kw})
 
 
-class CrashingPolicy(RandomPolicy):
-    """A random policy that dies on its n-th call, like a collector killed mid-run."""
-
-    def __init__(self, crash_at: int) -> None:
-        super().__init__(seed=0)
-        self.calls, self.crash_at = 0, crash_at
-
-    def act(self, env, observations):
-        self.calls += 1
-        if self.calls == self.crash_at:
-            raise KeyboardInterrupt("killed")
-        return super().act(env, observations)
-
-
 def test_killed_collector_resumes_to_the_target_without_duplicates(tmp_path: Path) -> None:
     config = small_collect_config(tmp_path / "ds", target=7)
     with pytest.raises(KeyboardInterrupt):
-        collect(config, policy=CrashingPolicy(crash_at=4), progress=False)  # dies in its 2nd batch
+        collect(config, policy=InterruptedPolicy(interrupt_at=4), progress=False)  # dies in its 2nd batch
     first = ShardWriter(config.out).count
     assert first == 4  # one batch: 2 episodes x 2 steps; the batch in progress is lost
     (Path(config.out) / f"{TEMP_PREFIX}shard-00001.npz.k1ll3d.tmp").write_bytes(b"half written")
