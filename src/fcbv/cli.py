@@ -166,6 +166,7 @@ def run_demo(cfg: Namespace) -> int:
     from rich.console import Console
     from rich.table import Table
 
+    from fcbv.io import check_writable
     from fcbv.sim import show
     from fcbv.sim.env import GarmentEnv
     from fcbv.sim.scripted import ScriptedPolicy
@@ -174,7 +175,7 @@ def run_demo(cfg: Namespace) -> int:
         raise UsageError(f"--max_actions must be >= 0, got {cfg.max_actions}")
     if cfg.policy not in DEMO_POLICIES:
         raise UsageError(f"--policy {cfg.policy!r} is not one of {', '.join(DEMO_POLICIES)}")
-    out = show.check_writable(cfg.out)
+    out = check_writable(cfg.out)
     _check_device(cfg.device)
     sim_config = cfg.sim
     spec = _garment(cfg, sim_config)
@@ -227,13 +228,14 @@ def run_demo(cfg: Namespace) -> int:
 
 
 def run_sim_show(cfg: Namespace) -> int:
+    from fcbv.io import check_writable
     from fcbv.sim import show
     from fcbv.sim.env import GarmentEnv
 
     if cfg.action not in ACTIONS:
         raise UsageError(f"--action {cfg.action!r} is not one of {', '.join(ACTIONS)}")
     out = Path(cfg.out)
-    show.check_writable(out.parent if str(out.parent) else Path("."))
+    check_writable(out.parent if str(out.parent) else Path("."))
     _check_device(cfg.device)
     spec = _garment(cfg, cfg.sim)
     env = GarmentEnv(cfg.sim, device=cfg.device)

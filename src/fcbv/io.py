@@ -59,3 +59,17 @@ def unlink_quietly(path: Path) -> None:
         path.unlink()
     except FileNotFoundError:
         pass
+
+
+def check_writable(folder: str | Path, message: str = "output folder {folder!r} is not writable ({reason})") -> Path:
+    """Create ``folder`` if needed and prove a file can be written there, before any work that
+    would write into it; else an ``OSError`` with ``message`` (``{folder}``, ``{reason}``
+    filled in)."""
+    folder = Path(folder)
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        with tempfile.NamedTemporaryFile(dir=folder, prefix=".fcbv-write-test-"):
+            pass
+    except OSError as error:
+        raise OSError(message.format(folder=str(folder), reason=error.strerror or error)) from None
+    return folder

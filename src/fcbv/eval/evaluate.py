@@ -19,14 +19,13 @@ import csv
 import hashlib
 import io
 import json
-import tempfile
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
 import numpy as np
 
 from fcbv.config import check_ranges
-from fcbv.io import atomic_write_bytes, sha256_of
+from fcbv.io import atomic_write_bytes, check_writable, sha256_of
 from fcbv.eval.diagnostics import format_diagnostics, summarise_actions
 from fcbv.eval.metrics import drop80, pad_trajectory, paired_comparison, summarise
 from fcbv.eval.rollout import rollout_with_log, trial_starts
@@ -205,7 +204,8 @@ def evaluate(config: EvalConfig, progress: bool = True) -> dict:
     check_method_files(config.methods)
     out = prepare_output(Path(config.out))
     results: dict = {"config": asdict(config), "methods": {}}
-    fingerprints = {m.name: method_fingerprint(m, config) for m in config.methods}  # of the code and files as the run starts
+    shared = evaluation_settings(config)  # of the code and files as the run starts
+    fingerprints = {m.name: method_fingerprint(m, config, shared) for m in config.methods}
     per_method = {m.name: kept for m in config.methods if (kept := read_kept_rows(out, m, fingerprints[m.name])) is not None}
     pending = [m for m in config.methods if m.name not in per_method]
     total = len(config.methods) * len(config.conditions) * config.trials
@@ -263,12 +263,8 @@ def check_method_files(methods: list[MethodConfig]) -> None:
 def prepare_output(out: Path) -> Path:
     """``out`` created and checked to take files, before any rollout runs (an unwritable
     folder is an :class:`OSError` naming it now, not after the evaluation)."""
-    try:
-        (out / "methods").mkdir(parents=True, exist_ok=True)
-        with tempfile.TemporaryFile(dir=out / "methods"):
-            pass
-    except OSError as error:
-        raise OSError(f"--evaluate.out {out}: cannot write results there ({error.strerror or error})") from None
+    check_writable(out, "--evaluate.out {folder}: cannot write results there ({reason})")
+    (out / "methods").mkdir(exist_ok=True)
     return out
 
 
@@ -286,22 +282,28 @@ def code_fingerprint() -> str:
     return digest.hexdigest()
 
 
-def method_fingerprint(method: MethodConfig, config: EvalConfig) -> str:
-    """sha256 of what decides a method's rows: its settings but its name, the sha256 of the
-    checkpoint and features files it loads, the evaluation's settings (starts, limits,
-    simulator, devices, batch size) but :data:`UNFINGERPRINTED`, the mesh files' sha256 and the
-    package's code (:func:`code_fingerprint`)."""
-    settings = asdict(method)
-    settings["code"] = code_fingerprint()
-    settings.pop("name")
-    for key in ("checkpoint", "features"):
-        path = settings.get(key)
-        settings[key] = None if not path else {"path": path, "sha256": sha256_of(Path(path)) if Path(path).is_file() else None}
-    settings["evaluation"] = {k: v for k, v in asdict(config).items() if k not in UNFINGERPRINTED}
+def evaluation_settings(config: EvalConfig) -> dict:
+    """What decides every method's rows alike: the evaluation's settings (starts, limits,
+    simulator, devices, batch size) but :data:`UNFINGERPRINTED`, the sha256 of a meshes
+    folder's files, and the package's code (:func:`code_fingerprint`)."""
+    settings = {"code": code_fingerprint(), "evaluation": {k: v for k, v in asdict(config).items() if k not in UNFINGERPRINTED}}
     if config.meshes is not None:
         folder = Path(config.meshes)
         decisive = [*mesh_files(folder), *[f for f in [folder / MESH_SETTINGS] if f.is_file()]]
         settings["mesh_files"] = {f.name: sha256_of(f) for f in decisive}
+    return settings
+
+
+def method_fingerprint(method: MethodConfig, config: EvalConfig, shared: dict | None = None) -> str:
+    """sha256 of what decides a method's rows: its settings but its name, the sha256 of the
+    checkpoint and features files it loads, and :func:`evaluation_settings` (``shared``: those,
+    computed once for all methods of a run)."""
+    settings = asdict(method)
+    settings.pop("name")
+    for key in ("checkpoint", "features"):
+        path = settings.get(key)
+        settings[key] = None if not path else {"path": path, "sha256": sha256_of(Path(path)) if Path(path).is_file() else None}
+    settings.update(evaluation_settings(config) if shared is None else shared)
     return hashlib.sha256(json.dumps(settings, sort_keys=True, default=str).encode()).hexdigest()
 
 

@@ -6,7 +6,6 @@
 
 from __future__ import annotations
 
-import tempfile
 from pathlib import Path
 from typing import Sequence
 
@@ -61,19 +60,6 @@ def strip(frames: Sequence[np.ndarray]) -> np.ndarray:
     if not frames:
         raise ValueError("strip needs at least one frame")
     return np.concatenate([np.asarray(f, dtype=np.uint8) for f in frames], axis=1)
-
-
-def check_writable(folder: str | Path) -> Path:
-    """Create ``folder`` if needed and prove a file can be written there; raises ``OSError``
-    with a message naming the folder."""
-    folder = Path(folder)
-    try:
-        folder.mkdir(parents=True, exist_ok=True)
-        with tempfile.NamedTemporaryFile(dir=folder, prefix=".fcbv-write-test-"):
-            pass
-    except OSError as error:
-        raise OSError(f"output folder {str(folder)!r} is not writable ({error.strerror or error})") from None
-    return folder
 
 
 def atomic_write(path: Path, save) -> Path:
