@@ -6,7 +6,9 @@ trainer:
   default_root_dir: runs/fcbv-cpu-xyz
   callbacks:
     - class_path: lightning.pytorch.callbacks.ModelCheckpoint
-      init_args: {dirpath: runs/fcbv-cpu-xyz/checkpoints, monitor: val/loss, mode: min, save_last: true, filename: "{epoch}-{val/loss:.3f}", auto_insert_metric_name: false}
+      init_args: {dirpath: runs/fcbv-cpu-xyz/checkpoints, monitor: val/loss, mode: min, filename: best, enable_version_counter: false}   # best.ckpt: lowest validation loss
+    - class_path: lightning.pytorch.callbacks.ModelCheckpoint   # last.ckpt: every epoch, for resuming
+      init_args: {dirpath: runs/fcbv-cpu-xyz/checkpoints, filename: last, enable_version_counter: false}
     - class_path: lightning.pytorch.callbacks.LearningRateMonitor
 model:
   class_path: fcbv.models.fcbv_net.FCBVNet

@@ -31,7 +31,7 @@ OUT=runs/f_feat-$SCALE-$MIX.pt
 [ -f "$POOLS/unseen/pool.json" ] || $FCBV data pools --config "$POOL_CONFIG-unseen.yaml" --pools.device cuda:0 "$@"
 $FCBV fit --config "$CONFIG" "${STAGE[@]}" --trainer.accelerator gpu --trainer.devices 1 --trainer.max_time "$MAX_TIME" \
   --trainer.enable_progress_bar false ${FIT_ARGS:-}
-CKPT=$(ls -t $(find "$RUN" -name last.ckpt) | head -1)
+CKPT=$(ls -t $(find "$RUN" -name best.ckpt) | head -1)  # the lowest validation loss
 $FCBV features export --ckpt "$CKPT" --out "$OUT"
 $FCBV features eval --features.features "$OUT" --features.pool "$POOLS/unseen" --features.device cuda:0 \
   --features.out "$RUN/eval" "${EVAL[@]}"

@@ -4,7 +4,7 @@
 #   features: F_feat on drag-only self-play pools, two pre-training stages   -> runs/f_feat-cpu.pt
 #   data:     oracle transitions (configs/collect/cpu-oracle.yaml)            -> data/cpu/oracle
 #   fit:      FCBV-Net (8 and 14 epochs), its two ablations (random-init F_feat, xyz only) and
-#             Sim-SF, all on the same transitions                             -> runs/*/last.ckpt
+#             Sim-SF, all on the same transitions                             -> runs/*/best.ckpt
 #   eval:     every method on identical seeded starts (configs/eval/cpu.yaml) -> runs/eval-cpu
 # Usage: [DEVICE=cpu|cuda:0] [STAGES="features data fit eval"] [JOBS=1] bash examples/recipe_cpu.sh
 #   DEVICE=cuda:0 runs the same CPU-scale models on one GPU (simulation and training); JOBS=5 fits
@@ -24,7 +24,7 @@ fi
 read -ra POOL_ARGS <<< "${POOL_ARGS:-}"; read -ra PRETRAIN_ARGS <<< "${PRETRAIN_ARGS:-}"
 read -ra COLLECT_ARGS <<< "${COLLECT_ARGS:-}"; read -ra FIT_ARGS <<< "${FIT_ARGS:-}"; read -ra EVAL_ARGS <<< "${EVAL_ARGS:-}"
 has() { [[ " $STAGES " == *" $1 "* ]]; }
-last() { ls -t $(find "$1" -name last.ckpt) | head -1; }
+best() { ls -t $(find "$1" -name best.ckpt) | head -1; }  # the lowest validation loss of a run
 
 features() {
   [ -f data/pools-cpu-drag/train/pool.json ] || \
@@ -32,13 +32,13 @@ features() {
   if [ ! -f runs/f_feat-cpu-drag.pt ]; then
     rm -rf runs/pretrain-cpu-drag
     $FCBV fit --config configs/pretrain-cpu.yaml --config configs/pretrain-cpu-drag.yaml "${TRAIN[@]}" "${PRETRAIN_ARGS[@]}"
-    $FCBV features export --ckpt "$(last runs/pretrain-cpu-drag)" --out runs/f_feat-cpu-drag.pt
+    $FCBV features export --ckpt "$(best runs/pretrain-cpu-drag)" --out runs/f_feat-cpu-drag.pt
   fi
   if [ "$FEATURE_STAGES" = 1 ]; then cp runs/f_feat-cpu-drag.pt runs/f_feat-cpu.pt; return 0; fi
   rm -rf runs/pretrain-cpu-drag-2
   $FCBV fit --config configs/pretrain-cpu.yaml --config configs/pretrain-cpu-drag.yaml \
     --config configs/pretrain-cpu-drag-2.yaml "${TRAIN[@]}" "${PRETRAIN_ARGS[@]}"
-  $FCBV features export --ckpt "$(last runs/pretrain-cpu-drag-2)" --out runs/f_feat-cpu.pt
+  $FCBV features export --ckpt "$(best runs/pretrain-cpu-drag-2)" --out runs/f_feat-cpu.pt
 }
 data() {
   $FCBV collect --config configs/collect/cpu-oracle.yaml --collect.device "$DEVICE" "${COLLECT[@]}" "${COLLECT_ARGS[@]}"
@@ -54,11 +54,11 @@ for pid in "${pending[@]}"; do wait "$pid" || { tail -20 runs/features.log; exit
 
 fit() {  # NAME CONFIG...: one model, unless its checkpoint exists (each config names its run folder)
   local name=$1; shift
-  [ -f runs/$name/last.ckpt ] && return 0
+  [ -f runs/$name/best.ckpt ] && return 0
   rm -rf runs/$name/checkpoints
   local configs=(); for c in "$@"; do configs+=(--config "$c"); done
   $FCBV fit "${configs[@]}" "${TRAIN[@]}" "${FIT_ARGS[@]}" > runs/$name.log 2>&1 || { tail -20 runs/$name.log; return 1; }
-  cp runs/$name/checkpoints/last.ckpt runs/$name/last.ckpt
+  cp runs/$name/checkpoints/best.ckpt runs/$name/best.ckpt
 }
 if has fit; then
   models=(

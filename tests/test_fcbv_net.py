@@ -14,7 +14,7 @@ import torch.nn.functional as F
 from fcbv.data.datamodule import HEADS
 from fcbv.models.features import FeatureExtractor, export_features
 from fcbv.models.fcbv_net import (FCBVConfig, FCBVNet, PRIMITIVES, balanced_class_weights, class_gate, class_loss, descriptors,
-                                  heatmap_bce, nearest_covered_pixels)
+                                  grasp_errors, heatmap_bce, nearest_covered_pixels)
 from fcbv.models.ops import project_to_image
 from fcbv.models.pointnet2 import PointNet2Config
 from fcbv.sim.primitives import Primitive
@@ -138,6 +138,28 @@ def test_descriptor_is_q_then_normalised_pixel_then_embedding() -> None:
     assert d.shape == (1, 1, 1, 11)
     assert d[0, 0, 0, :3].tolist() == pytest.approx([0.7, -1.0, 0.0])
     assert d[0, 0, 0, 3:].tolist() == list(range(8))
+
+
+def test_grasp_errors_measure_each_used_heads_best_location_against_its_executed_pixel() -> None:
+    # 3 locations on a line; item 0 flung (fling head), item 1 picked-and-placed (pick, place)
+    pixels = torch.tensor([[0.0, 0.0], [10.0, 0.0], [30.0, 0.0]]).expand(2, -1, -1)
+    q = torch.zeros(2, 4, 3)
+    q[0, HEADS.index("fling"), 2] = 5.0          # best fling location: x = 30, then x = 10
+    q[0, HEADS.index("fling"), 1] = 1.0
+    q[1, HEADS.index("pick"), 1] = 5.0           # best pick: x = 10
+    q[1, HEADS.index("place"), 0] = 5.0          # best place: x = 0
+    batch = {"p1": torch.tensor([[0.0, 0.0], [13.0, 4.0]]), "p2": torch.tensor([[26.0, 3.0], [0.0, 8.0]]),
+             "heatmap_valid": torch.zeros(2, 4, dtype=torch.bool)}
+    batch["heatmap_valid"][0, HEADS.index("fling")] = True
+    batch["heatmap_valid"][1, HEADS.index("pick")] = batch["heatmap_valid"][1, HEADS.index("place")] = True
+    errors = grasp_errors(q, pixels, None, batch)
+    assert set(errors) == {"fling", "pick", "place"}           # drag: no item used it
+    assert errors["fling"].tolist() == [5.0]                   # the nearer grasp (26, 3), not p1
+    assert errors["pick"].tolist() == [5.0]                    # pick to p1 (13, 4)
+    assert errors["place"].tolist() == [8.0]                   # place to p2 (0, 8)
+    # a location outside ``allowed`` is never the best one: x = 10, nearer p1 (0, 0) than p2
+    allowed = torch.tensor([[True, True, False], [True, True, True]])
+    assert grasp_errors(q, pixels, allowed, batch)["fling"].tolist() == [10.0]
 
 
 def test_projection_takes_the_max_and_leaves_out_points_outside() -> None:

@@ -5,11 +5,11 @@
 # choice, for time; configs/eval/paper.yaml runs both conditions). Every method runs the same
 # seeded starts; the two FCBV-Net ablations measure what F_feat is worth at equal data.
 methods:
-  - {name: FCBV-Net (CPU scale), policy: fcbv, checkpoint: runs/fcbv-cpu/last.ckpt, selection: {num_points: 1024}}
-  - {name: FCBV-Net 14 epochs, policy: fcbv, checkpoint: runs/fcbv-cpu-long/last.ckpt, selection: {num_points: 1024}}
-  - {name: FCBV-Net random-init F_feat, policy: fcbv, checkpoint: runs/fcbv-cpu-random/last.ckpt, selection: {num_points: 1024}}
-  - {name: FCBV-Net xyz only, policy: fcbv, checkpoint: runs/fcbv-cpu-xyz/last.ckpt, selection: {num_points: 1024}}
-  - {name: Sim-SF (CPU scale), policy: sim_sf, checkpoint: runs/sim-sf-cpu/last.ckpt}   # configs/sim-sf-cpu.yaml
+  - {name: FCBV-Net (CPU scale), policy: fcbv, checkpoint: runs/fcbv-cpu/best.ckpt, selection: {num_points: 1024}}
+  - {name: FCBV-Net 14 epochs, policy: fcbv, checkpoint: runs/fcbv-cpu-long/best.ckpt, selection: {num_points: 1024}}
+  - {name: FCBV-Net random-init F_feat, policy: fcbv, checkpoint: runs/fcbv-cpu-random/best.ckpt, selection: {num_points: 1024}}
+  - {name: FCBV-Net xyz only, policy: fcbv, checkpoint: runs/fcbv-cpu-xyz/best.ckpt, selection: {num_points: 1024}}
+  - {name: Sim-SF (CPU scale), policy: sim_sf, checkpoint: runs/sim-sf-cpu/best.ckpt}   # configs/sim-sf-cpu.yaml
   - {name: UGM-PolicyTransfer (CPU F_feat), policy: ugm, features: runs/f_feat-cpu.pt, selection: {num_points: 1024}}
   - {name: Random, policy: random}
   - {name: Oracle, policy: oracle}

@@ -4,9 +4,9 @@
 # 1,041 steps on the same transitions, on the CPU table's 20 unseen starts (configs/eval/cpu.yaml).
 #   fcbv evaluate --config configs/eval/decoder-cpu.yaml
 methods:
-  - {name: FCBV-Net (CPU scale), policy: fcbv, checkpoint: runs/fcbv-cpu/last.ckpt, selection: {num_points: 1024}}
-  - {name: FCBV-Net seed 1, policy: fcbv, checkpoint: runs/fcbv-cpu-s1/last.ckpt, selection: {num_points: 1024}}
-  - {name: FCBV-Net global level, policy: fcbv, checkpoint: runs/fcbv-cpu-global/last.ckpt, selection: {num_points: 1024}}
+  - {name: FCBV-Net (CPU scale), policy: fcbv, checkpoint: runs/fcbv-cpu/best.ckpt, selection: {num_points: 1024}}
+  - {name: FCBV-Net seed 1, policy: fcbv, checkpoint: runs/fcbv-cpu-s1/best.ckpt, selection: {num_points: 1024}}
+  - {name: FCBV-Net global level, policy: fcbv, checkpoint: runs/fcbv-cpu-global/best.ckpt, selection: {num_points: 1024}}
 conditions: [unseen]
 trials: 20
 max_actions: 8

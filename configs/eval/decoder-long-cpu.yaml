@@ -3,8 +3,8 @@
 # (configs/eval/cpu.yaml).
 #   fcbv evaluate --config configs/eval/decoder-long-cpu.yaml
 methods:
-  - {name: FCBV-Net 14 epochs, policy: fcbv, checkpoint: runs/fcbv-cpu-long/last.ckpt, selection: {num_points: 1024}}
-  - {name: FCBV-Net global level 14 epochs, policy: fcbv, checkpoint: runs/fcbv-cpu-global-long/last.ckpt, selection: {num_points: 1024}}
+  - {name: FCBV-Net 14 epochs, policy: fcbv, checkpoint: runs/fcbv-cpu-long/best.ckpt, selection: {num_points: 1024}}
+  - {name: FCBV-Net global level 14 epochs, policy: fcbv, checkpoint: runs/fcbv-cpu-global-long/best.ckpt, selection: {num_points: 1024}}
 conditions: [unseen]
 trials: 20
 max_actions: 8

@@ -3,8 +3,8 @@
 # CPU table's 20 unseen starts (configs/eval/cpu.yaml).
 #   fcbv evaluate --config configs/eval/inputs-cpu.yaml
 methods:
-  - {name: FCBV-Net (CPU scale), policy: fcbv, checkpoint: runs/fcbv-cpu/last.ckpt, selection: {num_points: 1024}}
-  - {name: FCBV-Net F_feat + xyz, policy: fcbv, checkpoint: runs/fcbv-cpu-f-feat-xyz/last.ckpt, selection: {num_points: 1024}}
+  - {name: FCBV-Net (CPU scale), policy: fcbv, checkpoint: runs/fcbv-cpu/best.ckpt, selection: {num_points: 1024}}
+  - {name: FCBV-Net F_feat + xyz, policy: fcbv, checkpoint: runs/fcbv-cpu-f-feat-xyz/best.ckpt, selection: {num_points: 1024}}
 conditions: [unseen]
 trials: 20
 max_actions: 8

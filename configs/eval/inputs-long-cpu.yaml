@@ -3,8 +3,8 @@
 # CPU table's 20 unseen starts (configs/eval/cpu.yaml).
 #   fcbv evaluate --config configs/eval/inputs-long-cpu.yaml
 methods:
-  - {name: FCBV-Net 14 epochs, policy: fcbv, checkpoint: runs/fcbv-cpu-long/last.ckpt, selection: {num_points: 1024}}
-  - {name: FCBV-Net F_feat + xyz 14 epochs, policy: fcbv, checkpoint: runs/fcbv-cpu-f-feat-xyz-long/last.ckpt, selection: {num_points: 1024}}
+  - {name: FCBV-Net 14 epochs, policy: fcbv, checkpoint: runs/fcbv-cpu-long/best.ckpt, selection: {num_points: 1024}}
+  - {name: FCBV-Net F_feat + xyz 14 epochs, policy: fcbv, checkpoint: runs/fcbv-cpu-f-feat-xyz-long/best.ckpt, selection: {num_points: 1024}}
 conditions: [unseen]
 trials: 20
 max_actions: 8

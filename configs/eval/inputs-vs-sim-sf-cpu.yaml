@@ -3,8 +3,8 @@
 # CPU table's 20 unseen starts (configs/eval/cpu.yaml).
 #   fcbv evaluate --config configs/eval/inputs-vs-sim-sf-cpu.yaml
 methods:
-  - {name: FCBV-Net F_feat + xyz, policy: fcbv, checkpoint: runs/fcbv-cpu-f-feat-xyz/last.ckpt, selection: {num_points: 1024}}
-  - {name: Sim-SF (CPU scale), policy: sim_sf, checkpoint: runs/sim-sf-cpu/last.ckpt}
+  - {name: FCBV-Net F_feat + xyz, policy: fcbv, checkpoint: runs/fcbv-cpu-f-feat-xyz/best.ckpt, selection: {num_points: 1024}}
+  - {name: Sim-SF (CPU scale), policy: sim_sf, checkpoint: runs/sim-sf-cpu/best.ckpt}
 conditions: [unseen]
 trials: 20
 max_actions: 8

@@ -1,6 +1,6 @@
 methods:
-  - {name: FCBV-Net (CPU scale), policy: fcbv, checkpoint: runs/fcbv-cpu/last.ckpt, selection: {num_points: 1024}}
-  - {name: FCBV-Net place mirrored, policy: fcbv, checkpoint: runs/fcbv-cpu/last.ckpt, selection: {num_points: 1024, place: mirror}}
+  - {name: FCBV-Net (CPU scale), policy: fcbv, checkpoint: runs/fcbv-cpu/best.ckpt, selection: {num_points: 1024}}
+  - {name: FCBV-Net place mirrored, policy: fcbv, checkpoint: runs/fcbv-cpu/best.ckpt, selection: {num_points: 1024, place: mirror}}
   - {name: Random, policy: random}
 conditions: [unseen]
 trials: 20

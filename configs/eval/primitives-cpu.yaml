@@ -3,8 +3,8 @@
 # paired against the model as it is.
 #   fcbv evaluate --config configs/eval/primitives-cpu.yaml
 methods:
-  - {name: FCBV-Net 14 epochs, policy: fcbv, checkpoint: runs/fcbv-cpu-long/last.ckpt, selection: {num_points: 1024}}
-  - {name: FCBV-Net without PickPlace, policy: fcbv, checkpoint: runs/fcbv-cpu-long/last.ckpt, selection: {num_points: 1024, primitives: [fling, drag, done]}}
+  - {name: FCBV-Net 14 epochs, policy: fcbv, checkpoint: runs/fcbv-cpu-long/best.ckpt, selection: {num_points: 1024}}
+  - {name: FCBV-Net without PickPlace, policy: fcbv, checkpoint: runs/fcbv-cpu-long/best.ckpt, selection: {num_points: 1024, primitives: [fling, drag, done]}}
 conditions: [unseen]
 trials: 20
 max_actions: 8

@@ -336,6 +336,42 @@ def pair_batch(d: Tensor, pixels: Tensor, batch: dict[str, Tensor], pair_heads: 
     return pairs, targets, mask
 
 
+def grasp_errors(q: Tensor, pixels: Tensor, allowed: Tensor | None, batch: dict[str, Tensor]) -> dict[str, Tensor]:
+    """How far each head's best location lies from what the annotator chose, in pixels: the
+    offline check of the Q maps that choose the policy's candidates.
+
+    For every item whose executed primitive uses a head, the location of highest Q of that
+    head (among ``allowed`` ones where given) and its pixel distance to the head's executed
+    pixel: Pick to ``p1``, Place to ``p2``, Fling and Drag (both grasps on one head) to the
+    nearer of ``p1`` and ``p2``. At the default camera a pixel is about a centimetre.
+
+    Args:
+        q: Per-head Q ``(B, 4, N)`` over ``N`` locations (points or pixels).
+        pixels: Their pixels ``(B, N, 2)``.
+        allowed: Optional bool ``(B, N)``: where the best location may lie.
+        batch: ``p1``, ``p2`` ``(B, 2)`` and ``heatmap_valid`` ``(B, 4)`` (which heads the
+            executed primitive used).
+
+    Returns:
+        ``{head: (M,) distances}`` for each head that ``M > 0`` items used.
+    """
+    if allowed is not None:
+        q = q.masked_fill(~allowed[:, None, :], float("-inf"))
+    best = q.argmax(-1)  # (B, 4)
+    rows = torch.arange(len(q), device=q.device)[:, None]
+    chosen = pixels[rows, best]  # (B, 4, 2)
+    to_p1 = (chosen - batch["p1"][:, None, :]).norm(dim=-1)
+    to_p2 = (chosen - batch["p2"][:, None, :]).norm(dim=-1)
+    errors = {}
+    for k, head in enumerate(HEADS):
+        use = batch["heatmap_valid"][:, k].bool()
+        if not use.any():
+            continue
+        error = {"pick": to_p1, "place": to_p2}.get(head, torch.minimum(to_p1, to_p2))[:, k]
+        errors[head] = error[use]
+    return errors
+
+
 def value_loss(logits: Tensor, targets: Tensor, mask: Tensor) -> Tensor:
     """Masked mean BCE-with-logits of NN_Q over pairs: ``(B, P)`` each -> scalar."""
     return (F.binary_cross_entropy_with_logits(logits, targets, reduction="none") * mask).sum() / mask.sum().clamp_min(1)
@@ -562,6 +598,9 @@ class BimanualValueTask(L.LightningModule):
         self.log_dict({f"val/{k}": v for k, v in terms.items()}, batch_size=size)
         accuracy = (out["logits"].argmax(-1) == batch["primitive"]).float().mean()
         self.log("val/primitive_accuracy", accuracy, batch_size=size, prog_bar=True)
+        pixels, allowed = self.pair_locations(batch, out)
+        for head, error in grasp_errors(out["q"], pixels, allowed, batch).items():
+            self.log(f"val/grasp_px_{head}", error.mean(), batch_size=len(error))
         if batch_idx == 0 and self.hparams.logged_heatmaps > 0:
             self._log_heatmaps(batch, out)
 
