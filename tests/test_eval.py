@@ -374,3 +374,23 @@ def test_coverage_bands_split_actions_by_the_coverage_before_them(tmp_path: Path
     text = rewrite_diagnostics(tmp_path / "results.json").read_text()
     assert "| method | condition | [0.00, 0.50) | [0.50, 0.65) | [0.65, 0.80) | >= 0.80 |" in text
     assert "| Hand | unseen | 1: fling 1 (+0.200) | 2: fling 2 (+0.110) | 2: pick_place 1 (-0.040), done 1 | 2: drag 1 (+0.050), done 1 |" in text
+
+
+def test_fling_widths_split_flings_by_the_distance_between_their_grasps(tmp_path: Path) -> None:
+    from fcbv.eval.diagnostics import fling_widths, rewrite_diagnostics
+
+    def fling(width: float, dcov: float) -> dict:
+        return {"primitive": "fling", "coverage_before": 0.5, "coverage_after": 0.5 + dcov, "dcov": dcov,
+                "grasp_points": [[0.0, 0.0, 0.0], [0.0, width, 0.0]], "place_point": [0.0, 0.0, 0.0], "grasped": [3, 3]}
+
+    drag = {**fling(0.1, 0.3), "primitive": "drag"}  # not a fling: in no bin
+    log = [[fling(0.20, 0.00), fling(0.29, 0.10), drag], [fling(0.30, 0.20), fling(0.70, -0.05)]]
+    bins = fling_widths(log)
+    assert [(b["low"], b["high"], b["count"]) for b in bins] == [(0.0, 0.3, 2), (0.3, 0.45, 1), (0.45, 0.6, 0), (0.6, None, 1)]
+    assert bins[0]["dcov_mean"] == pytest.approx(0.05) and bins[2]["dcov_mean"] is None
+    results = {"config": {"conditions": ["unseen"]},
+               "methods": {"Hand": {"unseen": {"diagnostics": summarise_actions(log), "action_log": log}}}}
+    (tmp_path / "results.json").write_text(json.dumps(results))
+    text = rewrite_diagnostics(tmp_path / "results.json").read_text()
+    assert "| method | condition | [0.00, 0.30) m | [0.30, 0.45) m | [0.45, 0.60) m | >= 0.60 m |" in text
+    assert "| Hand | unseen | 2 (+0.050) | 1 (+0.200) | 0 | 1 (-0.050) |" in text

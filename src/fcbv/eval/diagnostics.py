@@ -17,7 +17,8 @@ trials into, per primitive:
 
 :func:`coverage_bands` splits the same records by the coverage before each action
 (:data:`fcbv.data.info.COVERAGE_BANDS`): what a policy does, and what it gains, on a crumpled, a half-smoothed
-and a nearly flat garment. ``diagnostics.md`` holds both tables; ``python -m
+and a nearly flat garment; :func:`fling_widths` splits the Flings by grasp width.
+``diagnostics.md`` holds the three tables; ``python -m
 fcbv.eval.diagnostics RESULTS_JSON`` writes it again from a run's ``results.json``.
 """
 
@@ -36,6 +37,9 @@ from fcbv.sim.primitives import Primitive
 #: Grippers each primitive closes on the cloth (PickPlace picks with the first arm only).
 GRIPPERS = {Primitive.FLING: 2, Primitive.DRAG: 2, Primitive.PICK_PLACE: 1, Primitive.DONE: 0}
 LOW_QUANTILE = 0.1  # the "q10" of grasp widths and pick-to-place distances
+#: Edges (metres) of the fling grasp-width bins of :func:`fling_widths`; our choice: 0.15 m is the
+#: policies' narrowest allowed fling, 0.45 m about the oracle's median (its shoulders).
+FLING_WIDTH_BINS: tuple[float, ...] = (0.30, 0.45, 0.60)
 
 
 def action_record(info: dict, coverage_after: float) -> dict:
@@ -109,6 +113,22 @@ def summarise_actions(action_log: Sequence[Sequence[dict]]) -> dict:
             "empty_rate": empty / grippers if grippers else None, "primitives": primitives}
 
 
+def fling_widths(action_log: Sequence[Sequence[dict]], edges: Sequence[float] = FLING_WIDTH_BINS) -> list[dict]:
+    """The Flings of per-trial action records, per bin of grasp width (metres, ``[0, e0), [e0,
+    e1), ..., [e_last, inf)``): ``low``, ``high`` (``None``: open), ``count`` and ``dcov_mean``
+    (``None`` for none). What a fling gains depends on how far apart it holds the garment."""
+    flings = [r for trial in action_log for r in trial if Primitive.parse(r["primitive"]) is Primitive.FLING]
+    widths = np.array([grasp_width(r) for r in flings])
+    dcov = np.array([r["dcov"] for r in flings])
+    bounds = [0.0, *edges, None]
+    out = []
+    for low, high in zip(bounds[:-1], bounds[1:]):
+        inside = (widths >= low) & (widths < (np.inf if high is None else high))
+        out.append({"low": low, "high": high, "count": int(inside.sum()),
+                    "dcov_mean": float(dcov[inside].mean()) if inside.any() else None})
+    return out
+
+
 # ------------------------------------------------------------------ table
 DIAGNOSTICS_HEAD = ["method", "condition", "actions", "fling", "drag", "pick_place", "done",
                     "fling width median (m)", "drag width median (m)", "pick→place median (m)",
@@ -125,7 +145,7 @@ def format_diagnostics(results: dict, conditions: Sequence[str]) -> str:
               "pick→place: metres carried in the table plane. Empty grasps: grippers meant to grasp that held no "
               "particle (two per fling or drag, one per pick_place). dCov: mean coverage change per action (count). "
               "See docs/results.md.\n")
-    return "\n".join(lines) + "\n" + legend + _format_bands(results, conditions)
+    return "\n".join(lines) + "\n" + legend + _format_bands(results, conditions) + _format_fling_widths(results, conditions)
 
 
 def _format_bands(results: dict, conditions: Sequence[str]) -> str:
@@ -144,6 +164,23 @@ def _format_bands(results: dict, conditions: Sequence[str]) -> str:
               "(mean coverage change).\n")
     return ("\n### By coverage before the action\n\n| method | condition | " + " | ".join(heads) + " |\n|---|---|"
             + "---|" * len(heads) + "\n" + "\n".join(rows) + "\n" + legend)
+
+
+def _format_fling_widths(results: dict, conditions: Sequence[str]) -> str:
+    """The :func:`fling_widths` table (rows: method x condition; a cell per width bin: count
+    (mean coverage change)); empty when the results hold no action logs."""
+    rows = []
+    for name, per in results["methods"].items():
+        for condition in conditions:
+            log = per[condition].get("action_log")
+            if log is None:
+                return ""
+            cells = [f"{b['count']}" + ("" if b["dcov_mean"] is None else f" ({b['dcov_mean']:+.3f})") for b in fling_widths(log)]
+            rows.append("| " + " | ".join([name, condition, *cells]) + " |")
+    heads = [f"[{b['low']:.2f}, {b['high']:.2f}) m" if b["high"] is not None else f">= {b['low']:.2f} m" for b in fling_widths([])]
+    legend = "\nFlings by the distance between their two grasp points: count (mean coverage change).\n"
+    return ("\n### Flings by grasp width\n\n| method | condition | " + " | ".join(heads) + " |\n|---|---|"
+            + "---:|" * len(heads) + "\n" + "\n".join(rows) + "\n" + legend)
 
 
 def rewrite_diagnostics(results_path: str | Path) -> Path:
