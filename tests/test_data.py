@@ -260,3 +260,26 @@ def test_a_failing_worker_stops_the_run_with_its_error_and_a_rerun_completes_it(
     data = read_shards(config.out)[0]
     order = np.lexsort((data["step"], data["episode"]))
     assert_same_transitions({k: v[order] for k, v in data.items()}, read_shards(reference.root)[0])
+
+
+def test_the_model_policy_collects_with_the_configs_selection_and_its_fingerprint_holds_it(tmp_path: Path, monkeypatch) -> None:
+    from types import SimpleNamespace
+
+    import fcbv.policy.torch_backend as torch_backend
+    from fcbv.data.collect import collection_settings, make_policy
+    from fcbv.data.shards import FINGERPRINT
+    from fcbv.policy.select import PolicyConfig
+
+    seen = []
+    monkeypatch.setattr(torch_backend, "torch_policy",
+                        lambda checkpoint, config, device: seen.append(config) or SimpleNamespace(name="fcbv"))
+    checkpoint = tmp_path / "model.ckpt"
+    checkpoint.write_bytes(b"weights")
+    config = CollectConfig(policy="model", checkpoint=str(checkpoint), epsilon=0.0, seed=3,
+                           selection=PolicyConfig(num_points=1024, min_grasp_width=0.2))
+    policy = make_policy(config)
+    assert seen == [PolicyConfig(num_points=1024, min_grasp_width=0.2, seed=3)]  # the collection's seed draws
+    other = CollectConfig(**{**config.__dict__, "selection": PolicyConfig()})
+    first, second = collection_settings(config, policy), collection_settings(other, policy)
+    assert first["selection"]["num_points"] == 1024 and second["selection"]["num_points"] is None
+    assert first[FINGERPRINT] != second[FINGERPRINT]  # a resume with another selection is refused

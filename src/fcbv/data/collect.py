@@ -33,7 +33,7 @@ import time
 import traceback
 import warnings
 from contextlib import contextmanager
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 from typing import Iterator, Protocol, Sequence
 
@@ -44,7 +44,7 @@ from fcbv.data.shards import (
     FINGERPRINT, FolderLock, ShardError, ShardWarning, ShardWriter, concatenate, read_manifest, settings_fingerprint,
     sha256_of,
 )
-from fcbv.policy.select import observation_rng
+from fcbv.policy.select import PolicyConfig, observation_rng
 from fcbv.sim.camera import Observation
 from fcbv.sim.env import Action, GarmentEnv, SimConfig
 from fcbv.sim.primitives import Primitive
@@ -174,6 +174,7 @@ class CollectConfig:
     epsilon: float = 0.2  # mixture and model: share of random actions; our choice
     checkpoint: str | None = None  # model: the FCBV-Net checkpoint (fcbv fit)
     model_device: str = "cpu"  # model: where the network runs
+    selection: PolicyConfig = field(default_factory=PolicyConfig)  # model: how it picks candidates and pairs (as an evaluated method's selection)
     split: str = "train"  # garments of this split
     batch_size: int = 8  # environments simulated together (one shard per batch)
     max_steps: int = 4  # actions per episode; our choice (the oracle is done in ~3)
@@ -202,10 +203,9 @@ def make_policy(config: CollectConfig) -> CollectPolicy:
     if config.policy == "model":
         if not config.checkpoint:
             raise ValueError("policy 'model' needs checkpoint: the FCBV-Net checkpoint written by fcbv fit")
-        from fcbv.policy.select import PolicyConfig
         from fcbv.policy.torch_backend import ModelCollectPolicy, torch_policy
 
-        model = ModelCollectPolicy(torch_policy(config.checkpoint, PolicyConfig(seed=seed), config.model_device))
+        model = ModelCollectPolicy(torch_policy(config.checkpoint, replace(config.selection, seed=seed), config.model_device))
         return EpsilonMixture(model, config.epsilon, seed) if config.epsilon > 0 else model
     raise ValueError(f"unknown policy {config.policy!r}; expected oracle, random, mixture or model")
 
@@ -223,7 +223,8 @@ def collection_settings(config: CollectConfig, policy: CollectPolicy) -> dict:
     """The settings that decide what a collection's episodes hold, as its manifest stores them
     (with their :data:`~fcbv.data.shards.FINGERPRINT`): the acting policy's name, split, seed,
     ``max_steps`` and simulator, and those of ``config.policy``: the oracle's settings (oracle,
-    mixture), ``epsilon`` (mixture, model) and the checkpoint's sha256 (model).
+    mixture), ``epsilon`` (mixture, model), the checkpoint's sha256 and the selection settings
+    (model).
 
     ``target``, ``batch_size``, ``workers``, ``out`` and the devices may change between runs:
     they decide how many episodes there are and where they run, not what an episode holds.
@@ -236,6 +237,7 @@ def collection_settings(config: CollectConfig, policy: CollectPolicy) -> dict:
         settings["epsilon"] = config.epsilon
     if config.policy == "model" and config.checkpoint:
         settings["checkpoint_sha256"] = sha256_of(Path(config.checkpoint))
+        settings["selection"] = asdict(replace(config.selection, seed=config.seed))
     return {**settings, FINGERPRINT: settings_fingerprint(settings)}
 
 
