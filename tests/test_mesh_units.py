@@ -240,3 +240,19 @@ def test_evaluate_parses_meshes_scale() -> None:
     parser = build_parser("evaluate")
     config = parser.instantiate(parser.parse_args(["--evaluate.meshes_scale", "0.01"])).evaluate
     assert config.meshes_scale == 0.01
+
+
+def test_a_mesh_with_too_many_triangles_is_refused_before_any_work(tshirt: Garment, tmp_path: Path, capsys) -> None:
+    path = write_mesh(tmp_path / "scan.obj", tshirt, 1.0)
+    limit = len(tshirt.faces) - 1
+    with pytest.raises(GarmentError, match=re.escape(f"scan.obj: {len(tshirt.faces):,} triangles, more than the loader takes "
+                                                     f"(max_faces = {limit:,}")):
+        load_garment(path, dataclasses.replace(COARSE_GARMENTS, max_faces=limit), up_axis="y")
+    with warnings.catch_warnings():  # at the limit it loads
+        warnings.simplefilter("error", GarmentScaleWarning)
+        load_garment(path, dataclasses.replace(COARSE_GARMENTS, max_faces=limit + 1), up_axis="y", scale=1.0)
+    out = tmp_path / "show.png"
+    assert main(["sim", "show", "--mesh", str(path), "--up_axis", "y", "--scale", "1", "--out", str(out), *FAST,
+                 "--sim.garments.max_faces", str(limit)]) == 2
+    err = capsys.readouterr().err
+    assert "Traceback" not in err and "raise --sim.garments.max_faces" in err and not out.exists()

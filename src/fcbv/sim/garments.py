@@ -262,6 +262,9 @@ class GarmentConfig:
     plausible_size_range: tuple[float, float] = (0.2, 2.0)  # size across a loaded top (m), else
     #   an error asking for its scale; our choice: a child's tank top to a T-pose long sleeve, with margin
     seam_band_ratio: float = 0.1  # |depth| below this * half the depth extent -> seam vertex
+    max_faces: int = 20_000  # a file with more triangles is refused before any work; our choice:
+    #   3x the densest procedural top at the default edge length (3k-6.5k faces), since simulation
+    #   time grows with the particles and a 200k-face scan would run for minutes per action
 
     def __post_init__(self) -> None:
         check_ranges(
@@ -286,6 +289,7 @@ class GarmentConfig:
             unit_candidates=">0",
             plausible_size_range="range>0",
             seam_band_ratio="0..1",
+            max_faces=">=1",
         )
 
     @property
@@ -1303,13 +1307,20 @@ def load_garment(
 
     Raises:
         GarmentError: missing file, unreadable or empty mesh, non-triangular faces, NaN / inf
-            vertices, only degenerate faces, bad ``scale`` / ``up_axis`` / ``labels``.
+            vertices, only degenerate faces, more than ``config.max_faces`` triangles, bad
+            ``scale`` / ``up_axis`` / ``labels``.
         GarmentScaleError: the flat garment's size across (metres) lies outside
             ``config.plausible_size_range``; the message gives the size and the scale used.
     """
     config = config or GarmentConfig()
     path = Path(path)
     raw_vertices, raw_faces = _read_mesh(path)
+    if len(raw_faces) > config.max_faces:
+        raise GarmentError(
+            f"{path}: {len(raw_faces):,} triangles, more than the loader takes (max_faces = {config.max_faces:,}; a "
+            f"procedural top at the simulator's resolution has 2,000-6,500). Decimate it first (trimesh's "
+            f"simplify_quadric_decimation, Blender's Decimate modifier) or raise --sim.garments.max_faces"
+        )
     vertices, faces, old_to_new = _clean_mesh(raw_vertices, raw_faces, config, path)
     _check_one_piece(vertices, faces, path)
     factor, source, report = _unit_scale(vertices, scale, config, path)
