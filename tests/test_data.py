@@ -260,3 +260,31 @@ def test_a_failing_worker_stops_the_run_with_its_error_and_a_rerun_completes_it(
     data = read_shards(config.out)[0]
     order = np.lexsort((data["step"], data["episode"]))
     assert_same_transitions({k: v[order] for k, v in data.items()}, read_shards(reference.root)[0])
+
+
+def test_ctrl_c_in_fcbv_data_relabel_says_what_is_stored_and_exits_130(tmp_path: Path, monkeypatch, capsys) -> None:
+    import fcbv.data.collect as collection
+
+    config = small_collect_config(tmp_path / "self", target=4)
+    collect(config, progress=False)
+    out = tmp_path / "relabelled"
+    args = ["data", "relabel", "--relabel.source", config.out, "--relabel.out", str(out), "--relabel.share", "1.0",
+            "--relabel.batch_size", "2", "--relabel.sim.garments.edge_length", str(config.sim.garments.edge_length),
+            "--relabel.sim.camera.num_points", "300", "--relabel.sim.primitives.grasp_radius", str(config.sim.primitives.grasp_radius)]
+    batches, relabel_batch = [], collection._relabel_batch
+
+    def interrupted_in_the_second_batch(*a, **k):
+        batches.append(1)
+        if len(batches) == 2:
+            raise KeyboardInterrupt
+        return relabel_batch(*a, **k)
+
+    monkeypatch.setattr(collection, "_relabel_batch", interrupted_in_the_second_batch)
+    assert main(args) == 130
+    captured = capsys.readouterr()
+    assert captured.err.strip().splitlines() == [f"fcbv data relabel: interrupted; {out} holds 2 re-labels of states from "
+                                                 f"{config.out}; run the same command again to resume"]
+    assert "Traceback" not in captured.out + captured.err
+    monkeypatch.undo()
+    assert main(args) == 0
+    assert read_manifest(out)["count"] == 4

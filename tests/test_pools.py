@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
 import numpy as np
@@ -255,3 +256,31 @@ def test_exact_gap_pairs_states_a_fixed_distance_apart() -> None:
         DeformationPairDataset(_FakePool(), pairs=1, cross_garment_probability=0.0, exact_gap=10)
     with pytest.raises(ValueError, match="cross_garment_probability"):
         DeformationPairDataset(_FakePool(), pairs=1, cross_garment_probability=0.5, exact_gap=1)
+
+
+def test_ctrl_c_in_fcbv_data_pools_says_what_is_stored_and_exits_130(tmp_path: Path, monkeypatch, capsys) -> None:
+    import fcbv.data.pools as pools
+    from fcbv.cli import main
+
+    class InterruptedInTheSecondGarment(pools.RandomPolicy):
+        calls = 0
+
+        def act(self, env, observations):
+            type(self).calls += 1
+            if type(self).calls == 2:
+                raise KeyboardInterrupt
+            return super().act(env, observations)
+
+    out = tmp_path / "pool"
+    config = tmp_path / "pools.yaml"
+    config.write_text(f"out: {out}\nsplit: unseen\ngarments: 2\nstates: 2\nrandom_actions: 1\nbatch_size: 1\n"
+                      "sim:\n  garments:\n    edge_length: 0.05\n  camera:\n    num_points: 300\n")
+    monkeypatch.setattr(pools, "RandomPolicy", InterruptedInTheSecondGarment)
+    assert main(["data", "pools", "--config", str(config)]) == 130
+    captured = capsys.readouterr()
+    assert captured.err.strip().splitlines() == [f"fcbv data pools: interrupted; {out} holds 1 finished garments; "
+                                                 "run the same command again to resume"]
+    assert "Traceback" not in captured.out + captured.err
+    monkeypatch.undo()
+    assert main(["data", "pools", "--config", str(config)]) == 0
+    assert len(json.loads((out / "pool.json").read_text())["garments"]) == 2

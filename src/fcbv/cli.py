@@ -322,9 +322,14 @@ def _relabel_arguments(parser: ArgumentParser) -> None:
 
 
 def run_relabel(cfg: Namespace) -> int:
-    from fcbv.data.collect import relabel
+    """Re-label; Ctrl-C (exit 130) says what is stored and that the same command resumes."""
+    from fcbv.data.collect import relabel, relabel_interrupted_message
 
-    writer = _data_job(cfg.relabel, relabel)
+    try:
+        writer = _data_job(cfg.relabel, relabel)
+    except KeyboardInterrupt:
+        print(relabel_interrupted_message(cfg.relabel), file=sys.stderr)
+        return 130
     print(f"{cfg.relabel.out}: {writer.count} oracle re-labels of states from {cfg.relabel.source}")
     return 0
 
@@ -336,9 +341,14 @@ def _pools_arguments(parser: ArgumentParser) -> None:
 
 
 def run_pools(cfg: Namespace) -> int:
-    from fcbv.data.pools import build_pools
+    """Build pools; Ctrl-C (exit 130) says what is stored and that the same command resumes."""
+    from fcbv.data.pools import build_pools, interrupted_message
 
-    manifest = _data_job(cfg.pools, build_pools)
+    try:
+        manifest = _data_job(cfg.pools, build_pools)
+    except KeyboardInterrupt:
+        print(interrupted_message(cfg.pools), file=sys.stderr)
+        return 130
     print(f"{cfg.pools.out}: {len(manifest['garments'])} garments, {cfg.pools.states} states each")
     return 0
 

@@ -318,6 +318,17 @@ def interrupted_message(config: CollectConfig) -> str:
     return f"fcbv collect: interrupted; {config.out} holds {held}; run the same command again to resume"
 
 
+def relabel_interrupted_message(config: "RelabelConfig") -> str:
+    """One line for a re-labelling stopped by Ctrl-C: how many re-labels its folder holds, and
+    how to go on."""
+    try:
+        held = f"{read_manifest(config.out)['count']} re-labels"
+    except ShardError:
+        held = "no re-labels yet"
+    return (f"fcbv data relabel: interrupted; {config.out} holds {held} of states from {config.source}; "
+            "run the same command again to resume")
+
+
 def _batches(batch_size: int, done_episodes: set[int]) -> Iterator[list[int]]:
     """Batches of the episode numbers not yet in the dataset, in order."""
     episode = 0

@@ -92,6 +92,16 @@ def build_pools(config: PoolConfig, progress: bool = True) -> dict:
     return manifest
 
 
+def interrupted_message(config: PoolConfig) -> str:
+    """One line for a pool build stopped by Ctrl-C: the garments its folder holds (each written
+    whole before the manifest names it), and how to go on."""
+    try:
+        held = len(json.loads((Path(config.out) / POOL_MANIFEST).read_text())["garments"])
+    except (OSError, ValueError, KeyError, TypeError):
+        held = 0
+    return f"fcbv data pools: interrupted; {config.out} holds {held} finished garments; run the same command again to resume"
+
+
 def _read_or_new_manifest(root: Path, config: PoolConfig) -> dict:
     settings = {"split": config.split, "states": config.states, "random_actions": config.random_actions, "seed": config.seed}
     if not config.crumpled:  # pools written before this setting existed stay readable
