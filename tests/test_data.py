@@ -283,3 +283,31 @@ def test_the_model_policy_collects_with_the_configs_selection_and_its_fingerprin
     first, second = collection_settings(config, policy), collection_settings(other, policy)
     assert first["selection"]["num_points"] == 1024 and second["selection"]["num_points"] is None
     assert first[FINGERPRINT] != second[FINGERPRINT]  # a resume with another selection is refused
+
+
+def test_ctrl_c_in_fcbv_data_relabel_says_what_is_stored_and_exits_130(tmp_path: Path, monkeypatch, capsys) -> None:
+    import fcbv.data.collect as collection
+
+    config = small_collect_config(tmp_path / "self", target=4)
+    collect(config, progress=False)
+    out = tmp_path / "relabelled"
+    args = ["data", "relabel", "--relabel.source", config.out, "--relabel.out", str(out), "--relabel.share", "1.0",
+            "--relabel.batch_size", "2", "--relabel.sim.garments.edge_length", str(config.sim.garments.edge_length),
+            "--relabel.sim.camera.num_points", "300", "--relabel.sim.primitives.grasp_radius", str(config.sim.primitives.grasp_radius)]
+    batches, relabel_batch = [], collection._relabel_batch
+
+    def interrupted_in_the_second_batch(*a, **k):
+        batches.append(1)
+        if len(batches) == 2:
+            raise KeyboardInterrupt
+        return relabel_batch(*a, **k)
+
+    monkeypatch.setattr(collection, "_relabel_batch", interrupted_in_the_second_batch)
+    assert main(args) == 130
+    captured = capsys.readouterr()
+    assert captured.err.strip().splitlines() == [f"fcbv data relabel: interrupted; {out} holds 2 re-labels of states from "
+                                                 f"{config.out}; run the same command again to resume"]
+    assert "Traceback" not in captured.out + captured.err
+    monkeypatch.undo()
+    assert main(args) == 0
+    assert read_manifest(out)["count"] == 4
