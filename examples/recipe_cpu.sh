@@ -6,14 +6,17 @@
 #   fit:      FCBV-Net (8 and 14 epochs), its two ablations (random-init F_feat, xyz only) and
 #             Sim-SF, all on the same transitions                             -> runs/*/best.ckpt
 #   eval:     every method on identical seeded starts (configs/eval/cpu.yaml) -> runs/eval-cpu
-# Usage: [DEVICE=cpu|cuda:0] [STAGES="features data fit eval"] [JOBS=1] bash examples/recipe_cpu.sh
+#   round2:   the paper's self-supervised round: the 14-epoch model collects 400 transitions
+#             (configs/collect/cpu-self-supervised.yaml), FCBV-Net and Sim-SF are fitted again on
+#             oracle + round 2, and evaluated (configs/eval/self-supervised-cpu.yaml) -> runs/eval-self-supervised-cpu
+# Usage: [DEVICE=cpu|cuda:0] [STAGES="features data fit eval round2"] [JOBS=1] bash examples/recipe_cpu.sh
 #   DEVICE=cuda:0 runs the same CPU-scale models on one GPU (simulation and training); JOBS=5 fits
 #   the five models side by side (on a GPU they are launch-bound, so they overlap well).
 #   FEATURE_STAGES=1 stops F_feat after its first (drag-only) stage, for a short GPU window.
 #   POOL_ARGS, PRETRAIN_ARGS, COLLECT_ARGS, FIT_ARGS, EVAL_ARGS (env) are appended to the stage's
 #   commands (e.g. COLLECT_ARGS="--collect.target 200" for a quick run).
 set -euo pipefail
-DEVICE=${DEVICE:-cpu}; FCBV=${FCBV:-fcbv}; STAGES=${STAGES:-features data fit eval}; JOBS=${JOBS:-1}
+DEVICE=${DEVICE:-cpu}; FCBV=${FCBV:-fcbv}; STAGES=${STAGES:-features data fit eval round2}; JOBS=${JOBS:-1}
 FEATURE_STAGES=${FEATURE_STAGES:-2}
 if [ "$DEVICE" = cpu ]; then
   TRAIN=(--trainer.accelerator cpu); POOL=(); COLLECT=(); EVAL=()
@@ -79,4 +82,16 @@ fi
 
 if has eval; then
   $FCBV evaluate --config configs/eval/cpu.yaml --evaluate.device "$DEVICE" --evaluate.model_device "$DEVICE" "${EVAL[@]}" "${EVAL_ARGS[@]}"
+fi
+
+if has round2; then
+  $FCBV collect --config configs/collect/cpu-self-supervised.yaml --collect.device "$DEVICE" --collect.model_device "$DEVICE" \
+    "${COLLECT[@]}" "${COLLECT_ARGS[@]}"
+  $FCBV data info data/cpu/self_supervised
+  fit fcbv-cpu-self-supervised configs/fcbv-cpu.yaml configs/fcbv-cpu-self-supervised.yaml & pids=($!)
+  [ "$JOBS" -gt 1 ] || wait "${pids[0]}"
+  fit sim-sf-cpu-self-supervised configs/sim-sf-cpu.yaml configs/sim-sf-cpu-self-supervised.yaml
+  wait "${pids[0]}"
+  $FCBV evaluate --config configs/eval/self-supervised-cpu.yaml --evaluate.device "$DEVICE" --evaluate.model_device "$DEVICE" \
+    "${EVAL[@]}" "${EVAL_ARGS[@]}"
 fi

@@ -10,28 +10,45 @@ trainer:
   callbacks:
   - class_path: lightning.pytorch.callbacks.ModelCheckpoint
     init_args:
-      dirpath: runs/fcbv-cpu-long/checkpoints
-      filename: '{epoch}-{val/loss:.3f}'
+      dirpath: runs/fcbv-cpu-self-supervised/checkpoints
+      filename: best
       monitor: val/loss
       verbose: false
-      save_last: true
+      save_last: null
       save_top_k: 1
       save_on_exception: false
       save_weights_only: false
       mode: min
-      auto_insert_metric_name: false
+      auto_insert_metric_name: true
       every_n_train_steps: null
       train_time_interval: null
       every_n_epochs: null
       save_on_train_epoch_end: null
-      enable_version_counter: true
+      enable_version_counter: false
+  - class_path: lightning.pytorch.callbacks.ModelCheckpoint
+    init_args:
+      dirpath: runs/fcbv-cpu-self-supervised/checkpoints
+      filename: last
+      monitor: null
+      verbose: false
+      save_last: null
+      save_top_k: 1
+      save_on_exception: false
+      save_weights_only: false
+      mode: min
+      auto_insert_metric_name: true
+      every_n_train_steps: null
+      train_time_interval: null
+      every_n_epochs: null
+      save_on_train_epoch_end: null
+      enable_version_counter: false
   - class_path: lightning.pytorch.callbacks.LearningRateMonitor
     init_args:
       logging_interval: null
       log_momentum: false
       log_weight_decay: false
   fast_dev_run: false
-  max_epochs: 14
+  max_epochs: 8
   min_epochs: null
   max_steps: -1
   min_steps: null
@@ -46,7 +63,7 @@ trainer:
   num_sanity_val_steps: null
   log_every_n_steps: 5
   enable_checkpointing: null
-  enable_progress_bar: null
+  enable_progress_bar: false
   enable_model_summary: null
   accumulate_grad_batches: 1
   gradient_clip_val: null
@@ -61,7 +78,7 @@ trainer:
   plugins: null
   sync_batchnorm: false
   reload_dataloaders_every_n_epochs: 1
-  default_root_dir: runs/fcbv-cpu-long
+  default_root_dir: runs/fcbv-cpu-self-supervised
   enable_autolog_hparams: true
   model_registry: null
 model:
@@ -121,6 +138,7 @@ model:
       image_size: 192
       rgb_mean: 0.5
       rgb_std: 0.5
+      input_xyz: false
     features_network: null
     features_use_rgb: false
     features_principal_frame: false
@@ -158,6 +176,7 @@ data:
   init_args:
     roots:
     - data/cpu/oracle
+    - data/cpu/self_supervised
     batch_size: 8
     val_fraction: 0.2
     seed: 0
