@@ -173,8 +173,32 @@ def test_fit_pretrains_from_a_yaml_config_with_the_default_logger(pool: Deformat
     path = tmp_path / "pretrain.yaml"
     path.write_text(yaml.safe_dump(config))
     assert main(["fit", "--config", str(path)]) == 0
+    import wandb
+
+    wandb.finish()  # what the end of a `fcbv fit` process does: the offline run's records are flushed
     assert list((tmp_path / "run").rglob("*.ckpt"))
-    assert list((tmp_path / "run" / "wandb").glob("offline-run-*"))
+    runs = list((tmp_path / "run" / "wandb").glob("offline-run-*/run-*.wandb"))
+    assert len(runs) == 1
+    record = runs[0].read_bytes()  # the offline run's protobuf records: its name, group and config
+    assert b"FeaturePretrainer" in record and b"fcbv_config" in record and b"anchors" in record
+    metrics = (tmp_path / "run" / "csv" / "metrics.csv").read_text()
+    assert "train/" in metrics.splitlines()[0]  # the logged columns
+
+
+def test_default_loggers_name_runs_after_their_folder_and_honour_wandb_disabled(tmp_path: Path, monkeypatch) -> None:
+    from lightning.pytorch.loggers import CSVLogger, WandbLogger
+
+    from fcbv.trainer import default_loggers, run_name
+
+    assert run_name("runs/fcbv-cpu") == run_name("runs/fcbv-cpu/") == "fcbv-cpu"
+    monkeypatch.setenv("WANDB_MODE", "disabled")
+    (csv,) = default_loggers(str(tmp_path), name="x", group="FCBVNet")
+    assert isinstance(csv, CSVLogger) and Path(csv.log_dir) == tmp_path / "csv"
+    assert not (tmp_path / "wandb").exists()
+    monkeypatch.setenv("WANDB_MODE", "offline")
+    wandb_logger, csv = default_loggers(str(tmp_path), name="fcbv-cpu", group="FCBVNet")
+    assert isinstance(wandb_logger, WandbLogger) and isinstance(csv, CSVLogger)
+    assert wandb_logger._wandb_init["name"] == "fcbv-cpu" and wandb_logger._wandb_init["group"] == "FCBVNet"
 
 
 def test_mild_pools_start_from_the_flat_garment(tmp_path: Path) -> None:

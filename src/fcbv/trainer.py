@@ -6,8 +6,11 @@ A config names its model and data by ``class_path`` (``fcbv.models.features.Feat
 and everything else is Lightning's own: ``--print_config``, ``--ckpt_path last`` to resume,
 ``--trainer.devices 4 --trainer.strategy ddp`` to scale out.
 
-Logging: unless the config names a logger, runs log to W&B in offline mode (``WANDB_MODE=online``
-logs live; ``wandb sync`` uploads an offline run later) and to CSV when wandb is not installed.
+Logging: unless the config names a logger, a run logs to W&B in offline mode (``WANDB_MODE=online``
+logs live, ``wandb sync`` uploads an offline run later, ``WANDB_MODE=disabled`` or no wandb
+installed leaves it out) and always to ``metrics.csv`` under ``default_root_dir/csv/``. The W&B
+run is named after the run folder (``default_root_dir``'s last part, e.g. ``fcbv-cpu``), grouped
+by the model class, and holds the resolved config.
 """
 
 from __future__ import annotations
@@ -18,6 +21,7 @@ import sys
 from typing import Sequence
 
 import lightning as L
+import yaml
 from lightning.pytorch.cli import LightningCLI
 
 #: Where runs, logs and checkpoints go unless the config says otherwise.
@@ -25,17 +29,25 @@ RUNS_DIR = "runs"
 PROJECT = "fcbv"
 
 
-def default_logger(save_dir: str = RUNS_DIR, name: str | None = None):
-    """W&B, offline unless ``WANDB_MODE=online``; CSV when wandb is not installed."""
-    if importlib.util.find_spec("wandb") is not None:
-        from lightning.pytorch.loggers import WandbLogger
-
-        offline = os.environ.get("WANDB_MODE", "offline") != "online"
-        os.makedirs(save_dir, exist_ok=True)
-        return WandbLogger(project=PROJECT, name=name, save_dir=save_dir, offline=offline)
+def default_loggers(save_dir: str = RUNS_DIR, name: str | None = None, group: str | None = None) -> list:
+    """W&B (offline unless ``WANDB_MODE=online``; none when ``WANDB_MODE=disabled`` or wandb is
+    not installed) named ``name`` in group ``group``, and a CSV log under ``save_dir/csv``."""
     from lightning.pytorch.loggers import CSVLogger
 
-    return CSVLogger(save_dir, name=name or PROJECT)
+    loggers = []
+    mode = os.environ.get("WANDB_MODE", "offline")
+    if mode != "disabled" and importlib.util.find_spec("wandb") is not None:
+        from lightning.pytorch.loggers import WandbLogger
+
+        os.makedirs(save_dir, exist_ok=True)
+        loggers.append(WandbLogger(project=PROJECT, name=name, group=group, save_dir=save_dir, offline=mode != "online"))
+    loggers.append(CSVLogger(save_dir, name="csv", version=""))
+    return loggers
+
+
+def run_name(default_root_dir: str | None) -> str:
+    """A run's name: the last part of its folder (``runs/fcbv-cpu`` -> ``fcbv-cpu``)."""
+    return os.path.basename(os.path.normpath(default_root_dir or RUNS_DIR))
 
 
 def remote_checkpoint_error(ckpt_path) -> str | None:
@@ -67,8 +79,23 @@ class FcbvCLI(LightningCLI):
 
     def instantiate_trainer(self, **kwargs):
         if self._default_logger_dir is not None:
-            kwargs["logger"] = default_logger(self._default_logger_dir, name=type(self.model).__name__)
-        return super().instantiate_trainer(**kwargs)
+            kwargs["logger"] = default_loggers(self._default_logger_dir, name=run_name(self._default_logger_dir),
+                                               group=type(self.model).__name__)
+        trainer = super().instantiate_trainer(**kwargs)
+        if self._default_logger_dir is not None and trainer.is_global_zero:
+            self._log_resolved_config(trainer)
+        return trainer
+
+    def _log_resolved_config(self, trainer: L.Trainer) -> None:
+        """The resolved config (every default filled in, as ``--print_config`` shows it) into
+        the W&B run's config."""
+        from lightning.pytorch.loggers import WandbLogger
+
+        for logger in trainer.loggers:
+            if isinstance(logger, WandbLogger):
+                resolved = yaml.safe_load(self.parser.dump(self.config, skip_none=False, skip_check=True))
+                resolved = resolved.get(self.subcommand, resolved) if self.subcommand else resolved
+                logger.experiment.config.update({"fcbv_config": resolved}, allow_val_change=True)
 
 
 def run(args: Sequence[str]) -> int:
