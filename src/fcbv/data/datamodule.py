@@ -34,19 +34,15 @@ from fcbv.data.augment import AugmentConfig, sample_pixel_transform, transform_i
 from fcbv.data.shards import read_shards
 from fcbv.sim.env import SimConfig
 from fcbv.sim.primitives import Primitive
+from fcbv.vocabulary import HEADS, PRIMITIVE_HEADS
 
 #: The label source of the annotator's transitions (the paper's human annotations); every other
 #: source (``self_supervised``) is the policy's own.
 ANNOTATED = "annotated"
-#: Heatmap heads in order (paper: one Fling, two PickPlace, one Drag decoder).
-HEADS: tuple[str, ...] = ("fling", "pick", "place", "drag")
 #: Which action pixels each primitive's target puts on which heads.
 _HEAD_PIXELS = {
-    Primitive.FLING: {"fling": ("p1", "p2")},
-    Primitive.DRAG: {"drag": ("p1", "p2")},
-    Primitive.PICK_PLACE: {"pick": ("p1",), "place": ("p2",)},
-    Primitive.DONE: {},
-}
+    Primitive(p): ({a: ("p1", "p2")} if a == b else {a: ("p1",), b: ("p2",)}) for p, (a, b) in PRIMITIVE_HEADS.items()
+} | {Primitive.DONE: {}}
 
 
 def gaussian_heatmap(centres: Sequence[np.ndarray], size: int, sigma: float) -> np.ndarray:

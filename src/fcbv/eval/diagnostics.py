@@ -33,6 +33,7 @@ import numpy as np
 from fcbv.data.info import band_cell, band_label, coverage_bands
 from fcbv.io import atomic_write_bytes
 from fcbv.sim.primitives import Primitive
+from fcbv.vocabulary import PRIMITIVE_NAMES
 
 #: Grippers each primitive closes on the cloth (PickPlace picks with the first arm only).
 GRIPPERS = {Primitive.FLING: 2, Primitive.DRAG: 2, Primitive.PICK_PLACE: 1, Primitive.DONE: 0}
@@ -197,10 +198,10 @@ def rewrite_diagnostics(results_path: str | Path) -> Path:
 
 def _diagnostics_cells(d: dict) -> list[str]:
     p = d["primitives"]
-    mix = [f"{p[k]['count']} ({_percent(p[k]['share'])})" for k in ("fling", "drag", "pick_place", "done")]
+    mix = [f"{p[k]['count']} ({_percent(p[k]['share'])})" for k in PRIMITIVE_NAMES]
     widths = [_metres(p["fling"]["grasp_width"]["median"]), _metres(p["drag"]["grasp_width"]["median"]),
               _metres(p["pick_place"]["pick_to_place"]["median"])]
-    dcov = [f"{p[k]['dcov_mean']:+.3f} ({p[k]['count']})" if p[k]["count"] else "–" for k in ("fling", "drag", "pick_place")]
+    dcov = [f"{p[k]['dcov_mean']:+.3f} ({p[k]['count']})" if p[k]["count"] else "–" for k in PRIMITIVE_NAMES if k != "done"]
     return [str(d["actions"]), *mix, *widths, f"{_percent(d['empty_rate'])} ({d['empty_grippers']}/{d['grippers']})", *dcov]
 
 

@@ -30,21 +30,17 @@ from lightning.pytorch.utilities import rank_zero_info, rank_zero_warn
 from torch import Tensor, nn
 from torch_geometric.nn import MLP
 
-from fcbv.data.datamodule import HEADS
 from fcbv.data.labels import class_gate
 from fcbv.models.features import FeatureExtractor, FrozenFeatures, load_frozen_features, read_lightning_checkpoint
 from fcbv.models.ops import gather_points, project_to_image
 from fcbv.models.pointnet2 import PointNet2, PointNet2Config, PropagationConfig, SetAbstractionConfig
 from fcbv.sim.primitives import Primitive
+from fcbv.vocabulary import HEADS, PRIMITIVE_HEADS as _PRIMITIVE_HEAD_NAMES
 
 #: Primitive classes in logit order (the shard's primitive index).
 PRIMITIVES: tuple[Primitive, ...] = tuple(Primitive)
 #: Which heads score the two points of each primitive.
-PRIMITIVE_HEADS: dict[Primitive, tuple[str, str]] = {
-    Primitive.FLING: ("fling", "fling"),
-    Primitive.DRAG: ("drag", "drag"),
-    Primitive.PICK_PLACE: ("pick", "place"),
-}
+PRIMITIVE_HEADS: dict[Primitive, tuple[str, str]] = {Primitive(p): heads for p, heads in _PRIMITIVE_HEAD_NAMES.items()}
 
 
 def value_decoder_network() -> PointNet2Config:

@@ -24,7 +24,7 @@ import torch
 from torch import Tensor, nn
 from torch.nn import functional as F
 
-from fcbv.data.datamodule import HEADS
+from fcbv.vocabulary import HEADS
 from fcbv.models.fcbv_net import BimanualValueTask, PairValueHead, PrimitiveHead, descriptors
 from fcbv.models.features import read_lightning_checkpoint
 

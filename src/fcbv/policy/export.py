@@ -29,6 +29,7 @@ import torch
 from torch import Tensor, nn
 
 from fcbv.io import atomic_write_bytes, ordinary_file_mode
+from fcbv.vocabulary import HEADS, PRIMITIVE_NAMES
 from fcbv.models.fcbv_net import FCBVNet
 from fcbv.models.pointnet2 import set_grouping
 from fcbv.policy.onnx import EXPORT_FORMAT
@@ -134,8 +135,8 @@ def export_onnx(checkpoint: str | Path, out: str | Path, num_points: int, camera
         "feature_samples": feature_samples,
         "decoder_samples": decoder_samples,
         "inputs": names,
-        "heads": ["fling", "pick", "place", "drag"],
-        "primitives": ["fling", "drag", "pick_place", "done"],
+        "heads": list(HEADS),
+        "primitives": list(PRIMITIVE_NAMES),
         "rgb": {"range": [0, 1], "mean": model.net_config.rgb_mean, "std": model.net_config.rgb_std},
         "points": "metres, world frame of the overhead camera (z up); pixels: continuous (u, v) of that camera",
         "camera": camera or {},

@@ -9,12 +9,8 @@ from typing import Protocol, Sequence
 
 import numpy as np
 
-#: Primitive names in logit order, and which heads (Fling, Pick, Place, Drag) score p1 and p2.
-PRIMITIVE_NAMES: tuple[str, ...] = ("fling", "drag", "pick_place", "done")
-HEAD_NAMES: tuple[str, ...] = ("fling", "pick", "place", "drag")
-PAIR_HEADS: dict[str, tuple[int, int]] = {"fling": (0, 0), "drag": (3, 3), "pick_place": (1, 2)}
-#: Primitives whose p1 and p2 are two grippers at once (PickPlace's are one gripper's two moments).
-TWO_GRIPPER_PRIMITIVES: tuple[str, ...] = ("fling", "drag")
+from fcbv.vocabulary import PAIR_HEADS, PRIMITIVE_NAMES, TWO_GRIPPER_PRIMITIVES
+
 #: How :func:`choose_candidates` draws candidates from a Q map (``PolicyConfig.sampling``).
 SAMPLING_MODES: tuple[str, ...] = ("spread", "topk", "stochastic")
 #: Where a PickPlace puts down what it picked (``PolicyConfig.place``, :func:`place_pixel`).
