@@ -58,6 +58,7 @@ garments:
   unit_candidates: [0.01, 0.001]  # cm, then mm, as metre factors
   plausible_size_range: [0.2, 2.0]  # size across a loaded top (m), else an error asking for its scale; our choice: a child's tank top to a T-pose long sleeve, with margin
   seam_band_ratio: 0.1  # |depth| below this * half the depth extent -> seam vertex
+  max_faces: 20000  # a file with more triangles is refused before any work; our choice: 3x the densest procedural top at the default edge length (3k-6.5k faces), since simulation time grows with the particles and a 200k-face scan would run for minutes per action
 cloth:
   fps: 60  # our choice: frame rate at which grippers get new targets and states are checked
   substeps: 16  # our choice: 960 Hz; a particle at the 8 m/s speed cap moves < the 1.6 cm contact distance per substep
