@@ -182,7 +182,7 @@ def test_fit_pretrains_from_a_yaml_config_with_the_default_logger(pool: Deformat
     record = runs[0].read_bytes()  # the offline run's protobuf records: its name, group and config
     assert b"FeaturePretrainer" in record and b"fcbv_config" in record and b"anchors" in record
     metrics = (tmp_path / "run" / "csv" / "metrics.csv").read_text()
-    assert "train/" in metrics.splitlines()[0]  # the logged columns
+    assert "val/loss" in metrics.splitlines()[0]  # the logged columns
 
 
 def test_default_loggers_name_runs_after_their_folder_and_honour_wandb_disabled(tmp_path: Path, monkeypatch) -> None:
