@@ -353,44 +353,49 @@ def test_diagnostics_of_a_scripted_policy() -> None:
     assert "| 50 % (5/10) | +0.000 (2) |" in row
 
 
+def action(primitive: str, before: float, after: float, width: float = 0.3) -> dict:
+    """A hand-made action record: grippers ``width`` metres apart."""
+    return {"primitive": primitive, "coverage_before": before, "coverage_after": after, "dcov": after - before,
+            "grasp_points": [[0.0, 0.0, 0.0], [width, 0.0, 0.0]], "place_point": [0.1, 0.0, 0.0], "grasped": [3, 3]}
+
+
+def diagnostics_text(tmp_path: Path, log: list) -> str:
+    """``diagnostics.md`` of a one-method results.json holding ``log``."""
+    from fcbv.eval.diagnostics import rewrite_diagnostics
+
+    results = {"config": {"conditions": ["unseen"]},
+               "methods": {"Hand": {"unseen": {"diagnostics": summarise_actions(log), "action_log": log}}}}
+    (tmp_path / "results.json").write_text(json.dumps(results))
+    return rewrite_diagnostics(tmp_path / "results.json").read_text()
+
+
 def test_coverage_bands_split_actions_by_the_coverage_before_them(tmp_path: Path) -> None:
-    from fcbv.eval.diagnostics import coverage_bands, rewrite_diagnostics
+    from fcbv.eval.diagnostics import coverage_bands
 
-    def record(primitive: str, before: float, after: float) -> dict:
-        return {"primitive": primitive, "coverage_before": before, "coverage_after": after, "dcov": after - before,
-                "grasp_points": [[0.0, 0.0, 0.0], [0.3, 0.0, 0.0]], "place_point": [0.1, 0.0, 0.0], "grasped": [3, 3]}
-
-    log = [[record("fling", 0.40, 0.60), record("fling", 0.60, 0.62), record("pick_place", 0.70, 0.66), record("done", 0.66, 0.66)],
-           [record("fling", 0.55, 0.75), record("drag", 0.80, 0.85), record("done", 0.85, 0.85)]]
+    log = [[action("fling", 0.40, 0.60), action("fling", 0.60, 0.62), action("pick_place", 0.70, 0.66), action("done", 0.66, 0.66)],
+           [action("fling", 0.55, 0.75), action("drag", 0.80, 0.85), action("done", 0.85, 0.85)]]
     bands = coverage_bands(log)
     assert [(b["low"], b["high"], b["actions"]) for b in bands] == [(0.0, 0.5, 1), (0.5, 0.65, 2), (0.65, 0.8, 2), (0.8, None, 2)]
     assert bands[1]["primitives"]["fling"] == {"count": 2, "dcov_mean": pytest.approx(0.11)}
     assert bands[2]["primitives"]["pick_place"]["dcov_mean"] == pytest.approx(-0.04)
     assert bands[2]["primitives"]["done"] == {"count": 1, "dcov_mean": None}
     assert bands[3]["primitives"]["drag"]["count"] == 1 and bands[3]["primitives"]["fling"]["count"] == 0
-    results = {"config": {"conditions": ["unseen"]},
-               "methods": {"Hand": {"unseen": {"diagnostics": summarise_actions(log), "action_log": log}}}}
-    (tmp_path / "results.json").write_text(json.dumps(results))
-    text = rewrite_diagnostics(tmp_path / "results.json").read_text()
+    text = diagnostics_text(tmp_path, log)
     assert "| method | condition | [0.00, 0.50) | [0.50, 0.65) | [0.65, 0.80) | >= 0.80 |" in text
     assert "| Hand | unseen | 1: fling 1 (+0.200) | 2: fling 2 (+0.110) | 2: pick_place 1 (-0.040), done 1 | 2: drag 1 (+0.050), done 1 |" in text
 
 
 def test_fling_widths_split_flings_by_the_distance_between_their_grasps(tmp_path: Path) -> None:
-    from fcbv.eval.diagnostics import fling_widths, rewrite_diagnostics
+    from fcbv.eval.diagnostics import fling_widths
 
     def fling(width: float, dcov: float) -> dict:
-        return {"primitive": "fling", "coverage_before": 0.5, "coverage_after": 0.5 + dcov, "dcov": dcov,
-                "grasp_points": [[0.0, 0.0, 0.0], [0.0, width, 0.0]], "place_point": [0.0, 0.0, 0.0], "grasped": [3, 3]}
+        return action("fling", 0.5, 0.5 + dcov, width)
 
-    drag = {**fling(0.1, 0.3), "primitive": "drag"}  # not a fling: in no bin
+    drag = action("drag", 0.5, 0.8, 0.1)  # not a fling: in no bin
     log = [[fling(0.20, 0.00), fling(0.29, 0.10), drag], [fling(0.30, 0.20), fling(0.70, -0.05)]]
     bins = fling_widths(log)
     assert [(b["low"], b["high"], b["count"]) for b in bins] == [(0.0, 0.3, 2), (0.3, 0.45, 1), (0.45, 0.6, 0), (0.6, None, 1)]
     assert bins[0]["dcov_mean"] == pytest.approx(0.05) and bins[2]["dcov_mean"] is None
-    results = {"config": {"conditions": ["unseen"]},
-               "methods": {"Hand": {"unseen": {"diagnostics": summarise_actions(log), "action_log": log}}}}
-    (tmp_path / "results.json").write_text(json.dumps(results))
-    text = rewrite_diagnostics(tmp_path / "results.json").read_text()
+    text = diagnostics_text(tmp_path, log)
     assert "| method | condition | [0.00, 0.30) m | [0.30, 0.45) m | [0.45, 0.60) m | >= 0.60 m |" in text
     assert "| Hand | unseen | 2 (+0.050) | 1 (+0.200) | 0 | 1 (-0.050) |" in text

@@ -26,7 +26,7 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
-from typing import Sequence
+from typing import Callable, Sequence
 
 import numpy as np
 
@@ -149,39 +149,38 @@ def format_diagnostics(results: dict, conditions: Sequence[str]) -> str:
     return "\n".join(lines) + "\n" + legend + _format_bands(results, conditions) + _format_fling_widths(results, conditions)
 
 
-def _format_bands(results: dict, conditions: Sequence[str]) -> str:
-    """The :func:`coverage_bands` table (rows: method x condition; a cell per band), from the
-    runs' action logs; empty when the results hold none."""
+def _action_log_table(results: dict, conditions: Sequence[str], title: str, heads: Sequence[str],
+                      cells: Callable[[list], list[str]], align: str, legend: str) -> str:
+    """A ``diagnostics.md`` table with one row per method x condition, whose ``cells`` come from
+    that condition's action log; empty when the results hold no action logs."""
     rows = []
     for name, per in results["methods"].items():
         for condition in conditions:
             log = per[condition].get("action_log")
             if log is None:
                 return ""
-            bands = coverage_bands(log)
-            rows.append("| " + " | ".join([name, condition, *map(band_cell, bands)]) + " |")
-    heads = [band_label(b) for b in coverage_bands([])]
-    legend = ("\nBy the coverage before each action: actions in the band, then per primitive used: count "
-              "(mean coverage change).\n")
-    return ("\n### By coverage before the action\n\n| method | condition | " + " | ".join(heads) + " |\n|---|---|"
-            + "---|" * len(heads) + "\n" + "\n".join(rows) + "\n" + legend)
+            rows.append("| " + " | ".join([name, condition, *cells(log)]) + " |")
+    return (f"\n### {title}\n\n| method | condition | " + " | ".join(heads) + " |\n|---|---|"
+            + align * len(heads) + "\n" + "\n".join(rows) + "\n" + legend)
+
+
+def _format_bands(results: dict, conditions: Sequence[str]) -> str:
+    """The :func:`coverage_bands` table (a cell per band)."""
+    return _action_log_table(
+        results, conditions, "By coverage before the action", [band_label(b) for b in coverage_bands([])],
+        lambda log: [band_cell(b) for b in coverage_bands(log)], "---|",
+        "\nBy the coverage before each action: actions in the band, then per primitive used: count "
+        "(mean coverage change).\n")
 
 
 def _format_fling_widths(results: dict, conditions: Sequence[str]) -> str:
-    """The :func:`fling_widths` table (rows: method x condition; a cell per width bin: count
-    (mean coverage change)); empty when the results hold no action logs."""
-    rows = []
-    for name, per in results["methods"].items():
-        for condition in conditions:
-            log = per[condition].get("action_log")
-            if log is None:
-                return ""
-            cells = [f"{b['count']}" + ("" if b["dcov_mean"] is None else f" ({b['dcov_mean']:+.3f})") for b in fling_widths(log)]
-            rows.append("| " + " | ".join([name, condition, *cells]) + " |")
-    heads = [f"[{b['low']:.2f}, {b['high']:.2f}) m" if b["high"] is not None else f">= {b['low']:.2f} m" for b in fling_widths([])]
-    legend = "\nFlings by the distance between their two grasp points: count (mean coverage change).\n"
-    return ("\n### Flings by grasp width\n\n| method | condition | " + " | ".join(heads) + " |\n|---|---|"
-            + "---:|" * len(heads) + "\n" + "\n".join(rows) + "\n" + legend)
+    """The :func:`fling_widths` table (a cell per width bin: count (mean coverage change))."""
+    def cells(log: list) -> list[str]:
+        return [f"{b['count']}" + ("" if b["dcov_mean"] is None else f" ({b['dcov_mean']:+.3f})") for b in fling_widths(log)]
+
+    return _action_log_table(
+        results, conditions, "Flings by grasp width", [band_label(b) + " m" for b in fling_widths([])], cells, "---:|",
+        "\nFlings by the distance between their two grasp points: count (mean coverage change).\n")
 
 
 def rewrite_diagnostics(results_path: str | Path) -> Path:
