@@ -10,9 +10,10 @@ import yaml
 from PIL import Image
 
 from fcbv.cli import main
-from fcbv.config import REPO_ROOT, default_sim_yaml, plain
+from fcbv.config import REPO_ROOT, plain
+from fcbv.sim.env import default_sim_yaml
 from fcbv.sim.env import SimConfig
-from fcbv.sim.primitives import Primitive
+from fcbv.vocabulary import Primitive
 from fcbv.sim.scripted import ScriptedPolicy, fling_pixels, pick_place_pixels
 
 DEFAULT_YAML = REPO_ROOT / "configs" / "sim" / "default.yaml"
@@ -195,7 +196,7 @@ def test_the_second_cpu_stage_starts_from_the_first_with_its_own_optimiser_setti
 def test_default_yaml_equals_dataclass_defaults() -> None:
     """configs/sim/default.yaml is the SimConfig defaults: one source of truth, no drift."""
     assert yaml.safe_load(DEFAULT_YAML.read_text()) == plain(SimConfig())
-    assert DEFAULT_YAML.read_text() == default_sim_yaml(), "regenerate: see fcbv/config.py"
+    assert DEFAULT_YAML.read_text() == default_sim_yaml(), "regenerate: see fcbv.sim.env.write_default_sim_yaml"
 
 
 def test_config_yaml_round_trip_through_the_parser() -> None:

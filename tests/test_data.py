@@ -13,7 +13,7 @@ from fcbv.cli import main
 from fcbv.data.collect import CollectConfig, CollectWorkerError, OraclePolicy, RandomPolicy, collect, episode_seed
 from fcbv.data.shards import FIELDS, TEMP_PREFIX, ShardError, ShardWriter, read_shard, read_manifest, read_shards
 from fcbv.sim.camera import CameraConfig
-from fcbv.sim.primitives import Primitive
+from fcbv.vocabulary import Primitive
 
 
 def fake_transitions(count: int, episode0: int = 0, n: int = 16, size: int = 8) -> dict[str, np.ndarray]:

@@ -224,11 +224,11 @@ def test_ugm_policy_transfer_flings_by_the_template_matches(tmp_path: Path) -> N
     fcbv evaluate."""
     from conftest import coarse_sim_config
     from fcbv.cli import main
-    from fcbv.models.baselines import UGMPolicyTransfer
+    from fcbv.policy.ugm import UGMPolicyTransfer
     from fcbv.models.features import FeatureExtractor, export_features
     from fcbv.sim.camera import CameraConfig
     from fcbv.sim.env import GarmentEnv
-    from fcbv.sim.primitives import Primitive
+    from fcbv.vocabulary import Primitive
     from test_models_ops import tiny_network
 
     sim = coarse_sim_config(camera=CameraConfig(num_points=300))
@@ -286,7 +286,7 @@ class ScriptedActions:
         self.step, self.meant = 0, []
 
     def act(self, env, observations):
-        from fcbv.sim.env import Action
+        from fcbv.vocabulary import Action
 
         step, self.step = self.step, self.step + 1
         actions = []

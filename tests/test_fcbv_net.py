@@ -17,7 +17,7 @@ from fcbv.models.fcbv_net import (FCBVConfig, FCBVNet, PRIMITIVES, balanced_clas
                                   grasp_errors, heatmap_bce, nearest_covered_pixels)
 from fcbv.models.ops import project_to_image
 from fcbv.models.pointnet2 import PointNet2Config
-from fcbv.sim.primitives import Primitive
+from fcbv.vocabulary import Primitive
 from test_models_ops import tiny_network
 
 SIZE = 32  # heatmap side in these tests

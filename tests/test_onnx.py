@@ -115,7 +115,9 @@ def test_model_variants_export_with_the_policy(features_file, framed_features_fi
         assert np.abs(onnx_scores[key] - torch_scores[key]).max() <= 1e-4, key
 
 
-def test_the_onnx_policy_does_not_import_torch(exported) -> None:
+def test_the_onnx_policy_acts_without_torch_or_the_simulator(exported) -> None:
+    """A robot computer runs the export with numpy and ONNX Runtime only: no torch, no Warp, no
+    mesh libraries, none of the simulator's modules, from loading to the returned action."""
     _, folder = exported
     code = (
         "import sys, numpy as np\n"
@@ -126,6 +128,8 @@ def test_the_onnx_policy_does_not_import_torch(exported) -> None:
         "obs = SimpleNamespace(points=p, colors=p, pixels=(p[:, :2] * 64).astype(np.float32))\n"
         f"action = onnx_policy({str(folder)!r}).act(obs)\n"
         "assert 'torch' not in sys.modules, 'torch was imported'\n"
+        "heavy = sorted(m for m in ('warp', 'trimesh', 'shapely', 'fcbv.sim', 'fcbv.data.collect') if m in sys.modules)\n"
+        "assert not heavy, f'imported {heavy}'\n"
         "print(action.primitive.value)\n"
     )
     result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)

@@ -9,7 +9,7 @@ import sys
 from fcbv import vocabulary
 from fcbv.data.datamodule import _HEAD_PIXELS
 from fcbv.models.fcbv_net import PRIMITIVE_HEADS, PRIMITIVES
-from fcbv.sim.primitives import Primitive
+from fcbv.vocabulary import Primitive
 
 
 def test_primitive_names_are_the_simulators_primitives_in_logit_order() -> None:
@@ -31,3 +31,22 @@ def test_the_vocabulary_imports_nothing_heavy() -> None:
             "print(heavy); sys.exit(1 if heavy else 0)")
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     assert done.returncode == 0, done.stdout + done.stderr
+
+
+def test_actions_keep_pixels_at_the_float32_precision_datasets_store() -> None:
+    import numpy as np
+    import pytest
+
+    from fcbv.vocabulary import Action
+
+    u, v = 100.123456789, np.float64(3.3)
+    action = Action("pick-and-place", (u, v), np.array([1.0, 2.0]))
+    assert action.primitive is Primitive.PICK_PLACE
+    assert action.p1 == (float(np.float32(u)), float(np.float32(v))) and action.p1 != (u, float(v))
+    assert Action(action.primitive, *[np.asarray(p, dtype=np.float32) for p in (action.p1, action.p2)]) == action
+    assert Action(np.int64(3)).primitive is Primitive.DONE
+    for bad in ((1.0, 2.0, 3.0), 5.0, ("a", "b"), np.zeros((2, 2))):
+        with pytest.raises(ValueError, match=r"Action.p2 must be a pixel \(u, v\)"):
+            Action("fling", (0, 0), bad)
+    with pytest.raises(ValueError, match="unknown primitive 'jump'"):
+        Action("jump")

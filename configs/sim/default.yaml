@@ -1,5 +1,5 @@
 # Every SimConfig field with its default (generated from the dataclasses; do not edit by hand:
-#   python -c "from fcbv.config import write_default_sim_yaml; write_default_sim_yaml()").
+#   python -c "from fcbv.sim.env import write_default_sim_yaml; write_default_sim_yaml()").
 # Use it as a template: fcbv demo --config my.yaml, or override one field with
 #   --sim.cloth.substeps 8
 garments:

@@ -125,7 +125,7 @@ def _describe(env, spec) -> str:
 
 
 def _scripted_action(primitive: str, obs, policy_config=None):
-    from fcbv.sim.env import Action
+    from fcbv.vocabulary import Action
     from fcbv.sim.scripted import ScriptedPolicy, ScriptedPolicyConfig, fling_pixels, pick_place_pixels
 
     c = policy_config or ScriptedPolicyConfig()

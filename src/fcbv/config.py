@@ -1,11 +1,9 @@
 """Config helpers: range checks of numeric fields, dataclass <-> plain dict / YAML, and locating
 the shipped ``configs/`` files.
 
-``configs/sim/default.yaml`` is :func:`dataclass_yaml` of ``SimConfig()``: regenerate it with
-
-    python -c "from fcbv.config import write_default_sim_yaml; write_default_sim_yaml()"
-
-(``tests/test_cli.py`` fails when the file and the dataclass defaults disagree).
+``configs/sim/default.yaml`` is :func:`dataclass_yaml` of ``SimConfig()``
+(:func:`fcbv.sim.env.write_default_sim_yaml` regenerates it; ``tests/test_cli.py`` fails when
+the file and the dataclass defaults disagree).
 """
 
 from __future__ import annotations
@@ -165,24 +163,6 @@ def dataclass_yaml(config: Any, indent: int = 0) -> str:
         line = f"{pad}{f.name}: {_flow(plain(value))}"
         out.append(f"{line}  # {note}" if note else line)
     return "\n".join(out) + "\n"
-
-
-def default_sim_yaml() -> str:
-    from fcbv.sim.env import SimConfig
-
-    header = (
-        "# Every SimConfig field with its default (generated from the dataclasses; do not edit by hand:\n"
-        "#   python -c \"from fcbv.config import write_default_sim_yaml; write_default_sim_yaml()\").\n"
-        "# Use it as a template: fcbv demo --config my.yaml, or override one field with\n"
-        "#   --sim.cloth.substeps 8\n"
-    )
-    return header + dataclass_yaml(SimConfig())
-
-
-def write_default_sim_yaml(path: str | Path = REPO_ROOT / "configs" / "sim" / "default.yaml") -> Path:
-    path = Path(path)
-    path.write_text(default_sim_yaml())
-    return path
 
 
 def find_config(relative: str | Path) -> Path | None:

@@ -47,7 +47,7 @@ from fcbv.data.shards import (
 from fcbv.policy.select import PolicyConfig, observation_rng
 from fcbv.sim.camera import Observation
 from fcbv.sim.env import Action, GarmentEnv, SimConfig
-from fcbv.sim.primitives import Primitive
+from fcbv.vocabulary import Primitive
 
 
 class CollectPolicy(Protocol):

@@ -9,7 +9,7 @@ import numpy as np
 
 from fcbv.data.labels import CLASS_REWARD_THRESHOLD, gated_counts
 from fcbv.data.shards import read_shards
-from fcbv.sim.primitives import Primitive
+from fcbv.vocabulary import Primitive
 
 #: Reward histogram bin edges (rewards lie in [0, 1)).
 REWARD_BINS = (0.0, 0.1, 0.2, 0.3, 0.5, 0.7, 1.0)

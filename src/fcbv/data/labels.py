@@ -24,7 +24,7 @@ from typing import TypeVar
 
 import numpy as np
 
-from fcbv.sim.primitives import Primitive
+from fcbv.vocabulary import Primitive
 
 #: Paper: the class loss applies only where r > r_c = 0.3.
 CLASS_REWARD_THRESHOLD: float = 0.3

@@ -32,7 +32,7 @@ import numpy as np
 
 from fcbv.data.info import band_cell, band_label, coverage_bands
 from fcbv.io import atomic_write_bytes
-from fcbv.sim.primitives import Primitive
+from fcbv.vocabulary import Primitive
 from fcbv.vocabulary import PRIMITIVE_NAMES
 
 #: Grippers each primitive closes on the cloth (PickPlace picks with the first arm only).

@@ -104,7 +104,7 @@ def make_method(method: MethodConfig, config: EvalConfig):
     if method.policy == "ugm":
         if not method.features:
             raise ValueError(f"method {method.name!r}: policy ugm needs features (an F_feat export)")
-        from fcbv.models.baselines import UGMPolicyTransfer
+        from fcbv.policy.ugm import UGMPolicyTransfer
 
         return UGMPolicyTransfer(method.features, method.template_garment, method.selection.num_points, config.model_device, config.seed)
     raise ValueError(f"method {method.name!r}: unknown policy {method.policy!r}; expected fcbv, sim_sf, ugm, oracle or random")

@@ -1,1 +1,1 @@
-"""Networks: PointNet++ pieces, the frozen feature extractor, FCBV-Net and its baselines."""
+"""Networks: PointNet++ pieces, the frozen feature extractor, FCBV-Net and the Sim-SF baseline."""

@@ -34,7 +34,7 @@ from fcbv.data.labels import class_gate
 from fcbv.models.features import FeatureExtractor, FrozenFeatures, load_frozen_features, read_lightning_checkpoint
 from fcbv.models.ops import gather_points, project_to_image
 from fcbv.models.pointnet2 import PointNet2, PointNet2Config, PropagationConfig, SetAbstractionConfig
-from fcbv.sim.primitives import Primitive
+from fcbv.vocabulary import Primitive
 from fcbv.vocabulary import HEADS, PRIMITIVE_HEADS as _PRIMITIVE_HEAD_NAMES
 
 #: Primitive classes in logit order (the shard's primitive index).

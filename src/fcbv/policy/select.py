@@ -9,7 +9,7 @@ from typing import Protocol, Sequence
 
 import numpy as np
 
-from fcbv.vocabulary import PAIR_HEADS, PRIMITIVE_NAMES, TWO_GRIPPER_PRIMITIVES
+from fcbv.vocabulary import PAIR_HEADS, PRIMITIVE_NAMES, TWO_GRIPPER_PRIMITIVES, Action
 
 #: How :func:`choose_candidates` draws candidates from a Q map (``PolicyConfig.sampling``).
 SAMPLING_MODES: tuple[str, ...] = ("spread", "topk", "stochastic")
@@ -357,9 +357,7 @@ class SelectingPolicy:
         """The action for one observation."""
         return self.act_batch([observation])[0]
 
-    def act_batch(self, observations: Sequence) -> list:
-        from fcbv.sim.env import Action
-
+    def act_batch(self, observations: Sequence) -> list[Action]:
         return [Action(d["primitive"], d["p1"], d["p2"]) for d in self.decide(observations)]
 
     def _inputs(self, observations: Sequence, rngs: Sequence[np.random.Generator]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

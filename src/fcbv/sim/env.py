@@ -15,10 +15,13 @@ place point) in 3D.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Sequence, Union
 
 import numpy as np
 
+from fcbv.config import REPO_ROOT, dataclass_yaml
+from fcbv.io import atomic_write_bytes
 from fcbv.sim import primitives as prim
 from fcbv.sim.batch import GarmentBatch
 from fcbv.sim.camera import Camera, CameraConfig, Observation
@@ -26,7 +29,8 @@ from fcbv.sim.cloth import ClothConfig, ClothSim
 from fcbv.sim.coverage import CoverageConfig, coverage, reward
 from fcbv.sim.crumple import CrumpleConfig, crumple
 from fcbv.sim.garments import Garment, GarmentConfig, GarmentRegistry
-from fcbv.sim.primitives import Primitive, PrimitiveConfig
+from fcbv.sim.primitives import PrimitiveConfig
+from fcbv.vocabulary import Action, Primitive
 
 
 @dataclass
@@ -41,25 +45,23 @@ class SimConfig:
     crumple: CrumpleConfig = field(default_factory=CrumpleConfig)
 
 
-@dataclass(frozen=True)
-class Action:
-    """A bimanual action ``(primitive, p1, p2)``; pixels are continuous ``(u, v)``."""
+def default_sim_yaml() -> str:
+    """``SimConfig()`` as commented YAML: the text of ``configs/sim/default.yaml``."""
+    header = (
+        "# Every SimConfig field with its default (generated from the dataclasses; do not edit by hand:\n"
+        "#   python -c \"from fcbv.sim.env import write_default_sim_yaml; write_default_sim_yaml()\").\n"
+        "# Use it as a template: fcbv demo --config my.yaml, or override one field with\n"
+        "#   --sim.cloth.substeps 8\n"
+    )
+    return header + dataclass_yaml(SimConfig())
 
-    primitive: Primitive | str
-    p1: tuple[float, float] = (0.0, 0.0)
-    p2: tuple[float, float] = (0.0, 0.0)
 
-    def __post_init__(self) -> None:
-        object.__setattr__(self, "primitive", Primitive.parse(self.primitive))
-        for name in ("p1", "p2"):
-            # float32, as datasets store them: a recorded action replays exactly
-            value = np.asarray(getattr(self, name), dtype=np.float32)
-            if value.shape != (2,):
-                raise ValueError(f"Action.{name} must be a pixel (u, v), got {getattr(self, name)!r}")
-            object.__setattr__(self, name, (float(value[0]), float(value[1])))
-
-    def to_dict(self) -> dict:
-        return {"primitive": self.primitive.value, "p1": list(self.p1), "p2": list(self.p2)}
+def write_default_sim_yaml(path: str | Path = REPO_ROOT / "configs" / "sim" / "default.yaml") -> Path:
+    """Write :func:`default_sim_yaml` to ``path`` (whole or not at all)."""
+    path = Path(path)
+    text = default_sim_yaml().encode()
+    atomic_write_bytes(path, lambda f: f.write(text))
+    return path
 
 
 GarmentSpec = Union[int, Garment]

@@ -12,7 +12,6 @@ is -y, so a garment flung forward lands with its grasped edge towards +y (the to
 
 from __future__ import annotations
 
-import enum
 from dataclasses import dataclass, field
 from typing import Callable, Generator, Iterable, Sequence, Union
 
@@ -20,31 +19,7 @@ import numpy as np
 
 from fcbv.config import check_ranges
 from fcbv.sim.cloth import GRIPPERS_PER_ENV, ClothSim
-
-
-class Primitive(str, enum.Enum):
-    """The paper's action set M = {Fling, Drag, PickPlace, Done}."""
-
-    FLING = "fling"
-    DRAG = "drag"
-    PICK_PLACE = "pick_place"
-    DONE = "done"
-
-    @classmethod
-    def parse(cls, value: "Primitive | str | int") -> "Primitive":
-        if isinstance(value, Primitive):
-            return value
-        if isinstance(value, (int, np.integer)) and 0 <= int(value) < len(cls):
-            return list(cls)[int(value)]
-        if isinstance(value, str):
-            key = value.strip().lower().replace("-", "_").replace("&", "_")
-            aliases = {"pickplace": "pick_place", "pick_and_place": "pick_place"}
-            key = aliases.get(key, key)
-            for member in cls:
-                if member.value == key:
-                    return member
-        valid = ", ".join(m.value for m in cls)
-        raise ValueError(f"unknown primitive {value!r}; expected one of: {valid} (or an index 0-{len(cls) - 1})")
+from fcbv.vocabulary import Primitive
 
 
 @dataclass

@@ -25,8 +25,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from fcbv.sim.camera import Observation
-from fcbv.sim.env import Action
-from fcbv.sim.primitives import Primitive
+from fcbv.vocabulary import Action
+from fcbv.vocabulary import Primitive
 
 
 @dataclass

@@ -13,8 +13,8 @@ import numpy as np
 from PIL import Image, ImageDraw, ImageFont
 
 from fcbv.io import atomic_write_bytes
-from fcbv.sim.env import Action
-from fcbv.sim.primitives import Primitive
+from fcbv.vocabulary import Action
+from fcbv.vocabulary import Primitive
 
 #: Marker colours of the two grasp pixels and the place pixel (our choice: visible on every palette colour).
 P1_COLOR = (255, 235, 59)

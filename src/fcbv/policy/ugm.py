@@ -1,6 +1,6 @@
-"""Baselines of the paper's table that share fcbv's parts.
+"""The UGM-PolicyTransfer baseline of the paper's table (after UniGarmentManip).
 
-UGM-PolicyTransfer (after UniGarmentManip): the frozen F_feat, one fixed primitive (Fling), and
+It uses the frozen F_feat, one fixed primitive (Fling), and
 grasp points found by feature matching to template points, the shoulders of a flat template
 garment: in every observation the point whose feature is most similar to the template's left
 (right) shoulder feature is grasped by the left (right) gripper.
@@ -13,7 +13,7 @@ import torch
 
 from fcbv.models.features import load_frozen_features
 from fcbv.policy.select import observation_rng, resample_points
-from fcbv.sim.primitives import Primitive
+from fcbv.vocabulary import Action, Primitive
 
 #: The template points: landmarks of the flat template garment.
 TEMPLATE_LANDMARKS: tuple[str, str] = ("left_shoulder", "right_shoulder")
@@ -65,8 +65,6 @@ class UGMPolicyTransfer:
 
     @torch.no_grad()
     def act(self, env, observations):
-        from fcbv.sim.env import Action
-
         if self.template is None:
             self.template = self.make_template(env)
         actions = []
