@@ -188,3 +188,24 @@ def test_a_grasp_off_the_garment_does_nothing(env) -> None:
     assert np.allclose(info["place_point"], points[1], atol=1e-5)  # p2's table point
     assert reward == 0.0
     np.testing.assert_array_equal(env.sim.positions(), q)  # nothing was held: nothing moved
+
+
+def test_a_reset_from_read_positions_is_the_crumpled_start(coarse_config) -> None:
+    """Positions read right after a crumpled reset are its whole state: a fresh environment
+    reset from them observes the same cloud and coverage, without crumpling."""
+    env = GarmentEnv(coarse_config)
+    crumpled = env.reset([0, 1], seed=[3, 4])
+    positions = env.garment_positions()
+    assert [p.shape for p in positions] == [(len(g.vertices), 3) for g in env.batch.garments]
+    again = GarmentEnv(coarse_config)
+    restored = again.reset([0, 1], seed=[3, 4], positions=positions)
+    for a, b in zip(crumpled, restored):
+        np.testing.assert_array_equal(a.points, b.points)
+    np.testing.assert_array_equal(env.coverage, again.coverage)
+    flat = GarmentEnv(coarse_config)
+    flat.reset([0, 1], crumpled=False)
+    assert (flat.coverage > again.coverage + 0.05).all()  # the restored starts are crumpled, not flat
+    with pytest.raises(ValueError, match=r"positions\[1\] must have shape"):
+        again.reset([0, 1], seed=[3, 4], positions=[positions[0], positions[1][:-1]])
+    with pytest.raises(ValueError, match="got 2 garments but 1 position arrays"):
+        again.reset([0, 1], seed=[3, 4], positions=positions[:1])

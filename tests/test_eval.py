@@ -92,6 +92,40 @@ def test_trial_starts_are_identical_across_methods(tmp_path: Path) -> None:
     assert main(args[:1] + ["--evaluate.conditions", "[elsewhere]"]) == 2
 
 
+def test_every_method_starts_from_the_one_crumple_of_each_start(tmp_path: Path, monkeypatch) -> None:
+    """On a GPU two crumples of one seed differ; here every crumple call spreads the garment a
+    little more than the last, and both methods must still see identical starts: the
+    evaluation crumples each start once and resets every method from those states."""
+    from conftest import coarse_sim_config
+    from fcbv.eval import evaluate as evaluation
+    from fcbv.sim import env as env_module
+    from fcbv.sim.camera import CameraConfig
+
+    calls = []
+    real = env_module.crumple
+
+    def drifting_crumple(sim, rngs, *args, **kwargs):
+        real(sim, rngs, *args, **kwargs)
+        calls.append(len(rngs))
+        q = sim.positions()
+        for b in range(sim.num_envs):
+            part = q[sim.batch.env_slice(b)]
+            centre = part.mean(axis=0)
+            part[:, :2] = centre[:2] + (part[:, :2] - centre[:2]) * (1.0 + 0.15 * len(calls))
+        sim.reset(q)
+
+    monkeypatch.setattr(env_module, "crumple", drifting_crumple)
+    sim = coarse_sim_config(camera=CameraConfig(num_points=300))
+    methods = [MethodConfig("Random", "random"), MethodConfig("Random again", "random")]
+    config = EvalConfig(methods=methods, conditions=["unseen"], trials=3, max_actions=1, final_actions=1, batch_size=2,
+                        out=str(tmp_path / "eval"), sim=sim)
+    results = evaluation.evaluate(config, progress=False)
+    assert calls == [2, 1]  # 3 starts crumpled once, in batches of 2, for both methods
+    first = [[t[0] for t in results["methods"][m]["unseen"]["trajectories"]] for m in ("Random", "Random again")]
+    assert first[0] == first[1]
+    assert len(set(first[0])) == 3
+
+
 def test_two_workers_evaluate_exactly_as_one(tmp_path: Path) -> None:
     """Methods evaluated in two spawned processes give the one-process results, in config order."""
     from conftest import coarse_sim_config

@@ -28,7 +28,7 @@ from fcbv.config import check_ranges
 from fcbv.io import atomic_write_bytes, check_writable, sha256_of
 from fcbv.eval.diagnostics import format_diagnostics, summarise_actions
 from fcbv.eval.metrics import drop80, pad_trajectory, paired_comparison, summarise
-from fcbv.eval.rollout import rollout_with_log, trial_starts
+from fcbv.eval.rollout import rollout_with_log, start_positions, trial_starts
 from fcbv.policy.select import PolicyConfig
 from fcbv.sim.env import GarmentEnv, SimConfig
 
@@ -222,16 +222,17 @@ def evaluate(config: EvalConfig, progress: bool = True) -> dict:
         done += len(config.conditions) * config.trials
         advance(0, method.name)
 
+    env = GarmentEnv(config.sim, device=config.device) if pending else None
+    states = condition_states(env, config) if pending else {}  # every method starts from these
     if config.workers <= 1 or len(pending) <= 1:
-        env = GarmentEnv(config.sim, device=config.device) if pending else None
         for method in pending:
-            finished(method, evaluate_method(env, method, config, lambda count, _name=method.name: advance(count, _name)))
+            finished(method, evaluate_method(env, method, config, lambda count, _name=method.name: advance(count, _name), states))
     else:
         import multiprocessing
         from concurrent.futures import ProcessPoolExecutor, as_completed
 
         with ProcessPoolExecutor(min(config.workers, len(pending)), mp_context=multiprocessing.get_context("spawn")) as pool:
-            futures = {pool.submit(_evaluate_method_alone, method, config): method for method in pending}
+            futures = {pool.submit(_evaluate_method_alone, method, config, states): method for method in pending}
             for future in as_completed(futures):
                 finished(futures[future], future.result())
     if bar is not None:
@@ -331,19 +332,35 @@ def read_kept_rows(out: Path, method: MethodConfig, fingerprint: str) -> dict | 
     return kept["rows"] if isinstance(kept, dict) and kept.get("fingerprint") == fingerprint else None
 
 
-def evaluate_method(env: GarmentEnv, method: MethodConfig, config: EvalConfig, on_trial=None) -> dict:
+def condition_starts(env: GarmentEnv, condition: str, config: EvalConfig) -> list[tuple]:
+    """The ``(garment, crumple seed)`` of each trial of a condition: ``config.trials`` of its
+    garments in a seeded order (:func:`fcbv.eval.rollout.trial_starts`)."""
+    garments = condition_garments(env, condition, config)
+    order = np.random.default_rng([config.seed, ("seen", "unseen", "meshes").index(condition)]).permutation(len(garments))
+    return [(garments[int(k)], s) for k, s in trial_starts(order, config.trials, config.seed)]
+
+
+def condition_states(env: GarmentEnv, config: EvalConfig) -> dict[str, list[np.ndarray]]:
+    """Each condition's crumpled starts, made once for every method
+    (:func:`fcbv.eval.rollout.start_positions`)."""
+    return {c: start_positions(env, condition_starts(env, c, config), config.batch_size) for c in config.conditions}
+
+
+def evaluate_method(env: GarmentEnv, method: MethodConfig, config: EvalConfig, on_trial=None,
+                    states: dict[str, list[np.ndarray]] | None = None) -> dict:
     """One method's summary per condition (:func:`fcbv.eval.metrics.summarise` plus its starts,
     trajectories, action log and diagnostics), and ``drop80`` when both seen and unseen ran.
-    One fresh policy runs the conditions in order; ``on_trial(count)`` counts trials done."""
+    One fresh policy runs the conditions in order; ``on_trial(count)`` counts trials done.
+    ``states`` (:func:`condition_states`) are the crumpled starts every method shares; without
+    them the method crumples its own (identical on a CPU only)."""
     policy = make_method(method, config)
     per: dict = {}
     finished = 0
     for condition in config.conditions:
-        garments = condition_garments(env, condition, config)
-        order = np.random.default_rng([config.seed, ("seen", "unseen", "meshes").index(condition)]).permutation(len(garments))
-        starts = [(garments[int(k)], s) for k, s in trial_starts(order, config.trials, config.seed)]
+        starts = condition_starts(env, condition, config)
         progress = None if on_trial is None else (lambda count, _base=finished: on_trial(_base + count))
-        trajectories, action_log = rollout_with_log(env, policy, starts, config.max_actions, config.batch_size, progress)
+        trajectories, action_log = rollout_with_log(env, policy, starts, config.max_actions, config.batch_size, progress,
+                                                    None if states is None else states[condition])
         padded = np.stack([pad_trajectory(t, config.max_actions) for t in trajectories])
         summary = summarise(padded, config.threshold, config.final_actions)
         summary["starts"] = [[g if isinstance(g, (int, np.integer)) else g.name, s] for g, s in starts]
@@ -357,7 +374,7 @@ def evaluate_method(env: GarmentEnv, method: MethodConfig, config: EvalConfig, o
     return per
 
 
-def _evaluate_method_alone(method: MethodConfig, config: EvalConfig) -> dict:
+def _evaluate_method_alone(method: MethodConfig, config: EvalConfig, states: dict[str, list[np.ndarray]]) -> dict:
     """:func:`evaluate_method` in a worker process: its own environment, one torch thread (the
     processes share the cores)."""
     import sys
@@ -367,7 +384,7 @@ def _evaluate_method_alone(method: MethodConfig, config: EvalConfig) -> dict:
         import torch
 
         torch.set_num_threads(1)
-    return evaluate_method(env, method, config)
+    return evaluate_method(env, method, config, states=states)
 
 
 def paired_results(results: dict, config: EvalConfig) -> dict:

@@ -97,12 +97,16 @@ class GarmentEnv:
         garment_id: GarmentSpec | Sequence[GarmentSpec],
         seed: int | Sequence[int] = 0,
         crumpled: bool = True,
+        positions: Sequence[np.ndarray] | None = None,
     ) -> Observation | list[Observation]:
         """Start new episodes: one per garment (an id of the registry or a :class:`Garment`).
 
         Each environment starts from a reproducible crumpled state drawn from its ``seed``
-        (``crumpled=False``: the flat rest state). Returns one observation for a scalar
-        ``garment_id``, else a list.
+        (``crumpled=False``: the flat rest state), or, given ``positions``, from those particle
+        positions, one ``(n_b, 3)`` array per environment (a state read with
+        :meth:`garment_positions` right after a reset: the crumple ends at rest with open
+        grippers, so its positions are the whole state). The seed still seeds the episode's
+        own random draws. Returns one observation for a scalar ``garment_id``, else a list.
         """
         single = not isinstance(garment_id, (list, tuple, np.ndarray))
         specs = [garment_id] if single else list(garment_id)
@@ -118,13 +122,33 @@ class GarmentEnv:
         self.sim.reset()
         self.seeds = [int(s) for s in seeds]
         self._rng = [np.random.default_rng([int(s), 1]) for s in seeds]
-        if crumpled:
+        if positions is not None:
+            self.sim.reset(self._joined_positions(positions))
+        elif crumpled:
             crumple(self.sim, [np.random.default_rng([int(s), 0]) for s in seeds], self.config.crumple, self.config.primitives)
         self.coverage = self.current_coverage()
         self.done = np.zeros(self.num_envs, dtype=bool)
         self.steps = np.zeros(self.num_envs, dtype=np.int64)
         observations = self.observe()
         return observations[0] if single else observations
+
+    def garment_positions(self) -> list[np.ndarray]:
+        """Each environment's particle positions, ``(n_b, 3)`` float32 (host copies)."""
+        return self.batch.split(self.sim.positions())
+
+    def _joined_positions(self, positions: Sequence[np.ndarray]) -> np.ndarray:
+        if len(positions) != self.num_envs:
+            raise ValueError(f"got {self.num_envs} garments but {len(positions)} position arrays")
+        arrays = []
+        for b, q in enumerate(positions):
+            q = np.asarray(q, dtype=np.float32)
+            count = self.batch.vertex_start[b + 1] - self.batch.vertex_start[b]
+            if q.shape != (count, 3):
+                raise ValueError(f"positions[{b}] must have shape ({count}, 3) for garment {self.batch.garments[b].name!r}, got {q.shape}")
+            if not np.isfinite(q).all():
+                raise ValueError(f"positions[{b}] holds non-finite values")
+            arrays.append(q)
+        return np.concatenate(arrays)
 
     # ------------------------------------------------------------------- step
     def step(self, action: Action | Sequence[Action]):
