@@ -560,6 +560,15 @@ def build_parser(name: str) -> ArgumentParser:
     return parser
 
 
+def parse_subcommand(name: str, args: Sequence[str]) -> Namespace:
+    """Subcommand ``name``'s settings from its flags (``--config FILE`` included), dataclasses
+    instantiated, so their range checks have run."""
+    parser = build_parser(name)
+    cfg = parser.parse_args(_rewrite_config_flags(name, list(args)))
+    instantiate = getattr(parser, "instantiate", None) or parser.instantiate_classes
+    return instantiate(cfg)
+
+
 def _split_command(args: list[str]) -> tuple[str | None, list[str]]:
     """The longest leading words of ``args`` that name a subcommand, and the rest."""
     for n in range(min(len(args), max(len(k.split()) for k in SUBCOMMANDS)), 0, -1):
@@ -647,11 +656,8 @@ def main(args: Sequence[str] | None = None) -> int:
               f"expected one of: {', '.join(list(SUBCOMMANDS) + list(LIGHTNING_SUBCOMMANDS))}", file=sys.stderr)
         return 2
     subcommand = SUBCOMMANDS[name]
-    parser = build_parser(name)
     try:
-        cfg = parser.parse_args(_rewrite_config_flags(name, rest))
-        instantiate = getattr(parser, "instantiate", None) or parser.instantiate_classes
-        sub_cfg = instantiate(cfg)
+        sub_cfg = parse_subcommand(name, rest)
     except SystemExit as exit_:  # --help (0), or an argparse error that still exits (2)
         return exit_.code if isinstance(exit_.code, int) else 0 if exit_.code is None else 2
     except (ArgumentError, ValueError, TypeError) as error:  # unknown key, wrong type, bad value
