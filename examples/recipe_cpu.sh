@@ -9,20 +9,28 @@
 #   round2:   the paper's self-supervised round: the 14-epoch model collects 400 transitions
 #             (configs/collect/cpu-self-supervised.yaml), FCBV-Net and Sim-SF are fitted again on
 #             oracle + round 2, and evaluated (configs/eval/self-supervised-cpu.yaml) -> runs/eval-self-supervised-cpu
-# Usage: [DEVICE=cpu|cuda:0] [STAGES="features data fit eval round2"] [JOBS=1] bash examples/recipe_cpu.sh
+#   round3:   the paper's re-labels: the oracle's actions in 64 % of round 2's states
+#             (configs/collect/cpu-relabel.yaml); a second self-supervised round by the round-2
+#             model (configs/collect/cpu-self-supervised-2.yaml, our addition); FCBV-Net and Sim-SF
+#             fitted on oracle + round 2 + re-labels, FCBV-Net also with the second round; all
+#             evaluated with UGM-PolicyTransfer, random and the oracle (configs/eval/relabelled-cpu.yaml)
+#             -> runs/eval-relabelled-cpu. On 2 CPU cores this stage takes hours (the re-labels
+#             replay each state's episode: ~80 min; Sim-SF ~3 h); on one H100 about 12 minutes.
+# Usage: [DEVICE=cpu|cuda:0] [STAGES="features data fit eval round2 round3"] [JOBS=1] bash examples/recipe_cpu.sh
 #   DEVICE=cuda:0 runs the same CPU-scale models on one GPU (simulation and training); JOBS=5 fits
 #   the five models side by side (on a GPU they are launch-bound, so they overlap well).
 #   FEATURE_STAGES=1 stops F_feat after its first (drag-only) stage, for a short GPU window.
 #   POOL_ARGS, PRETRAIN_ARGS, COLLECT_ARGS, FIT_ARGS, EVAL_ARGS (env) are appended to the stage's
 #   commands (e.g. COLLECT_ARGS="--collect.target 200" for a quick run).
 set -euo pipefail
-DEVICE=${DEVICE:-cpu}; FCBV=${FCBV:-fcbv}; STAGES=${STAGES:-features data fit eval round2}; JOBS=${JOBS:-1}
+DEVICE=${DEVICE:-cpu}; FCBV=${FCBV:-fcbv}; STAGES=${STAGES:-features data fit eval round2 round3}; JOBS=${JOBS:-1}
 FEATURE_STAGES=${FEATURE_STAGES:-2}
 if [ "$DEVICE" = cpu ]; then
-  TRAIN=(--trainer.accelerator cpu); POOL=(); COLLECT=(); EVAL=()
+  TRAIN=(--trainer.accelerator cpu); POOL=(); COLLECT=(); EVAL=(); RELABEL=()
 else  # a GPU simulates many garments in one batch
   TRAIN=(--trainer.accelerator gpu --trainer.devices 1 --trainer.enable_progress_bar false)
-  POOL=(--pools.batch_size 72); COLLECT=(--collect.batch_size 64 --collect.workers 1); EVAL=(--evaluate.batch_size 20)
+  POOL=(--pools.batch_size 72); COLLECT=(--collect.batch_size 64 --collect.workers 1); EVAL=(--evaluate.batch_size 20 --evaluate.workers 1)
+  RELABEL=(--relabel.batch_size 64)
 fi
 read -ra POOL_ARGS <<< "${POOL_ARGS:-}"; read -ra PRETRAIN_ARGS <<< "${PRETRAIN_ARGS:-}"
 read -ra COLLECT_ARGS <<< "${COLLECT_ARGS:-}"; read -ra FIT_ARGS <<< "${FIT_ARGS:-}"; read -ra EVAL_ARGS <<< "${EVAL_ARGS:-}"
@@ -63,6 +71,15 @@ fit() {  # NAME CONFIG...: one model, unless its checkpoint exists (each config 
   $FCBV fit "${configs[@]}" "${TRAIN[@]}" "${FIT_ARGS[@]}" > runs/$name.log 2>&1 || { tail -20 runs/$name.log; return 1; }
   cp runs/$name/checkpoints/best.ckpt runs/$name/best.ckpt
 }
+fit_all() {  # "NAME CONFIG..." ...: the models, JOBS at a time
+  local pids=() spec pid
+  for spec in "$@"; do
+    # shellcheck disable=SC2086
+    fit $spec & pids+=($!)
+    if [ "${#pids[@]}" -ge "$JOBS" ]; then wait "${pids[0]}"; pids=("${pids[@]:1}"); fi
+  done
+  for pid in "${pids[@]}"; do wait "$pid"; done
+}
 if has fit; then
   models=(
     "fcbv-cpu configs/fcbv-cpu.yaml"
@@ -71,13 +88,7 @@ if has fit; then
     "fcbv-cpu-xyz configs/fcbv-cpu.yaml configs/fcbv-cpu-xyz.yaml"
     "sim-sf-cpu configs/sim-sf-cpu.yaml"
   )
-  pids=()
-  for spec in "${models[@]}"; do
-    # shellcheck disable=SC2086
-    fit $spec & pids+=($!)
-    if [ "${#pids[@]}" -ge "$JOBS" ]; then wait "${pids[0]}"; pids=("${pids[@]:1}"); fi
-  done
-  for pid in "${pids[@]}"; do wait "$pid"; done
+  fit_all "${models[@]}"
 fi
 
 if has eval; then
@@ -93,5 +104,19 @@ if has round2; then
   fit sim-sf-cpu-self-supervised configs/sim-sf-cpu.yaml configs/sim-sf-cpu-self-supervised.yaml
   wait "${pids[0]}"
   $FCBV evaluate --config configs/eval/self-supervised-cpu.yaml --evaluate.device "$DEVICE" --evaluate.model_device "$DEVICE" \
+    "${EVAL[@]}" "${EVAL_ARGS[@]}"
+fi
+
+if has round3; then
+  $FCBV data relabel --config configs/collect/cpu-relabel.yaml --relabel.device "$DEVICE" "${RELABEL[@]}"
+  $FCBV collect --config configs/collect/cpu-self-supervised-2.yaml --collect.device "$DEVICE" --collect.model_device "$DEVICE" \
+    "${COLLECT[@]}" "${COLLECT_ARGS[@]}"
+  models=(
+    "fcbv-cpu-relabelled configs/fcbv-cpu.yaml configs/fcbv-cpu-relabelled.yaml"
+    "fcbv-cpu-self-play-2 configs/fcbv-cpu.yaml configs/fcbv-cpu-self-play-2.yaml"
+    "sim-sf-cpu-relabelled configs/sim-sf-cpu.yaml configs/sim-sf-cpu-relabelled.yaml"
+  )
+  fit_all "${models[@]}"
+  $FCBV evaluate --config configs/eval/relabelled-cpu.yaml --evaluate.device "$DEVICE" --evaluate.model_device "$DEVICE" \
     "${EVAL[@]}" "${EVAL_ARGS[@]}"
 fi
