@@ -232,3 +232,21 @@ def test_demo_runs_the_onnx_policy_without_torch(exported, tmp_path: Path) -> No
     assert all(0.0 <= s["coverage"] <= 1.0 for s in summary["steps"])
     with Image.open(out / "strip.png") as strip, Image.open(out / "demo.gif") as gif:
         assert strip.size[1] == 64 and gif.n_frames == len(summary["steps"])
+
+
+def test_an_export_selects_as_its_model_was_evaluated(exported, tmp_path: Path) -> None:
+    """Selection settings given to the export are kept in policy.json and used unless a config
+    is passed; bad ones are refused before anything is written."""
+    from fcbv.policy.export import export_onnx
+    from fcbv.policy.onnx import onnx_policy
+
+    checkpoint, plain = exported
+    assert onnx_policy(plain).config.min_grasp_width == PolicyConfig().min_grasp_width
+    folder = export_onnx(checkpoint, tmp_path / "wide", num_points=N, selection={"min_grasp_width": 0.4, "candidates": 8, "num_points": 5})
+    recorded = onnx_policy(folder).config
+    assert (recorded.min_grasp_width, recorded.candidates, recorded.num_points) == (0.4, 8, N)
+    assert onnx_policy(folder, PolicyConfig(min_grasp_width=0.2)).config.min_grasp_width == 0.2
+    for bad, message in (({"min_grasp_width": -1.0}, "min_grasp_width must be >= 0"), ({"widest": True}, "selection: .*widest")):
+        with pytest.raises(ValueError, match=message):
+            export_onnx(checkpoint, tmp_path / "bad", num_points=N, selection=bad)
+        assert not (tmp_path / "bad").exists()

@@ -27,7 +27,7 @@ def shipped(features_file, tmp_path_factory):  # noqa: F811
     summary = {"trials": 4, "steps80": 5.5, "steps80_ci95": 0.61234, "never_reached_80": 3, "final_cov_h5": 0.61234567,
                "final_cov_h5_ci95": 0.05, "coverage_mean": [0.5, 0.6]}
     results = {"config": {"methods": [{"name": "tiny net", "policy": "fcbv", "checkpoint": f"runs/x/{checkpoint.name}",
-                                       "selection": {"num_points": N}},
+                                       "selection": {"num_points": N, "min_grasp_width": 0.4, "seed": 3}},
                                       {"name": "Random", "policy": "random", "checkpoint": None, "selection": {"num_points": None}}],
                           "conditions": ["unseen"], "trials": 4, "max_actions": 5, "seed": 0,
                           "sim": {"camera": {"num_points": 300}, "garments": {"edge_length": 0.05}}},
@@ -64,6 +64,9 @@ def test_zoo_add_writes_verifiable_files_and_the_entry(shipped, tmp_path: Path, 
     assert "optimizer_states" not in torch.load(folder / "tiny.ckpt", weights_only=True)
     policy = zoo.load("tiny", manifest, backend="onnx")
     assert policy.backend.num_points == N and policy.config.num_points == N
+    # it selects as it was evaluated (the evaluation's seed is not the model's)
+    assert entry["selection"] == {"min_grasp_width": 0.4}
+    assert policy.config.min_grasp_width == 0.4 and policy.config.seed == 0
     with pytest.raises(zoo.ZooError, match="backend must be one of"):
         zoo.load("tiny", manifest, backend="tensorflow")
 

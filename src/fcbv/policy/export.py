@@ -95,11 +95,27 @@ def example_inputs(num_points: int, image_size: int, batch: int = 2, seed: int =
     return points, colors, pixels
 
 
-def export_onnx(checkpoint: str | Path, out: str | Path, num_points: int, camera: dict | None = None) -> Path:
+def export_onnx(checkpoint: str | Path, out: str | Path, num_points: int, camera: dict | None = None,
+                selection: dict | None = None) -> Path:
     """Write ``scores.onnx``, ``pair_value.onnx`` and ``policy.json`` into ``out`` (each
-    atomically); every graph is checked with ``onnx.checker`` and against torch on an example."""
+    atomically); every graph is checked with ``onnx.checker`` and against torch on an example.
+
+    ``selection``: :class:`~fcbv.policy.select.PolicyConfig` fields the model was evaluated with
+    (e.g. ``{"min_grasp_width": 0.4}``), kept in ``policy.json``; :func:`fcbv.policy.onnx.onnx_policy`
+    selects with them unless given a config. Checked here: an unknown field or a bad value is an
+    error before anything is written.
+    """
     import onnx
     from torch.export import Dim
+
+    from fcbv.policy.select import PolicyConfig
+
+    selection = dict(selection or {})
+    selection.pop("num_points", None)  # the graphs' N, below
+    try:
+        PolicyConfig(**selection)
+    except TypeError as error:
+        raise ValueError(f"selection: {error} (fields of PolicyConfig)") from None
 
     model = FCBVNet.load_checkpoint(checkpoint)
     if not hasattr(model.features, "extractor"):
@@ -140,6 +156,7 @@ def export_onnx(checkpoint: str | Path, out: str | Path, num_points: int, camera
         "rgb": {"range": [0, 1], "mean": model.net_config.rgb_mean, "std": model.net_config.rgb_std},
         "points": "metres, world frame of the overhead camera (z up); pixels: continuous (u, v) of that camera",
         "camera": camera or {},
+        "selection": selection,
         "checkpoint": Path(checkpoint).name,
     }
     atomic_write_bytes(out / "policy.json", lambda f: f.write(json.dumps(spec, indent=1).encode()))

@@ -83,9 +83,15 @@ class OnnxBackend:
 
 def onnx_policy(folder: str | Path, config: PolicyConfig | None = None) -> SelectingPolicy:
     """The FCBV-Net policy of an export folder on ONNX Runtime; clouds are resampled to the
-    graphs' N."""
+    graphs' N. Without ``config`` it selects with the settings the export records (its
+    ``policy.json`` ``selection``: those the model was evaluated with), else the defaults."""
     backend = OnnxBackend(folder)
-    config = config or PolicyConfig()
+    if config is None:
+        recorded = backend.spec.get("selection") or {}
+        try:
+            config = PolicyConfig(**recorded)
+        except TypeError as error:
+            raise ValueError(f"{Path(folder) / 'policy.json'}: selection {recorded}: {error}") from None
     if config.num_points is None:
         config = PolicyConfig(**{**config.__dict__, "num_points": backend.num_points})
     return SelectingPolicy(backend, config)

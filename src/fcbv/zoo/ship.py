@@ -134,7 +134,7 @@ def add_model(checkpoint: str | Path, name: str, config: str | Path, metrics: st
         version = str(int(previous["version"]) + 1) if previous is not None and str(previous["version"]).isdigit() else "1"
     if not NAME_PATTERN.fullmatch(str(version)):
         raise ZooError(f"version {version!r}: use letters, digits, '.', '-', '_'")
-    evaluation, entry_metrics_ = {}, {}
+    evaluation, entry_metrics_, selection = {}, {}, {}
     if metrics is not None:
         method_name, per_condition, eval_config = evaluated_method(metrics, checkpoint, method)
         entry_metrics_ = entry_metrics(per_condition)
@@ -154,7 +154,8 @@ def add_model(checkpoint: str | Path, name: str, config: str | Path, metrics: st
         raise ZooError(f"{target} exists but the manifest does not name it; remove it or pick another --version")
     staging = Path(tempfile.mkdtemp(prefix=f".{version}.", suffix=".staging", dir=folder))
     try:
-        export_onnx(checkpoint, staging, int(num_points), camera=asdict(CameraConfig()))
+        export_onnx(checkpoint, staging, int(num_points), camera=asdict(CameraConfig()),
+                    selection={k: v for k, v in selection.items() if k != "seed"})
         slim_checkpoint(checkpoint, staging / f"{name}.ckpt")
         shutil.copyfile(config, staging / "config.yaml")
         if features is not None:
@@ -164,7 +165,8 @@ def add_model(checkpoint: str | Path, name: str, config: str | Path, metrics: st
         staging.chmod(SHIPPED_FOLDER_MODE)
         files = [file_entry(p, url=f"{name}/{version}/{p.name}") for p in sorted(staging.iterdir())]
         entry = {"name": name, "version": str(version), "kind": "fcbv", "description": description, "config": str(config),
-                 "num_points": int(num_points), "metrics": entry_metrics_, "evaluation": evaluation,
+                 "num_points": int(num_points), "selection": {k: v for k, v in selection.items() if k not in ("seed", "num_points")},
+                 "metrics": entry_metrics_, "evaluation": evaluation,
                  "source_checkpoint": checkpoint.name, "files": files}
         replaced = None
         if target.exists():  # the same version re-shipped: keep the old folder until the manifest is written
