@@ -257,10 +257,19 @@ def run_sim_show(cfg: Namespace) -> int:
     return 0
 
 
-def _collect_arguments(parser: ArgumentParser) -> None:
-    from fcbv.data.collect import CollectConfig
+def _class_arguments(module: str, name: str, group: str, what: str) -> Callable[[ArgumentParser], None]:
+    """An ``add_arguments`` that adds dataclass ``module.name`` as group ``group`` (imported
+    only when the subcommand runs)."""
+    def add(parser: ArgumentParser) -> None:
+        import importlib
 
-    parser.add_class_arguments(CollectConfig, "collect", help="Collection settings (--config FILE loads them from YAML)")
+        cls = getattr(importlib.import_module(module), name)
+        parser.add_class_arguments(cls, group, help=f"{what} settings (--config FILE loads them from YAML)")
+
+    return add
+
+
+_collect_arguments = _class_arguments("fcbv.data.collect", "CollectConfig", "collect", "Collection")
 
 
 def _data_job(config, job):
@@ -275,6 +284,16 @@ def _data_job(config, job):
         raise UsageError(str(error)) from None
 
 
+def _interruptible_data_job(config, job, interrupted_message):
+    """:func:`_data_job`, Ctrl-C turned into the job's one line of what is stored and how to
+    resume (``interrupted_message(config)``); ``None`` then, and the caller exits 130."""
+    try:
+        return _data_job(config, job)
+    except KeyboardInterrupt:
+        print(interrupted_message(config), file=sys.stderr)
+        return None
+
+
 def run_collect(cfg: Namespace) -> int:
     """Collect; each repair of the folder is one warning line, and Ctrl-C (exit 130) says what
     is stored and that the same command resumes."""
@@ -283,13 +302,11 @@ def run_collect(cfg: Namespace) -> int:
     from fcbv.data.collect import collect, interrupted_message
     from fcbv.data.shards import ShardWarning
 
-    try:
-        with warnings.catch_warnings():
-            warnings.simplefilter("always", ShardWarning)
-            warnings.showwarning = lambda message, *_: print(f"fcbv: warning: {_one_line(message)}", file=sys.stderr)
-            writer = _data_job(cfg.collect, collect)
-    except KeyboardInterrupt:
-        print(interrupted_message(cfg.collect), file=sys.stderr)
+    with warnings.catch_warnings():
+        warnings.simplefilter("always", ShardWarning)
+        warnings.showwarning = lambda message, *_: print(f"fcbv: warning: {_one_line(message)}", file=sys.stderr)
+        writer = _interruptible_data_job(cfg.collect, collect, interrupted_message)
+    if writer is None:
         return 130
     print(f"{cfg.collect.out}: {writer.count} transitions in {len(writer.shards)} shards")
     return 0
@@ -315,48 +332,35 @@ def run_data_info(cfg: Namespace) -> int:
     return 0
 
 
-def _relabel_arguments(parser: ArgumentParser) -> None:
-    from fcbv.data.collect import RelabelConfig
-
-    parser.add_class_arguments(RelabelConfig, "relabel", help="Re-labelling settings (--config FILE loads them from YAML)")
+_relabel_arguments = _class_arguments("fcbv.data.collect", "RelabelConfig", "relabel", "Re-labelling")
 
 
 def run_relabel(cfg: Namespace) -> int:
     """Re-label; Ctrl-C (exit 130) says what is stored and that the same command resumes."""
     from fcbv.data.collect import relabel, relabel_interrupted_message
 
-    try:
-        writer = _data_job(cfg.relabel, relabel)
-    except KeyboardInterrupt:
-        print(relabel_interrupted_message(cfg.relabel), file=sys.stderr)
+    writer = _interruptible_data_job(cfg.relabel, relabel, relabel_interrupted_message)
+    if writer is None:
         return 130
     print(f"{cfg.relabel.out}: {writer.count} oracle re-labels of states from {cfg.relabel.source}")
     return 0
 
 
-def _pools_arguments(parser: ArgumentParser) -> None:
-    from fcbv.data.pools import PoolConfig
-
-    parser.add_class_arguments(PoolConfig, "pools", help="Deformation-pool settings (--config FILE loads them from YAML)")
+_pools_arguments = _class_arguments("fcbv.data.pools", "PoolConfig", "pools", "Deformation-pool")
 
 
 def run_pools(cfg: Namespace) -> int:
     """Build pools; Ctrl-C (exit 130) says what is stored and that the same command resumes."""
     from fcbv.data.pools import build_pools, interrupted_message
 
-    try:
-        manifest = _data_job(cfg.pools, build_pools)
-    except KeyboardInterrupt:
-        print(interrupted_message(cfg.pools), file=sys.stderr)
+    manifest = _interruptible_data_job(cfg.pools, build_pools, interrupted_message)
+    if manifest is None:
         return 130
     print(f"{cfg.pools.out}: {len(manifest['garments'])} garments, {cfg.pools.states} states each")
     return 0
 
 
-def _features_eval_arguments(parser: ArgumentParser) -> None:
-    from fcbv.eval.correspondence import CorrespondenceConfig
-
-    parser.add_class_arguments(CorrespondenceConfig, "features", help="Evaluation settings (--config FILE loads them from YAML)")
+_features_eval_arguments = _class_arguments("fcbv.eval.correspondence", "CorrespondenceConfig", "features", "Evaluation")
 
 
 def run_features_eval(cfg: Namespace) -> int:
