@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -259,3 +261,20 @@ def test_shipped_pool_configs_parse_into_their_settings(path: Path) -> None:
     assert pools.chain == text.get("chain", False)
     if "actions" in text:
         assert list(pools.actions.primitive_weights) == text["actions"]["primitive_weights"]
+
+
+@pytest.mark.parametrize("command", [["fit", "--help"], ["export", "--ckpt", "model.ckpt", "--out", "exports/x", "--num_points", "100"]])
+def test_a_command_of_the_training_extras_says_how_to_install_them(command, tmp_path: Path) -> None:
+    """Without the train extra (its modules blocked), a command that needs torch is one line
+    naming the extra, exit 2; the simulator's commands still run."""
+    code = ("import sys\n"
+            "from fcbv.cli import TRAIN_MODULES, main\n"
+            "sys.modules.update(dict.fromkeys(TRAIN_MODULES))\n"
+            f"sys.exit(main({command!r}))\n")
+    result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=tmp_path)
+    assert result.returncode == 2, result.stderr[-2000:]
+    assert result.stderr.startswith(f"fcbv: error: `fcbv {command[0]}` needs ") and result.stderr.count("\n") == 1
+    assert "one of the training extras: pip install 'fcbv[train]'" in result.stderr
+    assert "Traceback" not in result.stderr
+    ok = subprocess.run([sys.executable, "-c", code.replace(repr(command), repr(["--version"]))], capture_output=True, text=True)
+    assert ok.returncode == 0 and ok.stdout.startswith("fcbv ")

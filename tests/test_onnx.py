@@ -207,8 +207,8 @@ def test_infer_prints_the_action_and_rejects_bad_clouds(exported, tmp_path: Path
 
 def test_demo_runs_the_onnx_policy_without_torch(exported, tmp_path: Path) -> None:
     """``fcbv demo`` on an export folder at tiny scale (coarse garment, 300 observed points
-    resampled to the graphs' 100, 2 actions): coverage per step, the strip and the GIF, and the
-    process never imports torch."""
+    resampled to the graphs' 100, 2 actions): coverage per step, the strip and the GIF, in a
+    process where torch, Lightning, PyG and the other training extras cannot be imported."""
     import json
 
     from PIL import Image
@@ -219,10 +219,11 @@ def test_demo_runs_the_onnx_policy_without_torch(exported, tmp_path: Path) -> No
     out = tmp_path / "demo"
     code = (
         "import sys\n"
-        "from fcbv.cli import main\n"
+        "from fcbv.cli import TRAIN_MODULES, main\n"
+        "sys.modules.update(dict.fromkeys(TRAIN_MODULES))  # as an install without the train extra\n"
         f"rc = main(['demo', '--model', {str(folder)!r}, '--max_actions', '2', '--out', {str(out)!r}, *{FAST!r}])\n"
         "assert rc == 0, rc\n"
-        "assert 'torch' not in sys.modules, 'torch was imported'\n"
+        "assert all(sys.modules[m] is None for m in TRAIN_MODULES), 'a training module was loaded'\n"
     )
     result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     assert result.returncode == 0, (result.stdout + result.stderr)[-3000:]

@@ -630,9 +630,36 @@ def _lightning_main(args: list[str]) -> int:
     return run(args)
 
 
+#: Top-level modules of the ``train`` extra (pyproject.toml): the default install runs the
+#: simulator, the demo and the ONNX Runtime policy without them.
+TRAIN_MODULES = ("torch", "lightning", "torch_geometric", "torchvision", "wandb", "onnxscript")
+
+
+def missing_extra_message(error: ImportError, command: str) -> str | None:
+    """The one line telling how to install what ``command`` lacks, when ``error`` is a missing
+    module of the ``train`` extra; else ``None``."""
+    root = (error.name or "").split(".")[0]
+    if root not in TRAIN_MODULES:
+        return None
+    return f"fcbv: error: `{command}` needs {root}, one of the training extras: pip install 'fcbv[train]'"
+
+
 def main(args: Sequence[str] | None = None) -> int:
-    """Run the ``fcbv`` command line with ``args`` (default ``sys.argv[1:]``); returns the exit code."""
+    """Run the ``fcbv`` command line with ``args`` (default ``sys.argv[1:]``); returns the exit code.
+    A command that needs the ``train`` extra in an install without it is one line and exit 2."""
     args = list(sys.argv[1:] if args is None else args)
+    try:
+        return _main(args)
+    except ImportError as error:
+        name, _ = _split_command(args)
+        message = missing_extra_message(error, f"fcbv {name or (args[0] if args else '')}")
+        if message is None:
+            raise
+        print(message, file=sys.stderr)
+        return 2
+
+
+def _main(args: list[str]) -> int:
     if args and args[0] in LIGHTNING_SUBCOMMANDS:
         return _lightning_main(args)
     from fcbv.sim.cloth import SimulationError
