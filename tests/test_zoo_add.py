@@ -43,7 +43,12 @@ def shipped(features_file, tmp_path_factory):  # noqa: F811
 def test_zoo_add_writes_verifiable_files_and_the_entry(shipped, tmp_path: Path, monkeypatch) -> None:
     checkpoint, config, _, manifest, entry = shipped
     folder = manifest.parent / "tiny" / "1"
-    assert sorted(p.name for p in folder.iterdir()) == ["config.yaml", "pair_value.onnx", "policy.json", "scores.onnx", "tiny.ckpt"]
+    assert sorted(p.name for p in folder.iterdir()) == ["MODEL_CARD.md", "config.yaml", "pair_value.onnx", "policy.json", "scores.onnx",
+                                                        "tiny.ckpt"]
+    card = (folder / "MODEL_CARD.md").read_text()
+    assert entry["license"] == "Apache-2.0" and "| license | Apache-2.0 |" in card
+    assert entry["commit"] != "" and f"| commit | `{entry['commit']}` |" in card  # a git checkout's HEAD, or "unknown"
+    assert "| unseen | 0.612 ± 0.050 | 5.50 ± 0.61 | 3 of 4 |" in card and "`min_grasp_width: 0.4`" in card
     for f in entry["files"]:
         local = manifest.parent / f["url"]
         assert zoo.file_entry(local)["sha256"] == f["sha256"] and local.stat().st_size == f["size"]

@@ -41,6 +41,9 @@ SHIPPED_FILE_MODE, SHIPPED_FOLDER_MODE = 0o644, 0o755
 #: Decimals kept of each metric (our choice: the 95 % intervals are in the second decimal).
 METRIC_DECIMALS = 4
 
+#: The license of fcbv's code and of the models it ships (pyproject.toml, LICENSE).
+LICENSE = "Apache-2.0"
+
 
 def evaluated_method(results_path: str | Path, checkpoint: str | Path, method: str | None = None) -> tuple[str, dict, dict]:
     """``(method name, its per-condition results, the evaluation config)`` from ``fcbv evaluate``'s
@@ -77,6 +80,78 @@ def entry_metrics(per_condition: dict) -> dict:
                 value = summary[key]
                 out[f"{condition}_{key}"] = int(value) if key in ("never_reached_80", "trials") else round(float(value), METRIC_DECIMALS)
     return out
+
+
+def selection_changes(selection: dict) -> dict:
+    """The fields of an evaluated method's ``selection`` that differ from ``PolicyConfig()``'s,
+    less its seed and N (the evaluation's and the graphs' own): what a shipped model must
+    select with to behave as it was measured."""
+    from dataclasses import asdict
+
+    from fcbv.policy.select import PolicyConfig
+
+    defaults = asdict(PolicyConfig())
+    plain = lambda v: list(v) if isinstance(v, (list, tuple)) else v  # noqa: E731  (YAML and JSON give lists)
+    return {k: v for k, v in selection.items() if k not in ("seed", "num_points") and plain(v) != plain(defaults.get(k))}
+
+
+def source_commit() -> str:
+    """The git commit fcbv runs from (``+dirty`` when tracked files differ from it), or
+    ``"unknown"`` outside a git checkout."""
+    import subprocess
+
+    from fcbv.config import REPO_ROOT
+
+    def git(*args: str) -> str:
+        return subprocess.run(["git", "-C", str(REPO_ROOT), *args], capture_output=True, text=True, check=True, timeout=30).stdout.strip()
+
+    try:
+        commit = git("rev-parse", "HEAD")
+        return commit + ("+dirty" if git("status", "--porcelain", "--untracked-files=no") else "")
+    except (OSError, subprocess.SubprocessError):
+        return "unknown"
+
+
+def _training_data(config: Path) -> list[str]:
+    """The data roots a training config reads (``data.init_args.roots``), if it names them."""
+    import yaml
+
+    try:
+        loaded = yaml.safe_load(config.read_text()) or {}
+    except (OSError, yaml.YAMLError):
+        return []
+    data = loaded.get("data") or {}
+    roots = (data.get("init_args") or data).get("roots") if isinstance(data, dict) else None
+    return [str(r) for r in roots] if isinstance(roots, list) else []
+
+
+def model_card(entry: dict, data_roots: list[str], license_: str) -> str:
+    """``MODEL_CARD.md`` of a zoo entry: what it is, its data, config, commit and license, how
+    it selects, and its metrics with 95 % intervals from the evaluation that measured them."""
+    lines = [f"# {entry['name']} (version {entry['version']})", "", entry.get("description") or "FCBV-Net policy.", "",
+             "| | |", "|---|---|",
+             f"| license | {license_} |",
+             f"| commit | `{entry['commit']}` |",
+             f"| training config | `{entry['config']}` (shipped as `config.yaml`) |",
+             f"| training data | {', '.join(f'`{r}`' for r in data_roots) or 'see the config'} |",
+             f"| ONNX graphs | N = {entry['num_points']} points |",
+             f"| selection | {', '.join(f'`{k}: {v}`' for k, v in entry.get('selection', {}).items()) or 'PolicyConfig defaults'} |", ""]
+    evaluation = entry.get("evaluation") or {}
+    if evaluation:
+        lines += [f"Measured by `fcbv evaluate` (`{evaluation['results']}`, method \"{evaluation['method']}\"): "
+                  f"{evaluation['trials']} trials per condition, at most {evaluation['max_actions']} actions, seed {evaluation['seed']}, "
+                  f"{evaluation['observation_points']} observed points, garment edge {evaluation['edge_length']} m.", "",
+                  "| condition | FinalCovH5 ↑ | Steps80 ↓ | never reached 80 % |", "|---|---:|---:|---:|"]
+        metrics = entry.get("metrics", {})
+        for condition in evaluation.get("conditions") or []:
+            m = {k[len(condition) + 1:]: v for k, v in metrics.items() if k.startswith(condition + "_")}
+            if m:
+                lines.append(f"| {condition} | {m['final_cov_h5']:.3f} ± {m['final_cov_h5_ci95']:.3f} | "
+                             f"{m['steps80']:.2f} ± {m['steps80_ci95']:.2f} | {m['never_reached_80']} of {m['trials']} |")
+        lines += ["", "± is the 95 % confidence half-width (Student t) over the trials."]
+    else:
+        lines.append("No evaluation was given when it was added (`fcbv zoo add --metrics`).")
+    return "\n".join(lines) + "\n"
 
 
 def slim_checkpoint(source: str | Path, target: Path) -> Path:
@@ -147,6 +222,8 @@ def add_model(checkpoint: str | Path, name: str, config: str | Path, metrics: st
     if not num_points:
         raise ZooError("num_points: give --num_points (N of the ONNX graphs), or --metrics from a run whose method set selection.num_points")
 
+    shipped_selection = selection_changes(selection)
+    commit = source_commit()
     folder = manifest.parent / name
     folder.mkdir(parents=True, exist_ok=True)
     target = folder / str(version)
@@ -154,18 +231,21 @@ def add_model(checkpoint: str | Path, name: str, config: str | Path, metrics: st
         raise ZooError(f"{target} exists but the manifest does not name it; remove it or pick another --version")
     staging = Path(tempfile.mkdtemp(prefix=f".{version}.", suffix=".staging", dir=folder))
     try:
-        export_onnx(checkpoint, staging, int(num_points), camera=asdict(CameraConfig()),
-                    selection={k: v for k, v in selection.items() if k != "seed"})
+        export_onnx(checkpoint, staging, int(num_points), camera=asdict(CameraConfig()), selection=shipped_selection)
         slim_checkpoint(checkpoint, staging / f"{name}.ckpt")
         shutil.copyfile(config, staging / "config.yaml")
         if features is not None:
             shutil.copyfile(features, staging / Path(features).name)
+        card_entry = {"name": name, "version": str(version), "description": description, "config": str(config),
+                      "num_points": int(num_points), "commit": commit, "metrics": entry_metrics_, "evaluation": evaluation,
+                      "selection": shipped_selection}
+        (staging / "MODEL_CARD.md").write_text(model_card(card_entry, _training_data(config), LICENSE))
         for path in staging.iterdir():
             path.chmod(SHIPPED_FILE_MODE)
         staging.chmod(SHIPPED_FOLDER_MODE)
         files = [file_entry(p, url=f"{name}/{version}/{p.name}") for p in sorted(staging.iterdir())]
         entry = {"name": name, "version": str(version), "kind": "fcbv", "description": description, "config": str(config),
-                 "num_points": int(num_points), "selection": {k: v for k, v in selection.items() if k not in ("seed", "num_points")},
+                 "license": LICENSE, "commit": commit, "num_points": int(num_points), "selection": shipped_selection,
                  "metrics": entry_metrics_, "evaluation": evaluation,
                  "source_checkpoint": checkpoint.name, "files": files}
         replaced = None
