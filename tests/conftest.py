@@ -6,6 +6,8 @@ a couple of CPU cores; numbers that depend on resolution say so where they are a
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 import warp as wp
@@ -61,3 +63,27 @@ class InterruptedPolicy(RandomPolicy):
         if self.calls == self.interrupt_at:
             raise KeyboardInterrupt("interrupted")
         return super().act(env, observations)
+
+
+@pytest.fixture(scope="module")
+def features_file(tmp_path_factory) -> Path:
+    """A tiny random F_feat export (``fakes.tiny_network``), the same in every module."""
+    import torch
+
+    from fakes import tiny_network
+    from fcbv.models.features import FeatureExtractor, export_features
+
+    torch.manual_seed(0)
+    return export_features(FeatureExtractor(tiny_network(out=16)), tmp_path_factory.mktemp("f") / "f_feat.pt")
+
+
+@pytest.fixture(scope="module")
+def framed_features_file(tmp_path_factory) -> Path:
+    """:func:`features_file` in its principal frame."""
+    import torch
+
+    from fakes import tiny_network
+    from fcbv.models.features import FeatureExtractor, export_features
+
+    torch.manual_seed(0)
+    return export_features(FeatureExtractor(tiny_network(out=16), principal_frame=True), tmp_path_factory.mktemp("f") / "framed.pt")

@@ -17,19 +17,10 @@ from fcbv.sim.env import default_sim_yaml
 from fcbv.sim.env import SimConfig
 from fcbv.vocabulary import Primitive
 from fcbv.sim.scripted import ScriptedPolicy, fling_pixels, pick_place_pixels
+from fakes import FAST
 
 DEFAULT_YAML = REPO_ROOT / "configs" / "sim" / "default.yaml"
 DEMO_YAML = REPO_ROOT / "configs" / "sim" / "demo.yaml"
-
-#: Small and fast: the demo's coarse garment, a 64 px camera, a short crumple and settle.
-FAST = [
-    "--config", str(DEMO_YAML),
-    "--sim.camera.image_size", "64",
-    "--sim.camera.num_points", "300",
-    "--sim.crumple.drops", "[1, 1]",
-    "--sim.crumple.twist_probability", "0.0",
-    "--sim.primitives.settle_time", "0.3",
-]
 
 
 def test_sim_show_writes_three_panels(tmp_path: Path, capsys) -> None:

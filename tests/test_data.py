@@ -8,36 +8,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from conftest import InterruptedPolicy, coarse_sim_config
+from conftest import InterruptedPolicy
 from fcbv.cli import main
 from fcbv.data.collect import CollectConfig, CollectWorkerError, OraclePolicy, RandomPolicy, collect, episode_seed
 from fcbv.data.shards import FIELDS, TEMP_PREFIX, ShardError, ShardWriter, read_shard, read_manifest, read_shards
-from fcbv.sim.camera import CameraConfig
 from fcbv.vocabulary import Primitive
+from fakes import fake_transitions, small_collect_config
 
-
-def fake_transitions(count: int, episode0: int = 0, n: int = 16, size: int = 8) -> dict[str, np.ndarray]:
-    rng = np.random.default_rng(episode0)
-    return {
-        "points": rng.normal(size=(count, n, 3)).astype(np.float32),
-        "colors": rng.integers(0, 256, (count, n, 3)).astype(np.uint8),
-        "pixels": rng.uniform(0, size, (count, n, 2)).astype(np.float32),
-        "depth": rng.uniform(1, 2, (count, size, size)).astype(np.float16),
-        "rgb": rng.integers(0, 256, (count, size, size, 3)).astype(np.uint8),
-        "mask": rng.random((count, size, size)) > 0.5,
-        "primitive": rng.integers(0, 4, count).astype(np.int8),
-        "p1": rng.uniform(0, size, (count, 2)).astype(np.float32),
-        "p2": rng.uniform(0, size, (count, 2)).astype(np.float32),
-        "coverage_before": rng.random(count).astype(np.float32),
-        "coverage_after": rng.random(count).astype(np.float32),
-        "reward": rng.random(count).astype(np.float32),
-        "source": np.array(["annotated"] * count),
-        "policy": np.array(["oracle"] * count),
-        "garment_id": rng.integers(0, 450, count).astype(np.int32),
-        "seed": np.arange(count, dtype=np.int64),
-        "step": np.zeros(count, dtype=np.int32),
-        "episode": np.arange(episode0, episode0 + count, dtype=np.int64),
-    }
 
 
 def test_shard_round_trip_is_exact(tmp_path: Path) -> None:
@@ -79,10 +56,6 @@ def test_writer_rejects_malformed_transitions(tmp_path: Path) -> None:
     with pytest.raises(ValueError, match="missing fields"):
         ShardWriter(tmp_path).write(bad)
 
-
-def small_collect_config(out: Path, **kw) -> CollectConfig:
-    sim = coarse_sim_config(camera=CameraConfig(num_points=300))
-    return CollectConfig(**{"out": str(out), "policy": "random", "batch_size": 2, "max_steps": 2, "sim": sim, **kw})
 
 
 def test_killed_collector_resumes_to_the_target_without_duplicates(tmp_path: Path) -> None:

@@ -12,25 +12,10 @@ from fcbv.data.augment import AugmentConfig, sample_pixel_transform, transform_i
 from fcbv.data.datamodule import HEADS, GarmentDataModule, TransitionConfig, gaussian_heatmap
 from fcbv.data.shards import ShardWriter
 from fcbv.sim.camera import Camera, CameraConfig
-from test_data import fake_transitions
+from fakes import camera_consistent_transitions, small_collect_config
 
 SIZE = 192
 
-
-def camera_consistent_transitions(count: int) -> dict[str, np.ndarray]:
-    """Fake transitions whose per-point pixels are the camera projections of their points and
-    whose action pixels sit exactly on points, as the collector records them."""
-    rng = np.random.default_rng(5)
-    t = fake_transitions(count, n=64, size=SIZE)
-    camera = Camera(CameraConfig())
-    for i in range(count):
-        pts = np.column_stack([rng.uniform(-0.5, 0.5, (64, 2)), rng.uniform(0.0, 0.2, 64)]).astype(np.float32)
-        t["points"][i] = pts
-        t["pixels"][i] = camera.project(pts)
-        t["p1"][i], t["p2"][i] = t["pixels"][i][3], t["pixels"][i][40]
-    t["primitive"][:] = [0, 2, 1, 3][: count] if count <= 4 else rng.integers(0, 4, count)
-    t["reward"][:] = 0.5
-    return t
 
 
 @pytest.fixture()
@@ -113,7 +98,6 @@ def test_mismatched_heatmap_size_is_a_clear_error(dataset_root: Path) -> None:
 def test_online_source_collects_fresh_episodes_every_epoch() -> None:
     """``online: true`` runs the collector live: the configured count per epoch, valid targets,
     new episodes in a new epoch, and a validation set from episodes of another seed."""
-    from test_data import small_collect_config
 
     collect = small_collect_config(Path("unused"))
     size = collect.sim.camera.image_size
@@ -141,7 +125,6 @@ def test_online_source_collects_fresh_episodes_every_epoch() -> None:
 def test_online_without_roots_or_with_bad_counts_is_a_clear_error() -> None:
     with pytest.raises(ValueError, match="roots is empty"):
         GarmentDataModule([])
-    from test_data import small_collect_config
 
     dm = GarmentDataModule([], online=True, collect=small_collect_config(Path("unused")), online_transitions=0)
     with pytest.raises(ValueError, match="online transitions per epoch"):

@@ -14,6 +14,7 @@ from fcbv.eval.metrics import (coverage_after, drop80, mean_ci95, pad_trajectory
 from fcbv.eval.diagnostics import summarise_actions
 from fcbv.eval.evaluate import EvalConfig, MethodConfig
 from fcbv.eval.rollout import trial_starts
+from fakes import tiny_network
 
 
 def test_metrics_on_hand_made_trajectories() -> None:
@@ -263,7 +264,6 @@ def test_ugm_policy_transfer_flings_by_the_template_matches(tmp_path: Path) -> N
     from fcbv.sim.camera import CameraConfig
     from fcbv.sim.env import GarmentEnv
     from fcbv.vocabulary import Primitive
-    from test_models_ops import tiny_network
 
     sim = coarse_sim_config(camera=CameraConfig(num_points=300))
     features = export_features(FeatureExtractor(tiny_network()), tmp_path / "f.pt")

@@ -14,9 +14,7 @@ from fcbv.data.augment import AugmentConfig
 from fcbv.data.datamodule import TransitionConfig, transition_item
 from fcbv.models.features import FeatureExtractor, export_features
 from fcbv.models.fcbv_net import CoordinateFeatures, FCBVNet
-from test_datamodule import camera_consistent_transitions
-from test_fcbv_net import fake_batch, tiny_net
-from test_models_ops import tiny_network
+from fakes import camera_consistent_transitions, fake_batch, tiny_net, tiny_network
 
 SIZE = 192
 

@@ -6,7 +6,6 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
-import lightning as L
 import pytest
 import torch
 import torch.nn.functional as F
@@ -18,58 +17,10 @@ from fcbv.models.fcbv_net import (FCBVConfig, FCBVNet, PRIMITIVES, balanced_clas
 from fcbv.models.ops import project_to_image
 from fcbv.models.pointnet2 import PointNet2Config
 from fcbv.vocabulary import Primitive
-from test_models_ops import tiny_network
+from fakes import camera_consistent_transitions, fake_batch, tiny_net, tiny_sim_sf_net, trained_checkpoint
 
 SIZE = 32  # heatmap side in these tests
 
-
-def tiny_net(feature_dim: int = 16, global_level: bool = False) -> FCBVConfig:
-    decoder = PointNet2Config(
-        in_channels=3 + feature_dim,
-        set_abstractions=[dict(samples=32, radius=0.3, neighbours=8, mlp=[16]), dict(samples=8, radius=0.6, neighbours=8, mlp=[32])],
-        global_mlp=[32] if global_level else None,
-        propagations=([dict(k=1, mlp=[32])] if global_level else []) + [dict(k=3, mlp=[32]), dict(k=3, mlp=[16])], head=[16],
-    )
-    return FCBVConfig(decoder=decoder, head_mlp=[16], primitive_mlp=[16], pair_mlp=[16], image_size=SIZE)
-
-
-@pytest.fixture(scope="module")
-def features_file(tmp_path_factory) -> Path:
-    torch.manual_seed(0)
-    return export_features(FeatureExtractor(tiny_network(out=16)), tmp_path_factory.mktemp("f") / "f_feat.pt")
-
-
-def fake_batch(count: int = 4, n: int = 100, seed: int = 0) -> dict[str, torch.Tensor]:
-    """Fling (annotated, r 0.5), PickPlace (self-supervised, r 0.8), Done (annotated), Drag
-    (self-supervised, r 0.4)."""
-    g = torch.Generator().manual_seed(seed)
-    points = torch.rand(count, n, 3, generator=g) * torch.tensor([0.5, 0.5, 0.05])
-    pixels = points[..., :2] / 0.5 * SIZE  # inside the plane
-    primitive = torch.tensor([0, 2, 3, 1][:count])
-    heatmaps = torch.rand(count, len(HEADS), SIZE, SIZE, generator=g) * 0.5
-    valid = torch.zeros(count, len(HEADS), dtype=torch.bool)
-    valid[0, 0] = True
-    valid[1, 1:3] = True
-    valid[3, 3] = True
-    return {
-        "points": points, "colors": torch.rand(count, n, 3, generator=g), "pixels": pixels,
-        "primitive": primitive, "p1": pixels[:, 3], "p2": pixels[:, 40], "reward": torch.tensor([0.5, 0.8, 0.0, 0.4][:count]),
-        "annotated": torch.tensor([True, False, True, False][:count]), "heatmaps": heatmaps, "heatmap_valid": valid,
-    }
-
-
-def trained_checkpoint(features_file: Path, path: Path, steps: int = 1, batch_size: int = 4,
-                       net: FCBVConfig | None = None) -> tuple[FCBVNet, Path]:
-    """A tiny FCBVNet (default :func:`tiny_net`) trained ``steps`` steps on the fake batch, and
-    its Lightning checkpoint."""
-    torch.manual_seed(0)
-    model = FCBVNet(str(features_file), net=net or tiny_net())
-    trainer = L.Trainer(max_steps=steps, accelerator="cpu", logger=False, enable_checkpointing=False,
-                        enable_progress_bar=False, enable_model_summary=False, limit_val_batches=0)
-    items = [{k: v[i] for k, v in fake_batch().items()} for i in range(4)]
-    trainer.fit(model, torch.utils.data.DataLoader(items, batch_size=batch_size))
-    trainer.save_checkpoint(path)
-    return model, path
 
 
 def test_shapes_through_the_network(features_file) -> None:
@@ -369,11 +320,6 @@ def test_gradients_reach_every_trainable_part_and_never_f_feat(features_file) ->
     assert not ids & {id(p) for p in model.features.parameters()}
 
 
-@pytest.fixture(scope="module")
-def framed_features_file(tmp_path_factory) -> Path:
-    torch.manual_seed(0)
-    return export_features(FeatureExtractor(tiny_network(out=16), principal_frame=True), tmp_path_factory.mktemp("f") / "framed.pt")
-
 
 @pytest.mark.parametrize("features_fixture", ["features_file", "framed_features_file"])
 def test_checkpoint_round_trip_gives_identical_outputs(features_fixture: str, request, tmp_path: Path) -> None:
@@ -403,7 +349,6 @@ def test_one_training_step_runs_from_the_cpu_yaml_config(tmp_path: Path, monkeyp
 
     from fcbv.cli import main
     from fcbv.data.shards import ShardWriter
-    from test_datamodule import camera_consistent_transitions
 
     root = Path(__file__).resolve().parents[1]
     monkeypatch.chdir(tmp_path)
@@ -533,7 +478,6 @@ def test_loss_settings_are_declared_once_and_reach_both_networks(features_file) 
 
     from fcbv.models.fcbv_net import BimanualValueTask
     from fcbv.models.sim_sf import SimSF
-    from test_sim_sf import tiny_net as tiny_sim_sf_net
 
     base = {name: p.default for name, p in inspect.signature(BimanualValueTask.__init__).parameters.items() if name != "self"}
     assert {"lambda_heatmap", "lambda_value", "lr"} <= set(base)

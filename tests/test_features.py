@@ -16,7 +16,7 @@ from fcbv.models.features import (
     FeatureExtractor, FeaturePretrainer, export_features, info_nce, info_nce_dense, load_frozen_features, match_accuracy,
     sample_correspondences,
 )
-from test_models_ops import tiny_network
+from fakes import tiny_network, turn_about_z
 
 
 def test_info_nce_equals_its_closed_form() -> None:
@@ -88,7 +88,6 @@ def test_feature_extractor_is_unit_norm_translation_invariant_and_checks_input()
 
 
 def test_principal_frame_features_ignore_the_garment_s_turn(tmp_path: Path) -> None:
-    from test_models_ops import turn_about_z
 
     torch.manual_seed(0)
     pts = torch.rand(2, 100, 3) * torch.tensor([0.6, 0.3, 0.02])

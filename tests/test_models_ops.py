@@ -8,16 +8,8 @@ import torch
 
 from fcbv.models.ops import ball_query, farthest_point_sample, flat_edge_index, gather_points, knn, knn_interpolate, principal_turn
 from fcbv.models.pointnet2 import PointNet2, PointNet2Config
+from fakes import tiny_network, turn_about_z
 
-
-def tiny_network(in_channels: int = 3, out: int = 16) -> PointNet2Config:
-    return PointNet2Config(
-        in_channels=in_channels,
-        set_abstractions=[dict(samples=32, radius=0.3, neighbours=8, mlp=[16, 16]), dict(samples=8, radius=0.6, neighbours=8, mlp=[16, 32])],
-        global_mlp=[32, 32],
-        propagations=[dict(k=1, mlp=[32]), dict(k=3, mlp=[32]), dict(k=3, mlp=[16])],
-        head=[16, out],
-    )
 
 
 @pytest.fixture()
@@ -140,10 +132,6 @@ def test_dense_grouping_equals_message_passing(clouds, norm) -> None:
     with pytest.raises(ValueError, match="grouping must be one of"):
         set_grouping(net, "sparse")
 
-
-def turn_about_z(points: torch.Tensor, angle: float) -> torch.Tensor:
-    c, s = np.cos(angle), np.sin(angle)
-    return points @ torch.tensor([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]], dtype=points.dtype).T
 
 
 def test_principal_turn_is_the_eigenframe_and_ignores_the_cloud_s_turn() -> None:

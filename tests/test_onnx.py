@@ -15,7 +15,7 @@ from fcbv.models.fcbv_net import FCBVNet
 from fcbv.models.ops import farthest_point_sample
 from fcbv.policy.sampling import farthest_point_sample as numpy_fps
 from fcbv.policy.select import PolicyConfig
-from test_fcbv_net import fake_batch, features_file, framed_features_file, tiny_net, trained_checkpoint  # noqa: F401  (fixtures)
+from fakes import FAST, fake_batch, tiny_net, trained_checkpoint
 
 N = 100  # points of the fake clouds
 
@@ -212,8 +212,6 @@ def test_demo_runs_the_onnx_policy_without_torch(exported, tmp_path: Path) -> No
     import json
 
     from PIL import Image
-
-    from test_cli import FAST
 
     _, folder = exported
     out = tmp_path / "demo"

@@ -12,7 +12,7 @@ import torch
 from fcbv.policy.select import PAIR_HEADS, PolicyConfig, SelectingPolicy, best_pair, choose_candidates, farthest_pair, place_pixel
 from fcbv.policy.torch_backend import torch_policy
 from fcbv.vocabulary import Primitive
-from test_fcbv_net import features_file, fake_batch, trained_checkpoint  # noqa: F401  (fixture)
+from fakes import fake_batch, trained_checkpoint
 
 
 class FixedBackend:

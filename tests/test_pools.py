@@ -13,6 +13,7 @@ from conftest import coarse_sim_config
 from fcbv.data.pools import DeformationPool, PoolConfig, build_pools, match_by_canonical
 from fcbv.sim.camera import CameraConfig
 from fcbv.sim.env import GarmentEnv
+from fakes import tiny_network
 
 
 @pytest.fixture(scope="module")
@@ -107,7 +108,6 @@ def test_features_eval_scores_matchers_and_writes_its_outputs(pool: DeformationP
     from fcbv.models.features import FeatureExtractor, export_features
     from fcbv.models.ops import gather_points
     from fcbv.data.datamodule import DeformationPairDataset
-    from test_models_ops import tiny_network
 
     config = CorrespondenceConfig(pairs=2, queries=64, sim=pool.env.config)
     batch = next(iter(torch.utils.data.DataLoader(DeformationPairDataset(pool, 2, 0.5, 0), batch_size=2)))

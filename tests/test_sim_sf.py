@@ -16,15 +16,12 @@ import torch.nn.functional as F
 
 from fcbv.data.datamodule import HEADS
 from fcbv.models.fcbv_net import PRIMITIVES, FCBVNet, class_loss, heatmap_bce, pair_batch, value_loss
-from fcbv.models.sim_sf import ResNeXtEncoder, SimSF, SimSFConfig, pixel_centres
+from fcbv.models.sim_sf import SimSF, SimSFConfig, pixel_centres
 from fcbv.policy.select import ImageSelectingPolicy, PolicyConfig
+from fakes import camera_consistent_transitions, tiny_sim_sf_net
 
 SIZE = 64  # image side in these tests (a multiple of the encoder's stride 32)
 
-
-def tiny_net(size: int = SIZE, separate: bool = True) -> SimSFConfig:
-    return SimSFConfig(decoder_widths=[16, 8, 8, 8, 8], separate_decoders=separate, head_mlp=[8], primitive_mlp=[16],
-                       pair_mlp=[16], image_size=size)
 
 
 def fake_batch(count: int = 4, size: int = SIZE, seed: int = 0) -> dict[str, torch.Tensor]:
@@ -60,7 +57,7 @@ def save_checkpoint(model: SimSF, path: Path, steps: int = 1) -> Path:
 @pytest.fixture(scope="module")
 def model() -> SimSF:
     torch.manual_seed(0)
-    return SimSF(net=tiny_net(), negative_pairs=2, mixed_pairs=1)
+    return SimSF(net=tiny_sim_sf_net(), negative_pairs=2, mixed_pairs=1)
 
 
 def test_shapes_of_every_output(model: SimSF) -> None:
@@ -69,7 +66,7 @@ def test_shapes_of_every_output(model: SimSF) -> None:
     assert [tuple(x.shape[1:]) for x in levels] == [(4, 64, 64), (64, 32, 32), (256, 16, 16), (512, 8, 8), (1024, 4, 4), (2048, 2, 2)]
     assert tuple(model.decoders[0](levels).shape) == (4, 8, SIZE, SIZE)
     n = SIZE * SIZE
-    shared = SimSF(net=tiny_net(separate=False))
+    shared = SimSF(net=tiny_sim_sf_net(separate=False))
     for net in (model, shared):
         out = net(batch["rgb"][:2], batch["depth"][:2], batch["mask"][:2])
         assert out["logits"].shape == (2, len(PRIMITIVES))
@@ -89,7 +86,7 @@ def test_shapes_of_every_output(model: SimSF) -> None:
     with pytest.raises(ValueError, match="got mask"):
         model(batch["rgb"], batch["depth"], batch["mask"][:, 0])
     with pytest.raises(ValueError, match="multiple of the encoder's stride 32"):
-        tiny_net(size=100)
+        tiny_sim_sf_net(size=100)
     with pytest.raises(ValueError, match="one width per up-block"):
         SimSFConfig(decoder_widths=[8, 8])
     assert model.encoder.stages[0][0].conv2.groups == 32  # ResNeXt's 32 groups
@@ -169,7 +166,7 @@ def test_loss_terms_match_fcbv_nets_functions(model: SimSF) -> None:
 
 def test_checkpoint_round_trip_gives_identical_outputs(tmp_path: Path) -> None:
     torch.manual_seed(0)
-    model = SimSF(net=tiny_net(separate=False))
+    model = SimSF(net=tiny_sim_sf_net(separate=False))
     path = save_checkpoint(model, tmp_path / "m.ckpt")
     loaded = SimSF.load_checkpoint(path)  # weights_only
     model.eval()
@@ -178,7 +175,7 @@ def test_checkpoint_round_trip_gives_identical_outputs(tmp_path: Path) -> None:
         a, b = model(batch["rgb"], batch["depth"], batch["mask"]), loaded(batch["rgb"], batch["depth"], batch["mask"])
     for key in a:
         torch.testing.assert_close(a[key], b[key], rtol=0, atol=0)
-    assert not loaded.training and loaded.net_config == tiny_net(separate=False)
+    assert not loaded.training and loaded.net_config == tiny_sim_sf_net(separate=False)
     # W_class is a buffer the checkpoint carries; one written before it was (no w_class) still loads
     checkpoint = torch.load(path, weights_only=True)
     assert "w_class" in checkpoint["state_dict"]
@@ -199,7 +196,6 @@ def test_one_training_step_runs_from_the_cpu_yaml_config(tmp_path: Path, monkeyp
     batch of 2 for speed (run from tmp_path: the config's relative checkpoint folder lands there)."""
     from fcbv.cli import main
     from fcbv.data.shards import ShardWriter
-    from test_datamodule import camera_consistent_transitions
 
     root = Path(__file__).resolve().parents[1]
     monkeypatch.chdir(tmp_path)
@@ -292,7 +288,7 @@ def test_one_trial_evaluation_of_sim_sf(tmp_path: Path) -> None:
     from fcbv.cli import main
 
     torch.manual_seed(0)
-    model = SimSF(net=tiny_net(size=192, separate=False))
+    model = SimSF(net=tiny_sim_sf_net(size=192, separate=False))
     checkpoint = tmp_path / "sim-sf.ckpt"  # the two entries SimSF.load_checkpoint reads (round trip: above)
     torch.save({"state_dict": model.state_dict(), "hyper_parameters": dict(model.hparams)}, checkpoint)
     sim = coarse_sim_config()

@@ -10,7 +10,7 @@ import pytest
 
 from fcbv import zoo
 from fcbv.zoo import ship
-from test_fcbv_net import features_file, trained_checkpoint  # noqa: F401  (fixture)
+from fakes import trained_checkpoint
 
 N = 100  # points of the tiny graphs
 
