@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 import warp as wp
 
-from fcbv.data.collect import RandomPolicy
+from fcbv.policy.exploration import RandomPolicy
 from fcbv.sim.camera import CameraConfig
 from fcbv.sim.env import SimConfig
 from fcbv.sim.garments import GarmentConfig, GarmentRegistry

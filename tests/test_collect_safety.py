@@ -18,7 +18,8 @@ import pytest
 from conftest import COARSE_EDGE, COARSE_PRIMITIVES, InterruptedPolicy, coarse_sim_config
 from fcbv.cli import main
 from fcbv.data import collect as collection
-from fcbv.data.collect import CollectConfig, RandomPolicy, collect
+from fcbv.data.collect import CollectConfig, collect
+from fcbv.policy.exploration import RandomPolicy
 from fcbv.data.shards import (
     FIELDS, LOCK, MANIFEST, TEMP_PREFIX, FolderLock, FolderLockedError, ShardError, ShardWarning, read_manifest,
     read_shards,

@@ -10,7 +10,9 @@ import pytest
 
 from conftest import InterruptedPolicy
 from fcbv.cli import main
-from fcbv.data.collect import CollectConfig, CollectWorkerError, OraclePolicy, RandomPolicy, collect, episode_seed
+from fcbv.data.collect import CollectConfig, CollectWorkerError, collect, episode_seed
+from fcbv.policy.exploration import RandomPolicy
+from fcbv.policy.oracle import OraclePolicy
 from fcbv.data.shards import FIELDS, TEMP_PREFIX, ShardError, ShardWriter, read_shard, read_manifest, read_shards
 from fcbv.vocabulary import Primitive
 from fakes import fake_transitions, small_collect_config

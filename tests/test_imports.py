@@ -149,7 +149,7 @@ def _loaded_after(statement: str) -> set[str]:
     return set(out.stdout.split())
 
 
-SIMULATOR_AND_DATA = ("warp", "trimesh", "shapely", "fcbv.sim", "fcbv.data.collect", "fcbv.data.oracle", "fcbv.data.datamodule")
+SIMULATOR_AND_DATA = ("warp", "trimesh", "shapely", "fcbv.sim", "fcbv.data.collect", "fcbv.policy.oracle", "fcbv.data.datamodule")
 
 
 @pytest.mark.parametrize("module", ["fcbv.models.fcbv_net", "fcbv.models.sim_sf", "fcbv.models.features", "fcbv.policy.torch_backend",

@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from fcbv.data.collect import OraclePolicy
-from fcbv.data.oracle import Oracle, OracleConfig, _rigid_fit_2d
+from fcbv.policy.oracle import OraclePolicy
+from fcbv.policy.oracle import Oracle, OracleConfig, _rigid_fit_2d
 from fcbv.sim.env import GarmentEnv
 
 

@@ -233,7 +233,7 @@ def test_chain_pools_continue_each_state_from_the_previous_one(tmp_path: Path) -
 def test_pool_actions_set_the_random_primitives(tmp_path: Path) -> None:
     """``actions.primitive_weights`` reaches the random policy (Done only: the chain never
     moves) and is part of the pool's identity."""
-    from fcbv.data.collect import RandomPolicyConfig
+    from fcbv.policy.exploration import RandomPolicyConfig
 
     sim = coarse_sim_config(camera=CameraConfig(num_points=300))
     config = PoolConfig(out=str(tmp_path), garments=1, states=3, random_actions=1, crumpled=False, chain=True, batch_size=1,

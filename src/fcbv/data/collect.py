@@ -3,7 +3,7 @@
 Episodes are numbered 0, 1, 2, ...; episode ``k`` is always the same garment (drawn from the
 configured split with ``np.random.default_rng([seed, k])``) with crumple seed ``seed * 100003 + k``,
 and every random draw of a policy comes from a generator of its episode, step and observation
-(:func:`episode_rng`), so episode ``k`` holds the same transitions whenever and wherever it runs.
+(:func:`fcbv.policy.base.episode_rng`), so episode ``k`` holds the same transitions whenever and wherever it runs.
 A killed collector, run again, skips the episodes already in the manifest and continues to the
 target count without duplicates, to the dataset an uninterrupted run writes. Shards hold whole
 batches of episodes; the last one is cut to reach the target exactly.
@@ -35,133 +35,21 @@ import warnings
 from contextlib import contextmanager
 from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
-from typing import Iterator, Protocol, Sequence
+from typing import Iterator, Sequence
 
 import numpy as np
 
-from fcbv.data.oracle import Oracle, OracleConfig
 from fcbv.data.shards import (
     FINGERPRINT, FolderLock, ShardError, ShardWarning, ShardWriter, concatenate, read_manifest, settings_fingerprint,
     sha256_of,
 )
-from fcbv.policy.select import PolicyConfig, observation_rng
+from fcbv.policy.base import Policy
+from fcbv.policy.exploration import EpsilonMixture, RandomPolicy
+from fcbv.policy.oracle import OracleConfig, OraclePolicy
+from fcbv.policy.select import PolicyConfig
 from fcbv.sim.camera import Observation
 from fcbv.sim.env import Action, GarmentEnv, SimConfig
 from fcbv.vocabulary import Primitive
-
-
-class CollectPolicy(Protocol):
-    name: str
-    source: str
-
-    def act(self, env: GarmentEnv, observations: Sequence[Observation]) -> list[Action]: ...
-
-
-@dataclass
-class RandomPolicyConfig:
-    """Random valid actions; our choices."""
-
-    primitive_weights: tuple[float, float, float, float] = (0.4, 0.3, 0.3, 0.0)  # fling, drag, pick_place, done
-
-
-class OraclePolicy:
-    """The oracle's actions. With ``place`` (a rule of :data:`fcbv.policy.select.PLACE_RULES`)
-    a PickPlace's place is first moved to the observed garment point nearest to it on the image,
-    all that a place head scoring the cloud's points can choose, and then laid by that rule
-    (:func:`fcbv.policy.select.place_pixel`): the oracle confined to a learned policy's action
-    space, which bounds what that policy can reach. ``None``: where the flap belongs."""
-
-    name = "oracle"
-    source = "annotated"
-
-    def __init__(self, config: OracleConfig | None = None, place: str | None = None) -> None:
-        from fcbv.policy.select import PLACE_RULES
-
-        if place is not None and place not in PLACE_RULES:
-            raise ValueError(f"oracle place must be None or one of {', '.join(map(repr, PLACE_RULES))}, got {place!r}")
-        self.config, self.place = config or OracleConfig(), place
-
-    def act(self, env: GarmentEnv, observations: Sequence[Observation]) -> list[Action]:
-        actions = Oracle(env, self.config).act()
-        if self.place is None:
-            return actions
-        from fcbv.policy.select import nearest_indices, place_pixel
-
-        out = []
-        for action, obs in zip(actions, observations):
-            if action.primitive is Primitive.PICK_PLACE and len(obs.pixels):
-                on_garment = obs.pixels[nearest_indices(np.asarray([action.p2]), obs.pixels)[0]]
-                action = Action(action.primitive, action.p1, place_pixel(action.p1, on_garment, self.place, obs.mask.shape[-1]))
-            out.append(action)
-        return out
-
-
-def episode_rng(seed: int, salt: int, env: GarmentEnv, index: int, points: np.ndarray) -> np.random.Generator:
-    """The generator of a random draw for environment ``index`` of ``env``, whose observation
-    holds ``points``: :func:`fcbv.policy.select.observation_rng` under a seed that packs
-    ``seed`` with the environment's crumple seed and step.
-
-    A draw is then a function of its episode, step and observation alone, not of the draws
-    before it in this process: a resumed collection, or one with other workers or batches,
-    draws what an uninterrupted one does; and two identical observations (flat resets of a
-    deformation pool, an action that moved nothing) still draw afresh.
-    """
-    return observation_rng(_packed(seed, env.seeds[index], env.steps[index]), salt, points)
-
-
-def _packed(*values: int) -> int:
-    """Integers packed into one non-negative integer, 64 bits each (an entropy for SeedSequence)."""
-    return sum((int(v) % 2**64) << (64 * i) for i, v in enumerate(values))
-
-
-class RandomPolicy:
-    """A random primitive with two random pixels of the garment mask (PickPlace places at a
-    random pixel of the image), drawn from :func:`episode_rng`."""
-
-    name = "random"
-    source = "self_supervised"
-    salt = 7
-
-    def __init__(self, seed: int = 0, config: RandomPolicyConfig | None = None) -> None:
-        self.seed, self.config = seed, config or RandomPolicyConfig()
-
-    def act(self, env: GarmentEnv, observations: Sequence[Observation]) -> list[Action]:
-        return [self.action(env, b, obs) for b, obs in enumerate(observations)]
-
-    def action(self, env: GarmentEnv, index: int, obs: Observation) -> Action:
-        """The random action of environment ``index``, whose observation is ``obs``."""
-        rng = episode_rng(self.seed, self.salt, env, index, obs.points)
-        weights = np.asarray(self.config.primitive_weights, dtype=np.float64)
-        rows, cols = np.nonzero(obs.mask)
-        pick = rng.integers(len(rows), size=2)
-        p1, p2 = [(cols[i] + rng.random(), rows[i] + rng.random()) for i in pick]
-        primitive = list(Primitive)[rng.choice(len(weights), p=weights / weights.sum())]
-        if primitive is Primitive.PICK_PLACE:
-            p2 = tuple(rng.uniform(0.0, obs.mask.shape[1] - 1e-3, 2))
-        return Action(primitive, p1, p2)
-
-
-class EpsilonMixture:
-    """With probability ``epsilon`` per environment a random action, else the base policy's;
-    the coin is drawn from :func:`episode_rng`, like the random action."""
-
-    source = "self_supervised"
-    salt = 11
-
-    def __init__(self, base: CollectPolicy, epsilon: float, seed: int = 0) -> None:
-        if not 0.0 <= epsilon <= 1.0:
-            raise ValueError(f"epsilon must lie in [0, 1], got {epsilon}")
-        self.base, self.epsilon, self.seed = base, epsilon, seed
-        self.random = RandomPolicy(seed)
-        self.name = f"{base.name}+eps{epsilon:g}"
-
-    def act(self, env: GarmentEnv, observations: Sequence[Observation]) -> list[Action]:
-        base = self.base.act(env, observations)
-        return [self.random.action(env, b, obs) if self._explores(env, b, obs) else action
-                for b, (action, obs) in enumerate(zip(base, observations))]
-
-    def _explores(self, env: GarmentEnv, index: int, obs: Observation) -> bool:
-        return bool(episode_rng(self.seed, self.salt, env, index, obs.points).random() < self.epsilon)
 
 
 @dataclass
@@ -190,9 +78,9 @@ class CollectWorkerError(RuntimeError):
     and the worker's traceback."""
 
 
-def make_policy(config: CollectConfig) -> CollectPolicy:
+def make_policy(config: CollectConfig) -> Policy:
     """The policy ``config.policy`` names. Its random draws depend on the episode and the
-    observation only (:func:`episode_rng`), so every worker builds the same policy."""
+    observation only (:func:`fcbv.policy.base.episode_rng`), so every worker builds the same policy."""
     seed = config.seed
     if config.policy == "oracle":
         return OraclePolicy(config.oracle)
@@ -219,7 +107,7 @@ def episode_seed(config: CollectConfig, episode: int) -> int:
     return config.seed * 100003 + episode
 
 
-def collection_settings(config: CollectConfig, policy: CollectPolicy) -> dict:
+def collection_settings(config: CollectConfig, policy: Policy) -> dict:
     """The settings that decide what a collection's episodes hold, as its manifest stores them
     (with their :data:`~fcbv.data.shards.FINGERPRINT`): the acting policy's name, split, seed,
     ``max_steps`` and simulator, and those of ``config.policy``: the oracle's settings (oracle,
@@ -241,7 +129,7 @@ def collection_settings(config: CollectConfig, policy: CollectPolicy) -> dict:
     return {**settings, FINGERPRINT: settings_fingerprint(settings)}
 
 
-def collect(config: CollectConfig, policy: CollectPolicy | None = None, progress: bool = True) -> ShardWriter:
+def collect(config: CollectConfig, policy: Policy | None = None, progress: bool = True) -> ShardWriter:
     """Collect until the dataset at ``config.out`` holds ``config.target`` transitions.
 
     The folder is locked for the run (a second collector on it is refused), and a shard that
@@ -280,8 +168,8 @@ def _open_writer(root: str | Path, metadata: dict) -> ShardWriter:
     return writer
 
 
-def _collect_into(writer: ShardWriter, config: CollectConfig, policy: CollectPolicy,
-                  given: CollectPolicy | None, progress: bool) -> None:
+def _collect_into(writer: ShardWriter, config: CollectConfig, policy: Policy,
+                  given: Policy | None, progress: bool) -> None:
     """Run the episodes ``writer`` lacks until it holds ``config.target`` transitions."""
     batches = _batches(config.batch_size, writer.episodes)
     rewards: list[float] = []
@@ -365,7 +253,7 @@ def _collect_in_parallel(pool: "_WorkerPool", config: CollectConfig, writer: Sha
             written += 1
 
 
-def run_episodes(env: GarmentEnv, policy: CollectPolicy, config: CollectConfig, episodes: Sequence[int]) -> list[dict]:
+def run_episodes(env: GarmentEnv, policy: Policy, config: CollectConfig, episodes: Sequence[int]) -> list[dict]:
     """Run one batch of episodes to Done or ``max_steps``; one record per transition, in
     episode-then-step order."""
     garments = [episode_garment(env, config, e) for e in episodes]
@@ -456,7 +344,7 @@ class _WorkerPool:
     when a worker reports an exception or dies, instead of waiting for it forever.
     """
 
-    def __init__(self, config: CollectConfig, policy: CollectPolicy | None, workers: int) -> None:
+    def __init__(self, config: CollectConfig, policy: Policy | None, workers: int) -> None:
         context = multiprocessing.get_context("spawn")
         self.workers = workers
         self.results = context.Queue()
@@ -537,7 +425,7 @@ def _single_threaded_children() -> Iterator[None]:
                 os.environ[key] = value
 
 
-def _worker_main(worker: int, config: CollectConfig, policy: CollectPolicy | None, tasks, results, parent: int) -> None:
+def _worker_main(worker: int, config: CollectConfig, policy: Policy | None, tasks, results, parent: int) -> None:
     """A worker's loop: build the environment and policy once, then run batches until told to
     stop; an exception is reported with its traceback (the main process ends the run)."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the main process's to handle

@@ -25,7 +25,7 @@ from typing import Sequence
 
 import numpy as np
 
-from fcbv.data.collect import RandomPolicy, RandomPolicyConfig
+from fcbv.policy.exploration import RandomPolicy, RandomPolicyConfig
 from fcbv.data.shards import ShardError, atomic_write_bytes, sha256_of
 from fcbv.sim.batch import GarmentBatch
 from fcbv.sim.camera import Observation

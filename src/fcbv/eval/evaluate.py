@@ -83,7 +83,8 @@ class EvalConfig:
 
 def make_method(method: MethodConfig, config: EvalConfig):
     """The collector-style policy (``act(env, observations)``) of a method."""
-    from fcbv.data.collect import OraclePolicy, RandomPolicy
+    from fcbv.policy.exploration import RandomPolicy
+    from fcbv.policy.oracle import OraclePolicy
 
     if method.policy == "oracle":
         return OraclePolicy(place=method.oracle_place)

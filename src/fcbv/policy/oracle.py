@@ -25,7 +25,9 @@ from typing import Sequence
 
 import numpy as np
 
-from fcbv.sim.env import Action, GarmentEnv
+from fcbv.sim.camera import Observation
+from fcbv.sim.env import GarmentEnv
+from fcbv.vocabulary import Action, Primitive
 
 #: Landmark pairs the oracle flings by, in order of preference.
 FLING_PAIRS: tuple[tuple[str, str], ...] = (
@@ -197,3 +199,35 @@ def _rigid_fit_2d(source: np.ndarray, target: np.ndarray, mirrored: bool = False
     proper = np.sign(np.linalg.det(vt.T @ u.T))
     rotation = vt.T @ np.diag([1.0, -proper if mirrored else proper]) @ u.T
     return rotation, ct - rotation @ cs
+
+
+class OraclePolicy:
+    """The oracle's actions. With ``place`` (a rule of :data:`fcbv.policy.select.PLACE_RULES`)
+    a PickPlace's place is first moved to the observed garment point nearest to it on the image,
+    all that a place head scoring the cloud's points can choose, and then laid by that rule
+    (:func:`fcbv.policy.select.place_pixel`): the oracle confined to a learned policy's action
+    space, which bounds what that policy can reach. ``None``: where the flap belongs."""
+
+    name = "oracle"
+    source = "annotated"
+
+    def __init__(self, config: OracleConfig | None = None, place: str | None = None) -> None:
+        from fcbv.policy.select import PLACE_RULES
+
+        if place is not None and place not in PLACE_RULES:
+            raise ValueError(f"oracle place must be None or one of {', '.join(map(repr, PLACE_RULES))}, got {place!r}")
+        self.config, self.place = config or OracleConfig(), place
+
+    def act(self, env: GarmentEnv, observations: Sequence[Observation]) -> list[Action]:
+        actions = Oracle(env, self.config).act()
+        if self.place is None:
+            return actions
+        from fcbv.policy.select import nearest_indices, place_pixel
+
+        out = []
+        for action, obs in zip(actions, observations):
+            if action.primitive is Primitive.PICK_PLACE and len(obs.pixels):
+                on_garment = obs.pixels[nearest_indices(np.asarray([action.p2]), obs.pixels)[0]]
+                action = Action(action.primitive, action.p1, place_pixel(action.p1, on_garment, self.place, obs.mask.shape[-1]))
+            out.append(action)
+        return out

@@ -1,0 +1,71 @@
+"""Exploration: random valid actions, and a policy mixed with them (ε-greedy), both drawn
+from :func:`fcbv.policy.base.episode_rng` so a resumed or parallel collection draws the same."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Sequence
+
+import numpy as np
+
+from fcbv.policy.base import Policy, episode_rng
+from fcbv.sim.camera import Observation
+from fcbv.sim.env import GarmentEnv
+from fcbv.vocabulary import Action, Primitive
+
+
+@dataclass
+class RandomPolicyConfig:
+    """Random valid actions; our choices."""
+
+    primitive_weights: tuple[float, float, float, float] = (0.4, 0.3, 0.3, 0.0)  # fling, drag, pick_place, done
+
+
+class RandomPolicy:
+    """A random primitive with two random pixels of the garment mask (PickPlace places at a
+    random pixel of the image), drawn from :func:`episode_rng`."""
+
+    name = "random"
+    source = "self_supervised"
+    salt = 7
+
+    def __init__(self, seed: int = 0, config: RandomPolicyConfig | None = None) -> None:
+        self.seed, self.config = seed, config or RandomPolicyConfig()
+
+    def act(self, env: GarmentEnv, observations: Sequence[Observation]) -> list[Action]:
+        return [self.action(env, b, obs) for b, obs in enumerate(observations)]
+
+    def action(self, env: GarmentEnv, index: int, obs: Observation) -> Action:
+        """The random action of environment ``index``, whose observation is ``obs``."""
+        rng = episode_rng(self.seed, self.salt, env, index, obs.points)
+        weights = np.asarray(self.config.primitive_weights, dtype=np.float64)
+        rows, cols = np.nonzero(obs.mask)
+        pick = rng.integers(len(rows), size=2)
+        p1, p2 = [(cols[i] + rng.random(), rows[i] + rng.random()) for i in pick]
+        primitive = list(Primitive)[rng.choice(len(weights), p=weights / weights.sum())]
+        if primitive is Primitive.PICK_PLACE:
+            p2 = tuple(rng.uniform(0.0, obs.mask.shape[1] - 1e-3, 2))
+        return Action(primitive, p1, p2)
+
+
+class EpsilonMixture:
+    """With probability ``epsilon`` per environment a random action, else the base policy's;
+    the coin is drawn from :func:`episode_rng`, like the random action."""
+
+    source = "self_supervised"
+    salt = 11
+
+    def __init__(self, base: Policy, epsilon: float, seed: int = 0) -> None:
+        if not 0.0 <= epsilon <= 1.0:
+            raise ValueError(f"epsilon must lie in [0, 1], got {epsilon}")
+        self.base, self.epsilon, self.seed = base, epsilon, seed
+        self.random = RandomPolicy(seed)
+        self.name = f"{base.name}+eps{epsilon:g}"
+
+    def act(self, env: GarmentEnv, observations: Sequence[Observation]) -> list[Action]:
+        base = self.base.act(env, observations)
+        return [self.random.action(env, b, obs) if self._explores(env, b, obs) else action
+                for b, (action, obs) in enumerate(zip(base, observations))]
+
+    def _explores(self, env: GarmentEnv, index: int, obs: Observation) -> bool:
+        return bool(episode_rng(self.seed, self.salt, env, index, obs.points).random() < self.epsilon)
