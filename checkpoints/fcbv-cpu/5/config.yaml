@@ -1,16 +1,16 @@
 # lightning.pytorch==2.6.6
 seed_everything: 0
 trainer:
-  accelerator: cpu
+  accelerator: gpu
   strategy: auto
-  devices: auto
+  devices: '1'
   num_nodes: 1
   precision: null
   logger: null
   callbacks:
   - class_path: lightning.pytorch.callbacks.ModelCheckpoint
     init_args:
-      dirpath: runs/fcbv-cpu-self-supervised/checkpoints
+      dirpath: runs/fcbv-cpu-relabelled/checkpoints
       filename: best
       monitor: val/loss
       verbose: false
@@ -27,7 +27,7 @@ trainer:
       enable_version_counter: false
   - class_path: lightning.pytorch.callbacks.ModelCheckpoint
     init_args:
-      dirpath: runs/fcbv-cpu-self-supervised/checkpoints
+      dirpath: runs/fcbv-cpu-relabelled/checkpoints
       filename: last
       monitor: null
       verbose: false
@@ -52,7 +52,7 @@ trainer:
   min_epochs: null
   max_steps: -1
   min_steps: null
-  max_time: null
+  max_time: 00:00:07:00
   limit_train_batches: null
   limit_val_batches: null
   limit_test_batches: null
@@ -78,7 +78,7 @@ trainer:
   plugins: null
   sync_batchnorm: false
   reload_dataloaders_every_n_epochs: 1
-  default_root_dir: runs/fcbv-cpu-self-supervised
+  default_root_dir: runs/fcbv-cpu-relabelled
   enable_autolog_hparams: true
   model_registry: null
 model:
@@ -177,6 +177,7 @@ data:
     roots:
     - data/cpu/oracle
     - data/cpu/self_supervised
+    - data/cpu/relabelled
     batch_size: 8
     val_fraction: 0.2
     seed: 0
@@ -192,7 +193,7 @@ data:
       heatmap_size: 192
       heatmap_sigma: 4.0
       num_points: 1024
-    num_workers: 0
+    num_workers: 4
     mode: transitions
     pairs_per_epoch: 256
     cross_garment_probability: 0.5
