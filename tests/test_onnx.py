@@ -249,3 +249,14 @@ def test_an_export_selects_as_its_model_was_evaluated(exported, tmp_path: Path) 
         with pytest.raises(ValueError, match=message):
             export_onnx(checkpoint, tmp_path / "bad", num_points=N, selection=bad)
         assert not (tmp_path / "bad").exists()
+
+
+def test_an_export_is_written_whole_with_ordinary_permissions(exported) -> None:
+    """No temporary files are left in the folder and the graphs get a plain open()'s mode (not
+    mkstemp's 0600), so a shared install can read them."""
+    from fcbv.io import ordinary_file_mode
+
+    _, folder = exported
+    assert sorted(p.name for p in folder.iterdir()) == ["pair_value.onnx", "policy.json", "scores.onnx"]
+    for name in ("scores.onnx", "pair_value.onnx", "policy.json"):
+        assert (folder / name).stat().st_mode & 0o777 == ordinary_file_mode(), name

@@ -28,7 +28,7 @@ import numpy as np
 import torch
 from torch import Tensor, nn
 
-from fcbv.io import atomic_write_bytes, ordinary_file_mode
+from fcbv.io import atomic_write_bytes
 from fcbv.vocabulary import HEADS, PRIMITIVE_NAMES
 from fcbv.models.fcbv_net import FCBVNet
 from fcbv.models.pointnet2 import set_grouping
@@ -164,22 +164,21 @@ def export_onnx(checkpoint: str | Path, out: str | Path, num_points: int, camera
 
 
 def _export(module: nn.Module, args: tuple, path: Path, inputs: list[str], outputs: list[str], dynamic: dict) -> None:
-    """``torch.onnx.export`` (dynamo) into a temporary file, renamed once complete. The
-    exporter's per-node debug metadata (module paths, FX nodes: a fifth of the file) is dropped."""
+    """``torch.onnx.export`` (dynamo) into a temporary file, then the graph without the
+    exporter's per-node debug metadata (module paths, FX nodes: a fifth of the file) written
+    whole or not at all (:func:`fcbv.io.atomic_write_bytes`)."""
     import onnx
 
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".export.tmp")  # the exporter writes a path
     os.close(fd)
     try:
         torch.onnx.export(module, args, tmp, dynamo=True, input_names=inputs, output_names=outputs, dynamic_shapes=dynamic,
                           external_data=False, verbose=False)
         graph = onnx.load(tmp)
-        for node in graph.graph.node:
-            del node.metadata_props[:]
-            node.doc_string = ""
-        onnx.save(graph, tmp)
-        os.chmod(tmp, ordinary_file_mode())  # mkstemp's 0600 would make a shipped file private
-        os.replace(tmp, path)
-    except BaseException:
+    finally:
         Path(tmp).unlink(missing_ok=True)
-        raise
+    for node in graph.graph.node:
+        del node.metadata_props[:]
+        node.doc_string = ""
+    data = graph.SerializeToString()
+    atomic_write_bytes(path, lambda f: f.write(data))
