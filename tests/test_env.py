@@ -168,10 +168,12 @@ def test_a_loaded_mesh_works_like_a_generated_garment(env, coarse_config, tmp_pa
     obs = env.reset(garment, seed=0, crumpled=False)
     assert env.coverage[0] == pytest.approx(1.0, abs=0.05)
     obs = env.reset(garment, seed=0)
-    assert env.coverage[0] < 0.9
+    before = float(env.coverage[0])
+    assert before < 0.9
     assert obs.points.shape == (coarse_config.camera.num_points, 3)
     _, reward, coverage, info = env.step(ScriptedPolicy().act(obs))
-    assert np.isfinite(coverage) and reward >= 0.0
+    assert np.isfinite(coverage) and coverage != pytest.approx(before, abs=1e-3)  # the action moved the loaded mesh
+    assert reward == pytest.approx(max(np.tanh(coarse_config.coverage.reward_alpha * (coverage - before)), 0.0))
     assert info["garment"] == garment.name
 
 

@@ -130,11 +130,17 @@ def test_the_onnx_policy_acts_without_torch_or_the_simulator(exported) -> None:
         "assert 'torch' not in sys.modules, 'torch was imported'\n"
         "heavy = sorted(m for m in ('warp', 'trimesh', 'shapely', 'fcbv.sim', 'fcbv.data.collect') if m in sys.modules)\n"
         "assert not heavy, f'imported {heavy}'\n"
-        "print(action.primitive.value)\n"
+        "print(action.primitive.value, *action.p1, *action.p2)\n"
     )
     result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     assert result.returncode == 0, result.stderr[-2000:]
-    assert result.stdout.strip() in ("fling", "drag", "pick_place", "done")
+    # the same action as this process's policy (which has torch loaded) on the same cloud
+    from fcbv.policy.onnx import onnx_policy
+
+    p = np.random.default_rng(0).random((N, 3), dtype=np.float32) * 0.5
+    here = onnx_policy(folder).act(SimpleNamespace(points=p, colors=p, pixels=(p[:, :2] * 64).astype(np.float32)))
+    name, *pixels = result.stdout.split()
+    assert name == here.primitive.value and np.allclose([float(v) for v in pixels], [*here.p1, *here.p2])
 
 
 def test_bad_export_folders_are_clear_errors(exported, tmp_path: Path) -> None:
