@@ -33,8 +33,7 @@ from fcbv.data.collect import CollectConfig
 from fcbv.data.augment import AugmentConfig, sample_pixel_transform, transform_image, transform_pixels, transform_points
 from fcbv.data.shards import read_shards
 from fcbv.sim.env import SimConfig
-from fcbv.vocabulary import Primitive
-from fcbv.vocabulary import HEADS, PRIMITIVE_HEADS
+from fcbv.vocabulary import HEADS, PRIMITIVE_HEADS, Primitive
 
 #: The label source of the annotator's transitions (the paper's human annotations); every other
 #: source (``self_supervised``) is the policy's own.

@@ -32,8 +32,7 @@ import numpy as np
 
 from fcbv.data.info import band_cell, band_label, coverage_bands
 from fcbv.io import atomic_write_bytes
-from fcbv.vocabulary import Primitive
-from fcbv.vocabulary import PRIMITIVE_NAMES
+from fcbv.vocabulary import PRIMITIVE_NAMES, Primitive
 
 #: Grippers each primitive closes on the cloth (PickPlace picks with the first arm only).
 GRIPPERS = {Primitive.FLING: 2, Primitive.DRAG: 2, Primitive.PICK_PLACE: 1, Primitive.DONE: 0}

@@ -34,8 +34,7 @@ from fcbv.data.labels import class_gate
 from fcbv.models.features import FeatureExtractor, FrozenFeatures, load_frozen_features, read_lightning_checkpoint
 from fcbv.models.ops import gather_points, project_to_image
 from fcbv.models.pointnet2 import PointNet2, PointNet2Config, PropagationConfig, SetAbstractionConfig
-from fcbv.vocabulary import Primitive
-from fcbv.vocabulary import HEADS, PRIMITIVE_HEADS as _PRIMITIVE_HEAD_NAMES
+from fcbv.vocabulary import HEADS, PRIMITIVE_HEADS as _PRIMITIVE_HEAD_NAMES, Primitive
 
 #: Primitive classes in logit order (the shard's primitive index).
 PRIMITIVES: tuple[Primitive, ...] = tuple(Primitive)

@@ -121,12 +121,10 @@ class GarmentEnv:
             self.batch = batch
             self._single_batches = [GarmentBatch.from_garments([g]) for g in garments]
             self.sim = ClothSim(batch, self.config.cloth, device=self.device)
-        self.sim.reset()
+        self.sim.reset(None if positions is None else self._joined_positions(positions))
         self.seeds = [int(s) for s in seeds]
         self._rng = [np.random.default_rng([int(s), 1]) for s in seeds]
-        if positions is not None:
-            self.sim.reset(self._joined_positions(positions))
-        elif crumpled:
+        if positions is None and crumpled:
             crumple(self.sim, [np.random.default_rng([int(s), 0]) for s in seeds], self.config.crumple, self.config.primitives)
         self.coverage = self.current_coverage()
         self.done = np.zeros(self.num_envs, dtype=bool)

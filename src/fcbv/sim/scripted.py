@@ -25,8 +25,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from fcbv.sim.camera import Observation
-from fcbv.vocabulary import Action
-from fcbv.vocabulary import Primitive
+from fcbv.vocabulary import Action, Primitive
 
 
 @dataclass

@@ -13,8 +13,7 @@ import numpy as np
 from PIL import Image, ImageDraw, ImageFont
 
 from fcbv.io import atomic_write_bytes
-from fcbv.vocabulary import Action
-from fcbv.vocabulary import Primitive
+from fcbv.vocabulary import Action, Primitive
 
 #: Marker colours of the two grasp pixels and the place pixel (our choice: visible on every palette colour).
 P1_COLOR = (255, 235, 59)
