@@ -15,7 +15,7 @@
 #             fitted on oracle + round 2 + re-labels, FCBV-Net also with the second round; all
 #             evaluated with UGM-PolicyTransfer, random and the oracle (configs/eval/relabelled-cpu.yaml)
 #             -> runs/eval-relabelled-cpu. On 2 CPU cores this stage takes hours (the re-labels
-#             replay each state's episode: ~80 min; Sim-SF ~3 h); on one H100 about 12 minutes.
+#             replay each state's episode; Sim-SF trains slowly); on one H100 11.4 minutes.
 # Usage: [DEVICE=cpu|cuda:0] [STAGES="features data fit eval round2 round3"] [JOBS=1] bash examples/recipe_cpu.sh
 #   DEVICE=cuda:0 runs the same CPU-scale models on one GPU (simulation and training); JOBS=5 fits
 #   the five models side by side (on a GPU they are launch-bound, so they overlap well).
