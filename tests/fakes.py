@@ -141,3 +141,19 @@ def trained_checkpoint(features_file: Path, path: Path, steps: int = 1, batch_si
 def tiny_sim_sf_net(size: int = SIM_SF_SIZE, separate: bool = True) -> SimSFConfig:
     return SimSFConfig(decoder_widths=[16, 8, 8, 8, 8], separate_decoders=separate, head_mlp=[8], primitive_mlp=[16],
                        pair_mlp=[16], image_size=size)
+
+
+class DieAtEpoch(L.Callback):
+    """Writes each epoch it starts to the file ``$FCBV_TEST_EPOCHS`` and, when
+    ``$FCBV_TEST_DIE_AT`` names that epoch, kills its own process with SIGKILL: a run killed
+    mid-training, after the earlier epochs' checkpoints were written, for ``fcbv fit`` resume
+    tests (a subprocess puts ``tests/`` on ``PYTHONPATH`` and names ``fakes.DieAtEpoch``)."""
+
+    def on_train_epoch_start(self, trainer: L.Trainer, pl_module: L.LightningModule) -> None:
+        import os
+        import signal
+
+        with open(os.environ["FCBV_TEST_EPOCHS"], "a") as log:
+            log.write(f"{trainer.current_epoch}\n")
+        if os.environ.get("FCBV_TEST_DIE_AT") == str(trainer.current_epoch):
+            os.kill(os.getpid(), signal.SIGKILL)
