@@ -211,3 +211,22 @@ def test_a_reset_from_read_positions_is_the_crumpled_start(coarse_config) -> Non
         again.reset([0, 1], seed=[3, 4], positions=[positions[0], positions[1][:-1]])
     with pytest.raises(ValueError, match="got 2 garments but 1 position arrays"):
         again.reset([0, 1], seed=[3, 4], positions=positions[:1])
+
+
+def test_a_frame_hook_sees_every_frame_and_leaves_the_episode_as_it_was(coarse_config) -> None:
+    """``step(on_frame=...)`` runs after each simulated frame with the environment, whose
+    :meth:`GarmentEnv.render` then shows the cloth moving; rendering draws nothing from the
+    episode's generators, so the outcome is that of a step without the hook."""
+    plain, hooked = GarmentEnv(coarse_config), GarmentEnv(coarse_config)
+    for env in (plain, hooked):
+        env.reset([1], seed=[2])
+    q = plain.sim.positions()
+    a, b = (pixel_of(plain, q[corner_vertex(plain.batch.garments[0], name)]) for name in ("left_shoulder", "right_shoulder"))
+    action = Action("fling", a, b)
+    frames = []
+    obs, reward, coverage, info = plain.step(action)
+    obs_h, reward_h, coverage_h, info_h = hooked.step(action, on_frame=lambda env: frames.append(env.render().rgb[0]))
+    assert coverage_h == coverage and reward_h == reward
+    np.testing.assert_array_equal(obs_h.points, obs.points)
+    assert len(frames) > 20 and frames[0].shape == obs.rgb.shape
+    assert np.abs(frames[len(frames) // 2].astype(int) - frames[-1]).mean() > 1  # mid-fling differs from the settled end

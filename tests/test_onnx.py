@@ -183,6 +183,14 @@ def test_infer_prints_the_action_and_rejects_bad_clouds(exported, tmp_path: Path
     assert decision["primitive"] in ("fling", "drag", "pick_place", "done") and len(decision["probabilities"]) == 4
     if decision["primitive"] != "done":
         assert any(np.allclose(decision["p1_xyz"], p) for p in points)
+    with pytest.warns(UserWarning, match="resampled"):  # --plot: the same decision, and its figure
+        assert main(["infer", str(tmp_path / "cloud.npz"), "--model", str(folder), "--plot", str(tmp_path / "d.png")]) == 0
+    assert json.loads(capsys.readouterr().out) == decision
+    from PIL import Image
+
+    with Image.open(tmp_path / "d.png") as figure:
+        panels = 1 if decision["primitive"] == "done" else 2
+        assert figure.size == (panels * 192, 192)
     bad = {"nan.npz": np.where(np.arange(150)[:, None] == 3, np.nan, points), "empty.npz": np.zeros((0, 3)), "flat.npz": points[:, :2],
            "far.npz": points + np.array([100.0, 0.0, 0.0], np.float32), "same.npz": np.tile(points[:1], (150, 1)),
            "millimetres.npz": points * 1000.0, "edge.npz": points + np.array([0.9, 0.0, 0.0], np.float32)}
@@ -236,7 +244,10 @@ def test_demo_runs_the_onnx_policy_without_torch(exported, tmp_path: Path) -> No
     assert summary["policy"] == str(folder) and 2 <= len(summary["steps"]) <= 3
     assert all(0.0 <= s["coverage"] <= 1.0 for s in summary["steps"])
     with Image.open(out / "strip.png") as strip, Image.open(out / "demo.gif") as gif:
-        assert strip.size[1] == 64 and gif.n_frames == len(summary["steps"])
+        # the observations over each decision's Q map; the rollout moving between the decisions
+        assert strip.size[1] == 2 * 64 and gif.n_frames > len(summary["steps"])
+        top, bottom = np.asarray(strip.convert("RGB"))[:64, :64], np.asarray(strip.convert("RGB"))[64:, :64]
+        assert np.abs(top.astype(int) - bottom).mean() > 10
 
 
 def test_an_export_selects_as_its_model_was_evaluated(exported, tmp_path: Path) -> None:

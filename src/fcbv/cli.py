@@ -76,6 +76,9 @@ def _demo_arguments(parser: ArgumentParser) -> None:
                         help="--policy fcbv: a zoo model name or an export folder (fcbv export); default: the zoo's default model")
     parser.add_argument("--max_actions", type=int, default=8, help="Action budget (the paper evaluates with 8)")
     parser.add_argument("--out", type=str, default="outputs/demo", help="Folder for strip.png, demo.gif, summary.json")
+    parser.add_argument("--video_every", type=int, default=4,
+                        help="Simulated frames per frame of demo.gif, the rollout as it moves (our choice: 4, 15 per simulated "
+                             "second at 60 fps); 0: demo.gif shows the decision frames only")
     _add_sim_arguments(parser)
 
 
@@ -173,6 +176,8 @@ def run_demo(cfg: Namespace) -> int:
 
     if cfg.max_actions < 0:
         raise UsageError(f"--max_actions must be >= 0, got {cfg.max_actions}")
+    if cfg.video_every < 0:
+        raise UsageError(f"--video_every must be >= 0 (0: no video), got {cfg.video_every}")
     if cfg.policy not in DEMO_POLICIES:
         raise UsageError(f"--policy {cfg.policy!r} is not one of {', '.join(DEMO_POLICIES)}")
     out = check_writable(cfg.out)
@@ -197,11 +202,15 @@ def run_demo(cfg: Namespace) -> int:
         table.add_column(column, justify="right")
     table.add_row("0", "crumpled", f"{coverage:.3f}", "", f"{time.perf_counter() - start:.1f}")
     console.print(f"step 0  crumpled     coverage {coverage:.3f}")
-    frames, records = [], [{"step": 0, "action": None, "coverage": coverage}]
+    frames, heatmaps, records = [], [], [{"step": 0, "action": None, "coverage": coverage}]
+    video = show.VideoRecorder(cfg.video_every, sim_config.cloth.frame_dt)
     for step in range(1, cfg.max_actions + 1):
-        action = policy.act(obs)
+        action, heatmap = _demo_decision(policy, obs)
         label = action.primitive.value
         frames.append(show.caption(obs.rgb, f"{step - 1}: cov {coverage:.2f} -> {label}", action))
+        if heatmap is not None:
+            heatmaps.append(heatmap)
+        video.still(frames[-1])
         if label == "done":
             table.add_row(str(step), "done", f"{coverage:.3f}", "", "")
             console.print(f"step {step}  done")
@@ -209,15 +218,16 @@ def run_demo(cfg: Namespace) -> int:
             break
         tick = time.perf_counter()
         with console.status(f"step {step}: {label} ..."):
-            obs, reward, coverage, info = env.step(action)
+            obs, reward, coverage, info = env.step(action, on_frame=video.frame_hook(f"{step}: {label}"))
         seconds = time.perf_counter() - tick
         table.add_row(str(step), label, f"{coverage:.3f}", f"{reward:.3f}", f"{seconds:.1f}")
         console.print(f"step {step}  {label:<11s} coverage {coverage:.3f}  reward {reward:.3f}  ({seconds:.1f} s)")
         records.append({"step": step, "action": action.to_dict(), "coverage": coverage, "reward": reward,
                         "grasped": info["grasped"]})
     frames.append(show.caption(obs.rgb, f"final: cov {coverage:.2f}"))
-    strip_path = show.save_image(show.strip(frames), out / "strip.png")
-    gif_path = show.save_gif(frames, out / "demo.gif")
+    video.still(frames[-1])
+    strip_path = show.save_image(show.grid([frames, heatmaps]), out / "strip.png")
+    gif_path = video.save(out / "demo.gif")
     summary = {"garment": env.batch.garments[0].name, "seed": cfg.seed, "policy": model_label, "steps": records,
                "final_coverage": coverage, "wall_seconds": time.perf_counter() - start}
     show.atomic_write(out / "summary.json", lambda f: f.write(json.dumps(summary, indent=2).encode()))
@@ -225,6 +235,26 @@ def run_demo(cfg: Namespace) -> int:
     console.print(f"wrote {strip_path}, {gif_path} and {out / 'summary.json'} "
                   f"in {time.perf_counter() - start:.1f} s")
     return 0
+
+
+def _demo_decision(policy, obs):
+    """The policy's action for ``obs`` and, where the policy scores locations (FCBV-Net), a
+    frame with the Q map of the chosen primitive's first head and the chosen pair on it."""
+    import numpy as np
+
+    from fcbv.sim import show
+    from fcbv.vocabulary import HEADS, PAIR_HEADS, Action
+
+    if not hasattr(policy, "decide"):
+        return policy.act(obs), None
+    decision = policy.decide([obs], maps=True)[0]
+    action = Action(decision["primitive"], decision["p1"], decision["p2"])
+    if action.primitive.value == "done":
+        p = max(decision["probabilities"])
+        return action, show.caption(np.full_like(obs.rgb, 40), f"done (p {p:.2f})")
+    head = PAIR_HEADS[action.primitive.value][0]
+    return action, show.q_overlay(obs.rgb, decision["pixels"], decision["q"][head], action,
+                                  f"Q {HEADS[head]}, value {decision['value']:+.2f}")
 
 
 def run_sim_show(cfg: Namespace) -> int:
@@ -506,6 +536,9 @@ def _infer_arguments(parser: ArgumentParser) -> None:
     parser.add_argument("cloud", type=str, help="A point cloud: .ply, .obj or .npz (points, optional colors)")
     parser.add_argument("--model", type=str, required=True, help="An export folder (fcbv export) or a zoo model name")
     parser.add_argument("--seed", type=int, default=0, help="Resampling seed")
+    parser.add_argument("--plot", type=str | None, default=None,
+                        help="Also write a PNG of the decision: the cloud as the policy's camera sees it with the chosen "
+                             "points, beside the chosen primitive's Q map")
 
 
 def run_infer(cfg: Namespace) -> int:
@@ -519,11 +552,31 @@ def run_infer(cfg: Namespace) -> int:
         points, colors = load_cloud(cfg.cloud)
         camera = Camera(CameraConfig(**policy.backend.spec.get("camera", {})))
         obs = cloud_observation(points, colors, policy.backend.num_points, camera, cfg.seed, Path(cfg.cloud).name)
-        decision = policy.decide([obs])[0]
+        decision = policy.decide([obs], maps=cfg.plot is not None)[0]
     except (CloudError, FileNotFoundError, ValueError) as error:
         raise UsageError(str(error)) from None
+    if cfg.plot is not None:
+        _plot_decision(decision, obs, camera.config.image_size, cfg.plot)
     print(json.dumps({k: decision[k] for k in ("primitive", "p1", "p2", "p1_xyz", "p2_xyz", "value", "probabilities")}, indent=1))
     return 0
+
+
+def _plot_decision(decision: dict, obs, size: int, path: str) -> Path:
+    """``fcbv infer --plot``: the cloud splatted on the policy camera's image with the chosen
+    points, beside the chosen primitive's Q map (Done: the cloud alone)."""
+    from fcbv.io import check_writable
+    from fcbv.sim import show
+    from fcbv.vocabulary import HEADS, PAIR_HEADS, Action
+
+    check_writable(Path(path).parent if Path(path).parent != Path("") else Path("."))
+    action = Action(decision["primitive"], decision["p1"], decision["p2"])
+    cloud = show.splat(obs.pixels, obs.colors, size)
+    panels = [show.caption(cloud, f"{action.primitive.value}, p {max(decision['probabilities']):.2f}", action)]
+    if action.primitive.value != "done":
+        head = PAIR_HEADS[action.primitive.value][0]
+        panels.append(show.q_overlay(cloud, decision["pixels"], decision["q"][head], action,
+                                     f"Q {HEADS[head]}, value {decision['value']:+.2f}"))
+    return show.save_image(show.strip(panels), path)
 
 
 SUBCOMMANDS: dict[str, Subcommand] = {

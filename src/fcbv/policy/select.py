@@ -322,10 +322,12 @@ class SelectingPolicy:
         :func:`observation_rng` of its points, so a decision depends on the observation alone."""
         return observation_rng(self.config.seed, 13, observation.points)
 
-    def decide(self, observations: Sequence) -> list[dict]:
+    def decide(self, observations: Sequence, maps: bool = False) -> list[dict]:
         """Per observation: ``primitive``, ``p1``/``p2`` pixels, ``p1_xyz``/``p2_xyz`` their
         points, ``index`` their point indices, ``value`` (NN_Q logit of the pair; ``None`` for
-        Done) and the primitive ``probabilities``."""
+        Done) and the primitive ``probabilities``. ``maps``: also the per-location Q logits of
+        every head, ``q`` ``(4, N)`` in :data:`~fcbv.vocabulary.HEADS` order, at
+        ``pixels`` ``(N, 2)`` (what a figure of the decision draws)."""
         rngs = [self.rng(obs) for obs in observations]
         points, colors, pixels = self._inputs(observations, rngs)
         scores = self.backend.scores(points, colors, pixels)
@@ -333,6 +335,8 @@ class SelectingPolicy:
         for b in range(len(points)):
             decision = select_action(scores["logits"][b], scores["q"][b], scores["descriptors"][b], points[b], self.backend,
                                      self.config, rngs[b])
+            if maps:
+                decision.update(q=np.asarray(scores["q"][b]), pixels=np.asarray(pixels[b]))
             if decision["primitive"] != "done":
                 i, j = decision["index"]
                 decision.update(p1=tuple(map(float, pixels[b][i])), p2=tuple(map(float, pixels[b][j])),
@@ -426,8 +430,9 @@ class ImageSelectingPolicy(SelectingPolicy):
 
     name = "sim-sf"
 
-    def decide(self, observations: Sequence) -> list[dict]:
-        """As :meth:`SelectingPolicy.decide`; ``index`` holds flat pixel indices ``v * S + u``."""
+    def decide(self, observations: Sequence, maps: bool = False) -> list[dict]:
+        """As :meth:`SelectingPolicy.decide`; ``index`` holds flat pixel indices ``v * S + u``
+        and ``maps`` gives every pixel centre's Q."""
         rgb, depth, mask = (np.stack([np.asarray(getattr(o, key)) for o in observations]) for key in ("rgb", "depth", "mask"))
         if rgb.ndim != 4 or rgb.shape[1] != rgb.shape[2] or rgb.shape[-1] != 3:
             raise ValueError(f"observation images must be square (S, S, 3) RGB, got {rgb.shape[1:]}")
@@ -441,6 +446,8 @@ class ImageSelectingPolicy(SelectingPolicy):
                 else np.zeros((len(pixels), 3), np.float32)  # Done: no pair, no points needed
             decision = select_action(scores["logits"][b], scores["q"][b], scores["descriptors"][b], points, self.backend,
                                      self.config, self.rng(obs), valid)
+            if maps:
+                decision.update(q=np.asarray(scores["q"][b]), pixels=pixels)
             if decision["primitive"] != "done":
                 for key, flat in zip(("p1", "p2"), decision["index"]):
                     decision[key] = tuple(map(float, pixels[flat]))

@@ -16,7 +16,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Sequence, Union
+from typing import Callable, Sequence, Union
 
 import numpy as np
 
@@ -24,7 +24,7 @@ from fcbv.config import REPO_ROOT, dataclass_yaml
 from fcbv.io import atomic_write_bytes
 from fcbv.sim import primitives as prim
 from fcbv.sim.batch import GarmentBatch
-from fcbv.sim.camera import Camera, CameraConfig, Observation
+from fcbv.sim.camera import Camera, CameraConfig, Observation, RenderedImages
 from fcbv.sim.cloth import ClothConfig, ClothSim
 from fcbv.sim.coverage import CoverageConfig, coverage, reward
 from fcbv.sim.crumple import CrumpleConfig, crumple
@@ -151,8 +151,9 @@ class GarmentEnv:
         return np.concatenate(arrays)
 
     # ------------------------------------------------------------------- step
-    def step(self, action: Action | Sequence[Action]):
-        """Execute one action per environment.
+    def step(self, action: Action | Sequence[Action], on_frame: Callable[["GarmentEnv"], None] | None = None):
+        """Execute one action per environment; ``on_frame(env)`` runs after every simulated frame
+        (rendering a video with :meth:`render`, say).
 
         Returns ``(observation, reward, coverage, info)`` for a single action, else lists of
         observations and ``(B,)`` arrays of rewards and coverages plus one info dict per
@@ -183,7 +184,8 @@ class GarmentEnv:
                 p2 = place_points[env]
             scripts.append(prim.SCRIPTS[a.primitive](ctx, p1, p2, self.config.primitives))
         before = self.coverage.copy()
-        result = prim.execute(self.sim, scripts, self.config.primitives)
+        hook = None if on_frame is None else (lambda sim: on_frame(self))
+        result = prim.execute(self.sim, scripts, self.config.primitives, on_frame=hook)
         after = self.current_coverage()
         rewards = reward(before, after, self.config.coverage.reward_alpha)
         acted = np.array([s is not None for s in scripts])
@@ -214,6 +216,12 @@ class GarmentEnv:
     def observe(self) -> list[Observation]:
         self._require_reset()
         return self.camera.observe(self.batch, self.sim.particle_q, self._rng)
+
+    def render(self) -> RenderedImages:
+        """The camera's images of every environment now (no point cloud, no random draws, so a
+        video rendered between frames leaves the episode as it would be without)."""
+        self._require_reset()
+        return self.camera.render(self.batch, self.sim.particle_q)
 
     def raycast_each(self, pixels: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Grasp points behind pixels ``(B, K, 2)``, each environment cast on its own.

@@ -1,7 +1,8 @@
 """Rendering helpers for the CLI: captioned frames, side-by-side strips, GIFs, atomic writes.
 
 >>> frame = caption(obs.rgb, "crumpled  cov 0.42", action)   # (H, W, 3) uint8 with text
->>> save_image(strip([frame, frame2]), "out/strip.png")      # written atomically
+>>> heat = q_overlay(obs.rgb, decision["pixels"], decision["q"][0], action)  # a head's Q on the frame
+>>> save_image(grid([[frame, frame2], [heat, heat2]]), "out/strip.png")   # written atomically
 """
 
 from __future__ import annotations
@@ -61,6 +62,75 @@ def strip(frames: Sequence[np.ndarray]) -> np.ndarray:
     return np.concatenate([np.asarray(f, dtype=np.uint8) for f in frames], axis=1)
 
 
+def grid(rows: Sequence[Sequence[np.ndarray]]) -> np.ndarray:
+    """Rows of frames, each row a :func:`strip`, stacked; a shorter row is padded with black:
+    ``r x k x (H, W, 3)`` -> ``(r H, k W, 3)``."""
+    strips = [strip(row) for row in rows if len(row)]
+    if not strips:
+        raise ValueError("grid needs at least one frame")
+    width = max(s.shape[1] for s in strips)
+    return np.concatenate([np.pad(s, ((0, 0), (0, width - s.shape[1]), (0, 0))) for s in strips], axis=0)
+
+
+#: The table colour behind a splatted cloud (CameraConfig's default table colour).
+TABLE_RGB = (158, 140, 120)
+
+
+def splat(pixels: np.ndarray, colors: np.ndarray, size: int, radius: int = 1) -> np.ndarray:
+    """A cloud's colours ``(N, 3)`` in [0, 1] drawn at its continuous ``pixels`` ``(N, 2)`` on
+    a ``size x size`` table-coloured image, each point a square of ``2 radius + 1`` pixels:
+    what a cloud without a camera image looks like from the policy's camera."""
+    pixels, colors = np.asarray(pixels, np.float64).reshape(-1, 2), np.asarray(colors, np.float64).reshape(-1, 3)
+    image = np.empty((size, size, 3), np.uint8)
+    image[:] = TABLE_RGB
+    u, v = (np.floor(pixels[:, k]).astype(np.int64) for k in (0, 1))
+    keep = (u >= 0) & (u < size) & (v >= 0) & (v < size)
+    rgb = np.clip(np.round(255 * colors[keep]), 0, 255).astype(np.uint8)
+    for du in range(-radius, radius + 1):
+        for dv in range(-radius, radius + 1):
+            image[np.clip(v[keep] + dv, 0, size - 1), np.clip(u[keep] + du, 0, size - 1)] = rgb
+    return image
+
+
+#: Our choice: how far (pixels) each location's Q spreads on a heatmap figure, so that a cloud of
+#: N points over a garment's few thousand pixels reads as a surface; and how dark the frame gets
+#: where no location lies.
+HEAT_RADIUS = 2
+HEAT_BACKGROUND = 0.35
+
+
+def q_overlay(rgb: np.ndarray, pixels: np.ndarray, q: np.ndarray, action: Action | None = None,
+              text: str | None = None, colormap: str = "inferno") -> np.ndarray:
+    """A head's Q drawn over a frame: the logits ``q`` ``(N,)`` at continuous ``pixels`` ``(N, 2)``
+    of ``rgb`` ``(H, W, 3)``, min-max scaled (the figure shows where the head prefers, not its
+    absolute level), each pixel the largest of the locations within :data:`HEAT_RADIUS`; the
+    rest of the frame dimmed; ``action``'s pixels and ``text`` (default: the Q range) as
+    :func:`caption` draws them. Returns ``(H, W, 3)`` uint8."""
+    from matplotlib import colormaps
+
+    rgb = np.asarray(rgb, dtype=np.uint8)
+    pixels, q = np.asarray(pixels, np.float64).reshape(-1, 2), np.asarray(q, np.float64).reshape(-1)
+    if len(pixels) != len(q):
+        raise ValueError(f"q_overlay needs one Q per pixel, got {len(q)} values for {len(pixels)} pixels")
+    height, width = rgb.shape[:2]
+    finite = np.isfinite(q) & np.isfinite(pixels).all(axis=1)
+    u, v = (np.floor(pixels[finite, k]).astype(np.int64) for k in (0, 1))
+    inside = (u >= 0) & (u < width) & (v >= 0) & (v < height)
+    values = q[finite][inside]
+    low, high = (float(values.min()), float(values.max())) if len(values) else (0.0, 1.0)
+    scaled = (values - low) / (high - low) if high > low else np.ones_like(values)
+    heat = np.full((height, width), -1.0)
+    for du in range(-HEAT_RADIUS, HEAT_RADIUS + 1):
+        for dv in range(-HEAT_RADIUS, HEAT_RADIUS + 1):
+            uu, vv = np.clip(u[inside] + du, 0, width - 1), np.clip(v[inside] + dv, 0, height - 1)
+            np.maximum.at(heat, (vv, uu), scaled)
+    covered = heat >= 0
+    out = rgb.astype(np.float64) * HEAT_BACKGROUND
+    out[covered] = 255.0 * colormaps[colormap](heat[covered])[:, :3]
+    label = text if text is not None else f"Q {low:+.2f} .. {high:+.2f}"
+    return caption(out.round().astype(np.uint8), label, action)
+
+
 def atomic_write(path: Path, save) -> Path:
     """Call ``save(binary_file)`` on a temporary file beside ``path``, then rename it into place
     (:func:`fcbv.io.atomic_write_bytes`); returns ``path``."""
@@ -75,13 +145,61 @@ def save_image(image: np.ndarray, path: str | Path) -> Path:
     return atomic_write(Path(path), lambda f: pil.save(f, format="PNG"))
 
 
-def save_gif(frames: Sequence[np.ndarray], path: str | Path, seconds_per_frame: float = 0.8) -> Path:
-    """Write an animated GIF of ``frames`` atomically; it loops forever."""
+def save_gif(frames: Sequence[np.ndarray], path: str | Path, seconds_per_frame: float | Sequence[float] = 0.8) -> Path:
+    """Write an animated GIF of ``frames`` atomically, each shown ``seconds_per_frame`` (one
+    number, or one per frame); it loops forever."""
     if not frames:
         raise ValueError("save_gif needs at least one frame")
     images = [Image.fromarray(np.ascontiguousarray(f, dtype=np.uint8)) for f in frames]
-    duration = int(round(1000 * seconds_per_frame))
+    if isinstance(seconds_per_frame, (int, float)):
+        seconds_per_frame = [seconds_per_frame] * len(frames)
+    if len(seconds_per_frame) != len(frames):
+        raise ValueError(f"save_gif needs one duration per frame, got {len(seconds_per_frame)} for {len(frames)} frames")
+    # GIF stores centiseconds, and viewers slow frames under 20 ms down to 100 ms
+    duration = [max(20, int(round(100 * t)) * 10) for t in seconds_per_frame]
     return atomic_write(
         Path(path),
         lambda f: images[0].save(f, format="GIF", save_all=True, append_images=images[1:], duration=duration, loop=0),
     )
+
+
+#: Our choice: how long a video shows each decision frame (the observation with its action).
+STILL_SECONDS = 0.8
+
+
+class VideoRecorder:
+    """A rollout as it moves, for :func:`save_gif`: the decision frames (:meth:`still`, each
+    :data:`STILL_SECONDS`) and, between them, every ``every``-th simulated frame rendered
+    (:meth:`frame_hook` gives ``GarmentEnv.step``'s ``on_frame``), each shown for ``every *
+    frame_dt`` seconds, so the cloth moves at simulated speed. ``every = 0`` records the
+    decision frames only."""
+
+    def __init__(self, every: int, frame_dt: float) -> None:
+        if every < 0 or frame_dt <= 0:
+            raise ValueError(f"every must be >= 0 and frame_dt > 0, got {every} and {frame_dt}")
+        self.every, self.frame_dt = every, frame_dt
+        self.frames: list[np.ndarray] = []
+        self.seconds: list[float] = []
+
+    def still(self, frame: np.ndarray) -> None:
+        self.frames.append(np.asarray(frame, dtype=np.uint8))
+        self.seconds.append(STILL_SECONDS)
+
+    def frame_hook(self, text: str):
+        """``on_frame(env)`` that renders ``env``'s first environment every ``every`` frames,
+        captioned ``text``; ``None`` when ``every`` is 0."""
+        if not self.every:
+            return None
+        count = 0
+
+        def hook(env) -> None:
+            nonlocal count
+            count += 1
+            if count % self.every == 0:
+                self.frames.append(caption(env.render().rgb[0], text))
+                self.seconds.append(self.every * self.frame_dt)
+
+        return hook
+
+    def save(self, path: str | Path) -> Path:
+        return save_gif(self.frames, path, self.seconds)
