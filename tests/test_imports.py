@@ -117,7 +117,7 @@ def _layer(module: str) -> str:
 def test_the_graph_sees_module_and_function_level_imports():
     graph = import_graph()
     assert "fcbv.sim.env" in graph["fcbv.data.collect"]  # module level
-    assert "fcbv.policy.torch_backend" in graph["fcbv.data.collect"]  # inside a function
+    assert "fcbv.policy.torch_backend" in graph["fcbv.policy.factory"]  # inside a function
     assert cycles({"a": {"b"}, "b": {"c"}, "c": {"a"}, "d": {"a"}}) == [["a", "b", "c"]]
 
 

@@ -44,7 +44,8 @@ from fcbv.data.shards import (
     sha256_of,
 )
 from fcbv.policy.base import Policy
-from fcbv.policy.exploration import EpsilonMixture, RandomPolicy
+from fcbv.policy.factory import NEEDS, canonical_name
+from fcbv.policy.factory import make_policy as build_policy
 from fcbv.policy.oracle import OracleConfig, OraclePolicy
 from fcbv.policy.select import PolicyConfig
 from fcbv.sim.camera import Observation
@@ -58,11 +59,11 @@ class CollectConfig:
 
     out: str = "data/oracle"  # dataset folder (shards + manifest)
     target: int = 200  # transitions; paper: 200 annotated to start the iterative recipe
-    policy: str = "oracle"  # oracle | random | mixture (oracle + epsilon-random) | model (FCBV-Net + epsilon-random)
-    epsilon: float = 0.2  # mixture and model: share of random actions; our choice
-    checkpoint: str | None = None  # model: the FCBV-Net checkpoint (fcbv fit)
-    model_device: str = "cpu"  # model: where the network runs
-    selection: PolicyConfig = field(default_factory=PolicyConfig)  # model: how it picks candidates and pairs (as an evaluated method's selection)
+    policy: str = "oracle"  # a name of fcbv.policy.factory: oracle | random | mixture (oracle + epsilon-random) | model or fcbv (FCBV-Net + epsilon-random) | sim_sf | ugm
+    epsilon: float = 0.2  # mixture and the learned policies: share of random actions; our choice
+    checkpoint: str | None = None  # model/fcbv, sim_sf: the checkpoint (fcbv fit)
+    model_device: str = "cpu"  # the learned policies: where the network runs
+    selection: PolicyConfig = field(default_factory=PolicyConfig)  # model/fcbv, sim_sf: how it picks candidates and pairs (as an evaluated method's selection)
     split: str = "train"  # garments of this split
     batch_size: int = 8  # environments simulated together (one shard per batch)
     max_steps: int = 4  # actions per episode; our choice (the oracle is done in ~3)
@@ -72,6 +73,9 @@ class CollectConfig:
     sim: SimConfig = field(default_factory=SimConfig)
     oracle: OracleConfig = field(default_factory=OracleConfig)
 
+    def __post_init__(self) -> None:
+        canonical_name(self.policy, "collect")  # an unknown policy fails here, before any simulation
+
 
 class CollectWorkerError(RuntimeError):
     """A collector worker process failed or died; the message names the worker, its episodes
@@ -79,23 +83,11 @@ class CollectWorkerError(RuntimeError):
 
 
 def make_policy(config: CollectConfig) -> Policy:
-    """The policy ``config.policy`` names. Its random draws depend on the episode and the
-    observation only (:func:`fcbv.policy.base.episode_rng`), so every worker builds the same policy."""
-    seed = config.seed
-    if config.policy == "oracle":
-        return OraclePolicy(config.oracle)
-    if config.policy == "random":
-        return RandomPolicy(seed)
-    if config.policy == "mixture":
-        return EpsilonMixture(OraclePolicy(config.oracle), config.epsilon, seed)
-    if config.policy == "model":
-        if not config.checkpoint:
-            raise ValueError("policy 'model' needs checkpoint: the FCBV-Net checkpoint written by fcbv fit")
-        from fcbv.policy.torch_backend import ModelCollectPolicy, torch_policy
-
-        model = ModelCollectPolicy(torch_policy(config.checkpoint, replace(config.selection, seed=seed), config.model_device))
-        return EpsilonMixture(model, config.epsilon, seed) if config.epsilon > 0 else model
-    raise ValueError(f"unknown policy {config.policy!r}; expected oracle, random, mixture or model")
+    """The policy ``config.policy`` names (:func:`fcbv.policy.factory.make_policy`). Its random
+    draws depend on the episode and the observation only (:func:`fcbv.policy.base.episode_rng`),
+    so every worker builds the same policy."""
+    return build_policy(config.policy, checkpoint=config.checkpoint, selection=replace(config.selection, seed=config.seed),
+                        oracle=config.oracle, epsilon=config.epsilon, seed=config.seed, device=config.model_device, what="collect")
 
 
 def episode_garment(env: GarmentEnv, config: CollectConfig, episode: int) -> int:
@@ -119,11 +111,12 @@ def collection_settings(config: CollectConfig, policy: Policy) -> dict:
     """
     settings = {"policy": policy.name, "split": config.split, "seed": config.seed, "max_steps": config.max_steps,
                 "sim": asdict(config.sim)}
-    if config.policy in ("oracle", "mixture"):
+    name = canonical_name(config.policy, "collect")
+    if name in ("oracle", "mixture"):
         settings["oracle"] = asdict(config.oracle)
-    if config.policy in ("mixture", "model"):
+    if name in ("mixture", *NEEDS):
         settings["epsilon"] = config.epsilon
-    if config.policy == "model" and config.checkpoint:
+    if name in NEEDS and config.checkpoint:
         settings["checkpoint_sha256"] = sha256_of(Path(config.checkpoint))
         settings["selection"] = asdict(replace(config.selection, seed=config.seed))
     return {**settings, FINGERPRINT: settings_fingerprint(settings)}

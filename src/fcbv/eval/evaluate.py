@@ -36,7 +36,7 @@ from fcbv.sim.env import GarmentEnv, SimConfig
 @dataclass
 class MethodConfig:
     name: str
-    policy: str  # fcbv | sim_sf | ugm | oracle | random
+    policy: str  # a name of fcbv.policy.factory: fcbv | sim_sf | ugm | oracle | random | mixture
     checkpoint: str | None = None  # fcbv: the FCBV-Net checkpoint; sim_sf: the SimSF checkpoint
     selection: PolicyConfig = field(default_factory=PolicyConfig)
     features: str | None = None  # ugm: the frozen F_feat export
@@ -67,7 +67,11 @@ class EvalConfig:
     paired_with: list[str] = field(default_factory=lambda: ["Random"])
 
     def __post_init__(self) -> None:
+        from fcbv.policy.factory import canonical_name
+
         self.methods = [m if isinstance(m, MethodConfig) else MethodConfig(**m) for m in self.methods]
+        for m in self.methods:
+            canonical_name(m.policy, f"method {m.name!r}")  # an unknown policy fails here, before any simulation
         bad = [c for c in self.conditions if c not in ("seen", "unseen")]
         if bad:
             raise ValueError(f"unknown condition(s) {bad}; expected seen and/or unseen")
@@ -82,33 +86,13 @@ class EvalConfig:
 
 
 def make_method(method: MethodConfig, config: EvalConfig):
-    """The collector-style policy (``act(env, observations)``) of a method."""
-    from fcbv.policy.exploration import RandomPolicy
-    from fcbv.policy.oracle import OraclePolicy
+    """The collector-style policy (``act(env, observations)``) of a method
+    (:func:`fcbv.policy.factory.make_policy`, no random actions mixed in)."""
+    from fcbv.policy.factory import make_policy
 
-    if method.policy == "oracle":
-        return OraclePolicy(place=method.oracle_place)
-    if method.policy == "random":
-        return RandomPolicy(config.seed)
-    if method.policy == "fcbv":
-        if not method.checkpoint:
-            raise ValueError(f"method {method.name!r}: policy fcbv needs checkpoint")
-        from fcbv.policy.torch_backend import ModelCollectPolicy, torch_policy
-
-        return ModelCollectPolicy(torch_policy(method.checkpoint, method.selection, config.model_device))
-    if method.policy == "sim_sf":
-        if not method.checkpoint:
-            raise ValueError(f"method {method.name!r}: policy sim_sf needs checkpoint (a SimSF checkpoint)")
-        from fcbv.policy.torch_backend import ModelCollectPolicy, sim_sf_policy
-
-        return ModelCollectPolicy(sim_sf_policy(method.checkpoint, method.selection, config.model_device))
-    if method.policy == "ugm":
-        if not method.features:
-            raise ValueError(f"method {method.name!r}: policy ugm needs features (an F_feat export)")
-        from fcbv.policy.ugm import UGMPolicyTransfer
-
-        return UGMPolicyTransfer(method.features, method.template_garment, method.selection.num_points, config.model_device, config.seed)
-    raise ValueError(f"method {method.name!r}: unknown policy {method.policy!r}; expected fcbv, sim_sf, ugm, oracle or random")
+    return make_policy(method.policy, checkpoint=method.checkpoint, features=method.features, selection=method.selection,
+                       oracle_place=method.oracle_place, seed=config.seed, device=config.model_device,
+                       template_garment=method.template_garment, what=f"method {method.name!r}")
 
 
 #: Mesh files a ``meshes`` folder contributes (by suffix, any case).
@@ -380,8 +364,10 @@ def _evaluate_method_alone(method: MethodConfig, config: EvalConfig, states: dic
     processes share the cores)."""
     import sys
 
+    from fcbv.policy.factory import NEEDS, canonical_name
+
     env = GarmentEnv(config.sim, device=config.device)
-    if method.policy in ("fcbv", "sim_sf", "ugm") or "torch" in sys.modules:  # the learned policies import torch anyway
+    if canonical_name(method.policy) in NEEDS or "torch" in sys.modules:  # the learned policies import torch anyway
         import torch
 
         torch.set_num_threads(1)
