@@ -5,7 +5,6 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-import numpy as np
 import pytest
 
 from fcbv import zoo
@@ -76,12 +75,19 @@ def test_zoo_add_writes_verifiable_files_and_the_entry(shipped, tmp_path: Path, 
         zoo.load("tiny", manifest, backend="tensorflow")
 
 
-def test_zoo_add_again_bumps_the_version_and_removes_the_old_files(shipped) -> None:
-    checkpoint, config, results, manifest, _ = shipped
+def test_zoo_add_again_adds_a_version_and_keeps_the_earlier_one(shipped, tmp_path: Path, monkeypatch) -> None:
+    checkpoint, config, results, manifest, first = shipped
     entry = ship.add_model(checkpoint, "tiny", config, results, manifest=manifest)
     assert entry["version"] == "2"
-    assert not (manifest.parent / "tiny" / "1").exists() and (manifest.parent / "tiny" / "2" / "scores.onnx").is_file()
-    assert [e.version for e in zoo.list_models(manifest)] == ["2"]
+    assert (manifest.parent / "tiny" / "1" / "scores.onnx").is_file() and (manifest.parent / "tiny" / "2" / "scores.onnx").is_file()
+    assert zoo.versions("tiny", manifest) == ["2", "1"]
+    assert json.loads(manifest.read_text())["models"][0] == first  # the earlier entry as it was
+    monkeypatch.setenv("FCBV_HOME", str(tmp_path / "home"))
+    assert zoo.onnx_folder("tiny", manifest) == tmp_path / "home" / "models" / "tiny" / "2"  # the newest by default
+    assert zoo.onnx_folder("tiny", manifest, version="1") == tmp_path / "home" / "models" / "tiny" / "1"
+    again = ship.add_model(checkpoint, "tiny", config, results, manifest=manifest, version="1")  # re-ship v1 in place
+    assert zoo.versions("tiny", manifest) == ["2", "1"] and again["version"] == "1"
+    assert ship.next_version(["2", "1", "beta"]) == "3" and ship.next_version(["beta"]) == "1"
 
 
 def test_a_failed_zoo_add_leaves_the_manifest_and_files_as_they_were(shipped, monkeypatch) -> None:
@@ -132,12 +138,14 @@ def test_zoo_add_command_and_bad_input(shipped, capsys) -> None:
     assert main(["zoo", "add", "--ckpt", "missing.ckpt", "--name", "x", "--config", str(config), "--manifest", str(manifest)]) == 2
     assert "no such file" in capsys.readouterr().err
     assert not (manifest.parent / "other").exists()
-    assert np.array_equal([e.name for e in zoo.list_models(manifest)], ["tiny"])
+    assert {e.name for e in zoo.list_models(manifest)} == {"tiny"}
+    assert main([*args, "--name", "tiny", "--version", "7"]) == 2  # the version to write is --model_version
+    assert "--version" in capsys.readouterr().err and "7" not in zoo.versions("tiny", manifest)
 
 
 def test_zoo_add_refuses_a_previous_version_that_names_a_folder_outside_the_zoo(shipped) -> None:
-    """A forged manifest whose entry's version is ``../../victim``: re-adding that name would
-    otherwise remove <zoo>/tiny/../../victim, a folder outside the zoo."""
+    """A forged manifest whose entry's version is ``../../victim`` (a folder outside the zoo
+    that re-shipping that version would replace) is refused before anything is written."""
     checkpoint, config, results, manifest, _ = shipped
     victim = manifest.parent.parent / "victim"
     victim.mkdir()

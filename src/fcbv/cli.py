@@ -415,29 +415,44 @@ def run_evaluate(cfg: Namespace) -> int:
 
 
 def _zoo_list_arguments(parser: ArgumentParser) -> None:
-    parser.add_argument("--manifest", type=str, default=None, help="A zoo manifest (default: checkpoints/manifest.json or $FCBV_ZOO_MANIFEST)")
+    parser.add_argument("--manifest", type=str | None, default=None,
+                        help="A zoo manifest (default: checkpoints/manifest.json or $FCBV_ZOO_MANIFEST)")
+    parser.add_argument("--base_url", type=str | None, default=None,
+                        help="Where the manifest's relative file URLs point: an https:// address or a folder "
+                             "(default: $FCBV_ZOO_URL, else the manifest's base_url, else its folder)")
+
+
+def _model_version_argument(parser: ArgumentParser, help: str) -> None:
+    parser.add_argument("--model_version", type=str | None, default=None, help=help)
 
 
 def run_zoo_list(cfg: Namespace) -> int:
-    from fcbv.zoo import ZooError, default_model, list_models
+    from fcbv.zoo import ZooError, base_url, cache_dir, default_model, is_cached, is_offline, list_models, manifest_path
 
     try:
-        entries = list_models(cfg.manifest)
+        entries = list_models(cfg.manifest, cfg.base_url)
         default = default_model(cfg.manifest) if entries else None
+        source, offline = base_url(cfg.manifest, cfg.base_url), is_offline()
     except ZooError as error:
         raise UsageError(str(error)) from None
+    print(f"zoo {cfg.manifest or manifest_path()}: files from {source}, cached in {cache_dir()}"
+          + ("; offline (FCBV_OFFLINE): cached and local files only" if offline else ""))
     if not entries:
         print("the zoo lists no models yet")
+    newest = set()
     for e in entries:
         size = sum(f.size for f in e.files) / 1e6
         metrics = ", ".join(f"{k} {v}" for k, v in e.metrics.items())
-        mark = "  (default)" if e.name == default else ""
+        marks = [m for m, on in (("default", e.name == default and e.name not in newest), ("cached", all(is_cached(e, f, verify=False) for f in e.files))) if on]
+        newest.add(e.name)
+        mark = f"  ({', '.join(marks)})" if marks else ""
         print(f"{e.name}  v{e.version}{mark}  {size:.1f} MB  {e.description}" + (f"  [{metrics}]" if metrics else ""))
     return 0
 
 
 def _zoo_download_arguments(parser: ArgumentParser) -> None:
     parser.add_argument("name", type=str, help="A model name from fcbv zoo list")
+    _model_version_argument(parser, "The version to download (default: the newest; fcbv zoo list shows them)")
     _zoo_list_arguments(parser)
 
 
@@ -445,11 +460,33 @@ def run_zoo_download(cfg: Namespace) -> int:
     from fcbv.zoo import ZooError, download
 
     try:
-        files = download(cfg.name, cfg.manifest, progress=True)
+        files = download(cfg.name, cfg.manifest, progress=True, version=cfg.model_version, base_url=cfg.base_url)
     except ZooError as error:
         raise UsageError(str(error)) from None
     for name, path in files.items():
         print(f"{name}: {path} (sha256 verified)")
+    return 0
+
+
+def _zoo_clear_arguments(parser: ArgumentParser) -> None:
+    parser.add_argument("name", type=str | None, nargs="?", default=None, help="A model name (default: every model)")
+    _model_version_argument(parser, "Only this version of NAME (default: all its versions)")
+
+
+def run_zoo_clear(cfg: Namespace) -> int:
+    from fcbv.zoo import ZooError, cache_dir, clear
+
+    try:
+        removed, freed = clear(cfg.name, cfg.model_version)
+    except ZooError as error:
+        raise UsageError(str(error)) from None
+    what = cfg.name if cfg.model_version is None else f"{cfg.name} v{cfg.model_version}"
+    if not removed:
+        print(f"nothing cached for {what or 'the zoo'} in {cache_dir()}")
+    for path in removed:
+        print(f"removed {path}")
+    if removed:
+        print(f"{freed / 1e6:.1f} MB freed")
     return 0
 
 
@@ -460,7 +497,8 @@ def _zoo_add_arguments(parser: ArgumentParser) -> None:
     parser.add_argument("--metrics", type=str | None, default=None, help="results.json of fcbv evaluate with a method that ran this checkpoint")
     parser.add_argument("--method", type=str | None, default=None, help="That method's name, if the checkpoint's file name does not identify it")
     parser.add_argument("--num_points", type=int | None, default=None, help="N of the ONNX graphs (default: the evaluated method's selection.num_points)")
-    parser.add_argument("--version", type=str | None, default=None, help="Default: the entry's version + 1 (1 for a new name)")
+    _model_version_argument(parser, "The version to write (default: the newest numbered version + 1; 1 for a new name); "
+                                    "earlier versions are kept")
     parser.add_argument("--description", type=str, default="", help="One line for fcbv zoo list")
     parser.add_argument("--features", type=str | None, default=None, help="An F_feat export to ship beside it (the checkpoint already holds F_feat)")
     parser.add_argument("--default", type=bool | None, default=None, help="Make it the default model (fcbv demo); default: if the zoo has none")
@@ -472,7 +510,7 @@ def run_zoo_add(cfg: Namespace) -> int:
     from fcbv.zoo.ship import add_model
 
     try:
-        entry = add_model(cfg.ckpt, cfg.name, cfg.config, cfg.metrics, method=cfg.method, num_points=cfg.num_points, version=cfg.version,
+        entry = add_model(cfg.ckpt, cfg.name, cfg.config, cfg.metrics, method=cfg.method, num_points=cfg.num_points, version=cfg.model_version,
                           description=cfg.description, features=cfg.features, manifest=cfg.manifest, default=cfg.default)
     except (ZooError, FileNotFoundError, ValueError) as error:
         raise UsageError(str(error)) from None
@@ -535,9 +573,13 @@ SUBCOMMANDS: dict[str, Subcommand] = {
     "evaluate": Subcommand("Steps80, FinalCovH5 and Drop80 of several methods on seen and unseen garments, with the coverage figure", _evaluate_arguments, run_evaluate, "evaluate"),
     "export": Subcommand("ONNX graphs of an FCBV-Net checkpoint for torch-free inference", _export_arguments, run_export),
     "infer": Subcommand("The action for a point-cloud file (.ply/.obj/.npz) from an ONNX export or zoo model, as JSON", _infer_arguments, run_infer),
-    "zoo list": Subcommand("Pretrained models of the zoo with their metrics", _zoo_list_arguments, run_zoo_list),
+    "zoo list": Subcommand("Pretrained models of the zoo, every version, with their metrics and what is cached", _zoo_list_arguments,
+                           run_zoo_list),
     "zoo add": Subcommand("Export a checkpoint and register it in the zoo manifest with its config and evaluated metrics", _zoo_add_arguments, run_zoo_add, None),
-    "zoo download": Subcommand("Download a zoo model into $FCBV_HOME (default ~/.cache/fcbv), verified by sha256", _zoo_download_arguments, run_zoo_download),
+    "zoo download": Subcommand("Download a zoo model (newest version, or --model_version) into the cache, verified by sha256",
+                               _zoo_download_arguments, run_zoo_download),
+    "zoo clear": Subcommand("Remove downloaded zoo models from the cache (all, one name, or one --model_version)", _zoo_clear_arguments,
+                            run_zoo_clear, None),
     "features export": Subcommand("Write F_feat alone from a pre-training checkpoint, to be loaded frozen", _features_export_arguments, run_features_export),
     "features eval": Subcommand("Correspondence accuracy of F_feat on a deformation pool, against references, and the PCA figure", _features_eval_arguments, run_features_eval, "features"),
     "data info": Subcommand("Counts per primitive and source, reward histogram, garments covered", _data_info_arguments, run_data_info),
@@ -660,6 +702,11 @@ def main(args: Sequence[str] | None = None) -> int:
 
 
 def _main(args: list[str]) -> int:
+    if args[:1] in (["--version"], ["-V"]):
+        from fcbv import __version__
+
+        print(f"fcbv {__version__}")
+        return 0
     if args and args[0] in LIGHTNING_SUBCOMMANDS:
         return _lightning_main(args)
     from fcbv.sim.cloth import SimulationError
@@ -669,11 +716,6 @@ def _main(args: list[str]) -> int:
 
     # the CLI reports progress itself; Warp's per-module "load ... (compiled)" lines are noise here
     wp.config.log_level = getattr(wp, "LOG_WARNING", 30)
-    if args[:1] in (["--version"], ["-V"]):
-        from fcbv import __version__
-
-        print(f"fcbv {__version__}")
-        return 0
     if not args or args[0] in ("-h", "--help"):
         print(usage())
         return 0 if args else 2

@@ -1,12 +1,24 @@
-"""The model zoo: pretrained checkpoints by name, downloaded once, verified by sha256.
+"""The model zoo: pretrained models by name and version, downloaded once, verified by sha256.
 
 ``checkpoints/manifest.json`` lists entries in the spirit of torchvision's weights: a name, a
-version, the files (URL, sha256, size), the config that trained them and their metrics. URLs are
-``http(s)://``, ``file://`` or relative to the manifest (the small checkpoints shipped in
-``checkpoints/``, so the zoo works offline). Downloads go through pooch into
-``$FCBV_HOME/models/NAME/VERSION/`` (default ``~/.cache/fcbv``): to a temporary file in the cache,
-checked against the sha256, then renamed, so a mismatch or an interrupted download never leaves a
-file in the cache; a cached file with the right hash is reused. Nothing here imports torch.
+version, the files (URL, sha256, size), the config that trained them and their metrics. One name
+may have several versions side by side; :func:`load`, :func:`download` and :func:`onnx_folder`
+take ``version=`` and default to the newest (versions compare as numbers where they are
+numbers: ``10`` is newer than ``9``).
+
+Where files come from: absolute URLs (``https://``, ``http://``, ``file://``) as written;
+relative ones against the zoo's *base URL*: ``base_url=`` if given, else ``$FCBV_ZOO_URL``, else
+the manifest's ``base_url`` key, else the manifest's folder (the small models shipped in
+``checkpoints/``). A base URL is an ``http(s)://`` address or a local folder (a mirror).
+
+Where they go: ``$FCBV_HOME/models/NAME/VERSION/`` (else ``$XDG_CACHE_HOME/fcbv``, else
+``~/.cache/fcbv``). A download is streamed into ``downloads/`` of the cache (resumed with HTTP
+Range when a connection drops, :mod:`fcbv.zoo.fetch`), checked against the sha256 by pooch and
+only then renamed into the model's folder, so a mismatch or an interrupted download never leaves
+a file there; a cached file with the right hash is reused. With ``$FCBV_OFFLINE=1`` nothing is
+fetched over the network: files come from the cache or a local folder, and a missing one is an
+error that names it. :func:`clear` removes cached files and nothing else. Nothing here imports
+torch.
 """
 
 from __future__ import annotations
@@ -17,10 +29,17 @@ import re
 import shutil
 from dataclasses import dataclass, field
 from pathlib import Path
-from urllib.parse import unquote, urljoin, urlparse
+from urllib.parse import urljoin, urlparse
 
 #: Default manifest: the repository's ``checkpoints/manifest.json`` (``$FCBV_ZOO_MANIFEST`` overrides).
 DEFAULT_MANIFEST = Path(__file__).resolve().parents[3] / "checkpoints" / "manifest.json"
+
+#: Environment variables the zoo reads.
+ENV_MANIFEST, ENV_URL, ENV_OFFLINE, ENV_HOME = "FCBV_ZOO_MANIFEST", "FCBV_ZOO_URL", "FCBV_OFFLINE", "FCBV_HOME"
+#: Values of ``$FCBV_OFFLINE`` (case-insensitive).
+TRUE_WORDS, FALSE_WORDS = ("1", "true", "yes", "on"), ("", "0", "false", "no", "off")
+#: Schemes a base URL may have (a folder is turned into ``file://``).
+BASE_URL_SCHEMES = ("http", "https", "file")
 
 
 class ZooError(Exception):
@@ -45,7 +64,7 @@ def path_component(value, what: str) -> str:
 @dataclass(frozen=True)
 class ModelFile:
     name: str  # file name in the cache
-    url: str  # http(s)://, file://, or relative to the manifest
+    url: str  # resolved: http(s):// or file://
     sha256: str
     size: int  # bytes
 
@@ -60,89 +79,257 @@ class ModelEntry:
     metrics: dict = field(default_factory=dict)
     kind: str = "fcbv"  # fcbv (FCBV-Net checkpoint [+ ONNX graphs]) | features (F_feat export)
 
+    @property
+    def label(self) -> str:
+        """``NAME v VERSION`` for messages."""
+        return f"{self.name} v{self.version}"
+
+
+def version_key(version: str) -> tuple:
+    """Sort key of a version: digit runs compare as numbers (``"10"`` after ``"9"``,
+    ``"1.10"`` after ``"1.9"``), other runs as text."""
+    return tuple((0, int(part), "") if part.isdigit() else (1, 0, part) for part in re.findall(r"\d+|\D+", str(version)))
+
 
 def manifest_path() -> Path:
-    return Path(os.environ.get("FCBV_ZOO_MANIFEST", DEFAULT_MANIFEST))
+    """The manifest in use: ``$FCBV_ZOO_MANIFEST``, else :data:`DEFAULT_MANIFEST`."""
+    return Path(os.environ.get(ENV_MANIFEST) or DEFAULT_MANIFEST)
 
 
 def cache_dir() -> Path:
-    return Path(os.environ.get("FCBV_HOME", Path.home() / ".cache" / "fcbv"))
+    """The zoo's cache: ``$FCBV_HOME``, else ``$XDG_CACHE_HOME/fcbv`` (when absolute, as the XDG
+    spec asks), else ``~/.cache/fcbv``."""
+    if os.environ.get(ENV_HOME):
+        return Path(os.environ[ENV_HOME]).expanduser()
+    xdg = os.environ.get("XDG_CACHE_HOME")
+    if xdg and Path(xdg).is_absolute():
+        return Path(xdg) / "fcbv"
+    return Path.home() / ".cache" / "fcbv"
 
 
-def read_manifest(path: str | Path | None = None) -> list[ModelEntry]:
-    path = Path(path) if path is not None else manifest_path()
+def is_offline() -> bool:
+    """``$FCBV_OFFLINE`` as a flag (1/true/yes/on or 0/false/no/off; unset is off)."""
+    value = os.environ.get(ENV_OFFLINE, "").strip().lower()
+    if value in TRUE_WORDS:
+        return True
+    if value in FALSE_WORDS:
+        return False
+    raise ZooError(f"{ENV_OFFLINE}={os.environ[ENV_OFFLINE]!r}: expected 1 (offline) or 0")
+
+
+def base_url_of(value: str, relative_to: str | None = None) -> str:
+    """A base URL with its trailing ``/``: an ``http(s)://`` or ``file://`` address as given, a
+    folder as ``file://`` (relative folders against ``relative_to``, a base URL, else the
+    working directory)."""
+    text = str(value).strip()
+    scheme = urlparse(text).scheme.lower()
+    if scheme in BASE_URL_SCHEMES:
+        if scheme != "file" and not urlparse(text).netloc:
+            raise ZooError(f"zoo base URL {value!r} names no host")
+        return text.rstrip("/") + "/"
+    if scheme and len(scheme) > 1:  # one letter: a Windows drive
+        raise ZooError(f"zoo base URL {value!r}: expected an https:// (or http://, file://) address or a folder")
+    if relative_to is not None and not Path(text).expanduser().is_absolute():
+        return urljoin(relative_to, text.rstrip("/") + "/")
+    return Path(text).expanduser().resolve().as_uri() + "/"
+
+
+def zoo_base_url(path: Path, data: dict, base_url: str | None = None) -> str:
+    """Where a manifest's relative URLs point: ``base_url``, ``$FCBV_ZOO_URL``, the manifest's
+    ``base_url`` key (relative to its folder), or its folder, first one set."""
+    folder = path.resolve().parent.as_uri() + "/"
+    if base_url:
+        return base_url_of(base_url)
+    if os.environ.get(ENV_URL):
+        return base_url_of(os.environ[ENV_URL])
+    if data.get("base_url"):
+        return base_url_of(data["base_url"], relative_to=folder)
+    return folder
+
+
+def base_url(manifest: str | Path | None = None, base_url: str | None = None) -> str:
+    """The base URL a manifest's relative file URLs resolve against (:func:`zoo_base_url`)."""
+    path = Path(manifest) if manifest is not None else manifest_path()
+    return zoo_base_url(path, _read_json(path), base_url)
+
+
+def _read_json(path: Path) -> dict:
     try:
         data = json.loads(path.read_text())
-        base = path.resolve().parent.as_uri() + "/"
-        entries = []
-        for e in data["models"]:
-            name = path_component(e["name"], f"{path}: model name")
-            version = path_component(e["version"], f"{path}: {name}: version")
-            files = tuple(ModelFile(path_component(f["name"], f"{path}: {name}: file name"), urljoin(base, f["url"]),
-                                    f["sha256"].lower(), int(f["size"])) for f in e["files"])
-            entries.append(ModelEntry(name, version, e.get("description", ""), files, e.get("config", ""),
-                                      e.get("metrics", {}), e.get("kind", "fcbv")))
     except FileNotFoundError:
-        raise ZooError(f"{path}: no model-zoo manifest (set FCBV_ZOO_MANIFEST)") from None
-    except (json.JSONDecodeError, KeyError, TypeError, ValueError) as error:
+        raise ZooError(f"{path}: no model-zoo manifest (set {ENV_MANIFEST})") from None
+    except (json.JSONDecodeError, UnicodeDecodeError) as error:
         raise ZooError(f"{path}: not a valid model-zoo manifest ({error})") from None
+    if not isinstance(data, dict) or not isinstance(data.get("models"), list):
+        raise ZooError(f"{path}: not a valid model-zoo manifest (no 'models' list)")
+    return data
+
+
+def _entry(e: dict, path: Path, base: str) -> ModelEntry:
+    name = path_component(e["name"], f"{path}: model name")
+    version = path_component(e["version"], f"{path}: {name}: version")
+    files = tuple(ModelFile(path_component(f["name"], f"{path}: {name}: file name"), urljoin(base, f["url"]),
+                            f["sha256"].lower(), int(f["size"])) for f in e["files"])
+    return ModelEntry(name, version, e.get("description", ""), files, e.get("config", ""), e.get("metrics", {}), e.get("kind", "fcbv"))
+
+
+def read_manifest(path: str | Path | None = None, base_url: str | None = None) -> list[ModelEntry]:
+    """Every entry (each version of each name) of a manifest, URLs resolved (:func:`zoo_base_url`).
+    A manifest written before versions sat side by side (one entry per name) reads the same."""
+    path = Path(path) if path is not None else manifest_path()
+    data = _read_json(path)
+    base = zoo_base_url(path, data, base_url)
+    try:
+        entries = [_entry(e, path, base) for e in data["models"]]
+    except (KeyError, TypeError, ValueError, AttributeError) as error:
+        raise ZooError(f"{path}: not a valid model-zoo manifest ({error!r})") from None
+    seen = set()
+    for e in entries:
+        if (e.name, e.version) in seen:
+            raise ZooError(f"{path}: not a valid model-zoo manifest ({e.label} is listed twice)")
+        seen.add((e.name, e.version))
     return entries
 
 
-def list_models(manifest: str | Path | None = None) -> list[ModelEntry]:
-    return read_manifest(manifest)
+def list_models(manifest: str | Path | None = None, base_url: str | None = None) -> list[ModelEntry]:
+    """Every entry of the zoo, grouped by name (in manifest order), newest version first."""
+    entries = read_manifest(manifest, base_url)
+    names = list(dict.fromkeys(e.name for e in entries))
+    return [e for name in names for e in sorted((e for e in entries if e.name == name), key=lambda e: version_key(e.version), reverse=True)]
 
 
-def get_entry(name: str, manifest: str | Path | None = None) -> ModelEntry:
-    entries = read_manifest(manifest)
-    for entry in entries:
-        if entry.name == name:
+def versions(name: str, manifest: str | Path | None = None) -> list[str]:
+    """The versions of ``name`` in the zoo, newest first."""
+    return [e.version for e in list_models(manifest) if e.name == name]
+
+
+def get_entry(name: str, manifest: str | Path | None = None, version: str | None = None, base_url: str | None = None) -> ModelEntry:
+    """The entry of ``name`` at ``version`` (default: its newest)."""
+    entries = list_models(manifest, base_url)
+    same = [e for e in entries if e.name == name]
+    if not same:
+        names = list(dict.fromkeys(e.name for e in entries))
+        raise ZooError(f"no model {name!r} in the zoo; available: {', '.join(names) or 'none'}")
+    if version is None:
+        return same[0]
+    for entry in same:
+        if entry.version == str(version):
             return entry
-    raise ZooError(f"no model {name!r} in the zoo; available: {', '.join(e.name for e in entries) or 'none'}")
+    raise ZooError(f"{name} has no version {str(version)!r}; versions: {', '.join(e.version for e in same)}")
 
 
-def _copy_file_url(url: str, output_file, pooch=None) -> None:
-    """pooch downloader for ``file://`` URLs (pooch itself speaks http, ftp, sftp and doi)."""
-    source = Path(unquote(urlparse(url).path))
-    if not source.is_file():
-        raise ZooError(f"{url}: no such file")
-    if isinstance(output_file, (str, Path)):
-        with open(source, "rb") as src, open(output_file, "wb") as dst:
-            shutil.copyfileobj(src, dst)
-    else:
-        with open(source, "rb") as src:
-            shutil.copyfileobj(src, output_file)
+def model_cache(entry: ModelEntry, cache: str | Path | None = None) -> Path:
+    """The folder a zoo entry's files are cached in: ``CACHE/models/NAME/VERSION``."""
+    return (Path(cache) if cache is not None else cache_dir()) / "models" / entry.name / entry.version
 
 
-def download(name: str, manifest: str | Path | None = None, cache: str | Path | None = None, progress: bool = False) -> dict[str, Path]:
-    """The entry's files in the cache (downloaded and verified if not there yet): ``{file name: path}``."""
+def partial_path(entry: ModelEntry, f: ModelFile, cache: str | Path | None = None) -> Path:
+    """Where an interrupted download of ``f`` keeps its bytes until it resumes: named after the
+    expected sha256, so a changed file never resumes from another's bytes."""
+    root = Path(cache) if cache is not None else cache_dir()
+    return root / "downloads" / entry.name / entry.version / f"{f.name}.{f.sha256[:16]}.part"
+
+
+def is_cached(entry: ModelEntry, f: ModelFile, cache: str | Path | None = None, verify: bool = True) -> bool:
+    """Whether ``f`` is in the cache with its size (and, with ``verify``, its sha256)."""
+    from fcbv.io import sha256_of
+
+    path = model_cache(entry, cache) / f.name
+    if not path.is_file() or path.stat().st_size != f.size:
+        return False
+    return not verify or sha256_of(path) == f.sha256
+
+
+def _downloader(entry: ModelEntry, f: ModelFile, cache: str | Path | None, progress: bool):
+    from fcbv.zoo.fetch import ResumableDownload, copy_file_url
+
+    scheme = urlparse(f.url).scheme.lower()
+    if scheme == "file":
+        return copy_file_url
+    if scheme in ("http", "https"):
+        return ResumableDownload(partial_path(entry, f, cache), f.size, f"{entry.name}/{f.name}", progress=progress)
+    raise ZooError(f"{entry.name}/{f.name} (v{entry.version}): URL {f.url!r}: the zoo fetches http(s):// and file:// URLs only")
+
+
+def _check_offline(entry: ModelEntry, cache: str | Path | None) -> None:
+    """Offline: every file that is neither cached nor in a local folder, named in one error."""
+    missing = [f for f in entry.files if urlparse(f.url).scheme.lower() != "file" and not is_cached(entry, f, cache)]
+    if missing:
+        raise ZooError(f"{entry.label}: offline ({ENV_OFFLINE}=1) and not in the cache {model_cache(entry, cache)}: "
+                       f"{', '.join(f.name for f in missing)} (from {missing[0].url}); download it once online "
+                       f"(fcbv zoo download {entry.name} --model_version {entry.version}), or set {ENV_URL} to a folder that holds it")
+
+
+def download(name: str, manifest: str | Path | None = None, cache: str | Path | None = None, progress: bool = False, *,
+             version: str | None = None, base_url: str | None = None, offline: bool | None = None) -> dict[str, Path]:
+    """The entry's files in the cache (downloaded and verified if not there yet): ``{file name: path}``.
+
+    Args:
+        name: A model name of the zoo.
+        manifest: Default: :func:`manifest_path`.
+        cache: Default: :func:`cache_dir`.
+        progress: Show a progress bar for HTTP downloads.
+        version: Default: the newest.
+        base_url: Where relative file URLs point (:func:`zoo_base_url`).
+        offline: Fetch nothing over the network; default: ``$FCBV_OFFLINE``.
+    """
     import pooch
 
-    entry = get_entry(name, manifest)
-    folder = Path(cache) if cache is not None else cache_dir()
-    folder = folder / "models" / entry.name / entry.version
+    entry = get_entry(name, manifest, version, base_url)
+    if is_offline() if offline is None else offline:
+        _check_offline(entry, cache)
+    folder = model_cache(entry, cache)
     out = {}
     for f in entry.files:
-        downloader = _copy_file_url if f.url.startswith("file://") else None
-        if downloader is None and progress:
-            downloader = pooch.HTTPDownloader(progressbar=True)
+        downloader = _downloader(entry, f, cache, progress)
         try:
             path = pooch.retrieve(f.url, known_hash=f"sha256:{f.sha256}", fname=f.name, path=folder, downloader=downloader)
-        except ValueError as error:  # pooch's hash mismatch names both hashes
-            raise ZooError(f"{entry.name}/{f.name}: rejected, the download does not match the manifest ({error})") from None
-        except Exception as error:  # network and file errors
-            if isinstance(error, ZooError):
-                raise
-            raise ZooError(f"{entry.name}/{f.name}: download from {f.url} failed ({error})") from None
+        except Exception as error:  # pooch's hash mismatch (ValueError, naming both hashes), network and file errors
+            _remove_empty(folder, levels=2)
+            if isinstance(error, ValueError):
+                raise ZooError(f"{entry.name}/{f.name} (v{entry.version}): rejected, the download does not match the manifest ({error})") from None
+            raise ZooError(f"{entry.name}/{f.name} (v{entry.version}): download from {f.url} failed ({error})") from None
         out[f.name] = Path(path)
     return out
 
 
+def _remove_empty(folder: Path, levels: int) -> None:
+    """Remove ``folder`` and up to ``levels - 1`` of its parents while they are empty folders."""
+    for path in [folder, *folder.parents][:levels]:
+        if not path.is_dir() or any(path.iterdir()):
+            return
+        path.rmdir()
+
+
+def clear(name: str | None = None, version: str | None = None, cache: str | Path | None = None) -> tuple[list[Path], int]:
+    """Remove cached zoo files: all of them, one name's (every version), or one version's, with
+    their interrupted downloads. Only ``CACHE/models/`` and ``CACHE/downloads/`` are touched,
+    never the manifest's own files. Returns the folders removed and the bytes freed."""
+    if version is not None and name is None:
+        raise ZooError("a version to clear needs the model's name")
+    root = Path(cache) if cache is not None else cache_dir()
+    parts = [path_component(p, what) for p, what in ((name, "model name"), (version, "version")) if p is not None]
+    removed, freed = [], 0
+    for top in ("models", "downloads"):
+        target = root.joinpath(top, *parts)
+        if target.is_symlink():
+            target.unlink()
+        elif target.is_dir():
+            freed += sum(p.stat().st_size for p in target.rglob("*") if p.is_file() and not p.is_symlink())
+            shutil.rmtree(target)
+        else:
+            continue
+        removed.append(target)
+        _remove_empty(target.parent, levels=len(parts) - 1)  # a name folder left empty goes too
+    return removed, freed
+
+
 def default_model(manifest: str | Path | None = None) -> str:
-    """The manifest's ``default`` model (what ``fcbv demo`` runs; ``fcbv zoo add`` sets it)."""
+    """The manifest's ``default`` model name (what ``fcbv demo`` runs, at its newest version;
+    ``fcbv zoo add`` sets it)."""
     path = Path(manifest) if manifest is not None else manifest_path()
     entries = read_manifest(path)
-    name = json.loads(path.read_text()).get("default")
+    name = _read_json(path).get("default")
     if name is None:
         if not entries:
             raise ZooError(f"{path}: the zoo lists no models yet (fcbv zoo add puts one in)")
@@ -150,10 +337,11 @@ def default_model(manifest: str | Path | None = None) -> str:
     return name
 
 
-def onnx_folder(name: str, manifest: str | Path | None = None, cache: str | Path | None = None) -> Path:
+def onnx_folder(name: str, manifest: str | Path | None = None, cache: str | Path | None = None, *,
+                version: str | None = None, base_url: str | None = None, offline: bool | None = None) -> Path:
     """The folder of a zoo model's ONNX export (downloaded and verified once), for
     :func:`fcbv.policy.onnx.onnx_policy`."""
-    files = download(name, manifest, cache)
+    files = download(name, manifest, cache, version=version, base_url=base_url, offline=offline)
     missing = [f for f in ("scores.onnx", "pair_value.onnx", "policy.json") if f not in files]
     if missing:
         raise ZooError(f"{name}: the entry has no ONNX export (missing {', '.join(missing)})")
@@ -164,21 +352,24 @@ def onnx_folder(name: str, manifest: str | Path | None = None, cache: str | Path
 BACKENDS = ("torch", "onnx")
 
 
-def load(name: str, manifest: str | Path | None = None, cache: str | Path | None = None, backend: str = "torch"):
-    """Download (once) and load a zoo model. ``backend="torch"``: an FCBV-Net checkpoint as a
-    :class:`~fcbv.models.fcbv_net.FCBVNet` (read with ``weights_only``), an F_feat export frozen;
-    ``backend="onnx"``: the FCBV-Net policy on ONNX Runtime
-    (:func:`fcbv.policy.onnx.onnx_policy`, torch is never imported)."""
+def load(name: str, manifest: str | Path | None = None, cache: str | Path | None = None, backend: str = "torch", *,
+         version: str | None = None, base_url: str | None = None, offline: bool | None = None):
+    """Download (once) and load a zoo model at ``version`` (default: the newest).
+    ``backend="torch"``: an FCBV-Net checkpoint as a :class:`~fcbv.models.fcbv_net.FCBVNet`
+    (read with ``weights_only``), an F_feat export frozen; ``backend="onnx"``: the FCBV-Net
+    policy on ONNX Runtime (:func:`fcbv.policy.onnx.onnx_policy`, torch is never imported).
+    ``base_url`` and ``offline`` as in :func:`download`."""
     if backend not in BACKENDS:
         raise ZooError(f"backend must be one of {', '.join(BACKENDS)}, got {backend!r}")
-    entry = get_entry(name, manifest)
+    entry = get_entry(name, manifest, version, base_url)
+    where = {"version": entry.version, "base_url": base_url, "offline": offline}
     if backend == "onnx":
         if entry.kind != "fcbv":
-            raise ZooError(f"{name}: a {entry.kind} entry has no ONNX policy")
+            raise ZooError(f"{entry.label}: a {entry.kind} entry has no ONNX policy")
         from fcbv.policy.onnx import onnx_policy
 
-        return onnx_policy(onnx_folder(name, manifest, cache))
-    files = download(name, manifest, cache)
+        return onnx_policy(onnx_folder(name, manifest, cache, **where))
+    files = download(name, manifest, cache, **where)
     if entry.kind == "features":
         from fcbv.models.features import load_frozen_features
 
@@ -187,7 +378,7 @@ def load(name: str, manifest: str | Path | None = None, cache: str | Path | None
 
     checkpoint = next((p for n, p in files.items() if n.endswith(".ckpt")), None)
     if checkpoint is None:
-        raise ZooError(f"{name}: no .ckpt file among {sorted(files)}")
+        raise ZooError(f"{entry.label}: no .ckpt file among {sorted(files)}")
     return FCBVNet.load_checkpoint(checkpoint)
 
 

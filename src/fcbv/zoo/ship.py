@@ -12,10 +12,11 @@ From a Lightning checkpoint, the config that trained it and the ``results.json``
 - ``config.yaml``: a copy of the training config;
 - optionally the F_feat export itself (``--features``), for users who want the frozen features.
 
-then adds or replaces the manifest entry (name, version, files with sha256 and size, config,
-metrics of the evaluated method, the evaluation's settings). Files go into a staging folder that
-is renamed once complete; the manifest is rewritten atomically last, and the previous version's
-folder is removed only after it, so the manifest never names a missing or half-written file.
+then adds the manifest entry (name, version, files with sha256 and size, config, metrics of the
+evaluated method, the evaluation's settings) beside the name's earlier versions, which stay as
+they are (re-adding an existing version replaces that version only). Files go into a staging
+folder that is renamed once complete, and the manifest is rewritten atomically last, so the
+manifest never names a missing or half-written file.
 """
 
 from __future__ import annotations
@@ -27,7 +28,7 @@ import tempfile
 from pathlib import Path
 
 from fcbv.io import atomic_write_bytes
-from fcbv.zoo import ZooError, file_entry, manifest_path, path_component
+from fcbv.zoo import ZooError, file_entry, manifest_path, read_manifest
 
 #: Zoo names are folder and cache names: lower-case letters, digits, dots, dashes, underscores.
 NAME_PATTERN = re.compile(r"[a-z0-9][a-z0-9._-]*")
@@ -181,7 +182,8 @@ def add_model(checkpoint: str | Path, name: str, config: str | Path, metrics: st
         metrics: ``results.json`` of ``fcbv evaluate`` with a method that ran this checkpoint.
         method: That method's name, when the checkpoint's file name does not identify it.
         num_points: N of the ONNX graphs; default: the evaluated method's ``selection.num_points``.
-        version: Default: one more than the entry's current version (``1`` for a new name).
+        version: Default: one more than the name's newest numbered version (``1`` for a new
+            name); earlier versions are kept.
         description: One line for ``fcbv zoo list``.
         features: An F_feat export (``fcbv features export``) to ship beside it.
         manifest: Default: :func:`fcbv.zoo.manifest_path`.
@@ -202,13 +204,12 @@ def add_model(checkpoint: str | Path, name: str, config: str | Path, metrics: st
     manifest = Path(manifest) if manifest is not None else manifest_path()
     data = _read_raw(manifest)
     entries = data.setdefault("models", [])
-    previous = next((e for e in entries if e.get("name") == name), None)
-    if previous is not None:  # its folder is replaced or removed below
-        path_component(previous.get("version"), f"{manifest}: {name}: version")
     if version is None:
-        version = str(int(previous["version"]) + 1) if previous is not None and str(previous["version"]).isdigit() else "1"
-    if not NAME_PATTERN.fullmatch(str(version)):
-        raise ZooError(f"version {version!r}: use letters, digits, '.', '-', '_'")
+        version = next_version([str(e.get("version")) for e in entries if e.get("name") == name])
+    version = str(version)
+    if not NAME_PATTERN.fullmatch(version):
+        raise ZooError(f"version {version!r}: use lower-case letters, digits, '.', '-', '_'")
+    previous = next((e for e in entries if e.get("name") == name and str(e.get("version")) == version), None)
     evaluation, entry_metrics_, selection = {}, {}, {}
     if metrics is not None:
         method_name, per_condition, eval_config = evaluated_method(metrics, checkpoint, method)
@@ -227,7 +228,7 @@ def add_model(checkpoint: str | Path, name: str, config: str | Path, metrics: st
     folder = manifest.parent / name
     folder.mkdir(parents=True, exist_ok=True)
     target = folder / str(version)
-    if target.exists() and (previous is None or str(previous["version"]) != str(version)):
+    if target.exists() and previous is None:
         raise ZooError(f"{target} exists but the manifest does not name it; remove it or pick another --version")
     staging = Path(tempfile.mkdtemp(prefix=f".{version}.", suffix=".staging", dir=folder))
     try:
@@ -259,7 +260,7 @@ def add_model(checkpoint: str | Path, name: str, config: str | Path, metrics: st
         if previous is None and not any(folder.iterdir()):
             folder.rmdir()
         raise
-    data["models"] = [entry if e.get("name") == name else e for e in entries] if previous is not None else [*entries, entry]
+    data["models"] = [entry if e is previous else e for e in entries] if previous is not None else [*entries, entry]
     if default or (default is None and not data.get("default")):
         data["default"] = name
     try:
@@ -274,18 +275,19 @@ def add_model(checkpoint: str | Path, name: str, config: str | Path, metrics: st
         raise
     if replaced is not None:
         shutil.rmtree(replaced, ignore_errors=True)
-    if previous is not None and str(previous["version"]) != str(version):
-        shutil.rmtree(folder / str(previous["version"]), ignore_errors=True)  # the manifest no longer names it
     return entry
 
 
+def next_version(versions: list[str]) -> str:
+    """One more than the newest numbered version (``"1"`` when none is a number)."""
+    numbers = [int(v) for v in versions if v.isdigit()]
+    return str(max(numbers) + 1) if numbers else "1"
+
+
 def _read_raw(manifest: Path) -> dict:
+    """The manifest's JSON, after :func:`fcbv.zoo.read_manifest` has checked every entry (names
+    and versions that are folder names, no version listed twice); ``{"models": []}`` if none."""
     if not manifest.exists():
         return {"models": []}
-    try:
-        data = json.loads(manifest.read_text())
-        if not isinstance(data.get("models"), list):
-            raise ValueError("no 'models' list")
-    except (json.JSONDecodeError, ValueError, AttributeError) as error:
-        raise ZooError(f"{manifest}: not a valid model-zoo manifest ({error})") from None
-    return data
+    read_manifest(manifest, base_url=manifest.resolve().parent.as_uri() + "/")
+    return json.loads(manifest.read_text())
