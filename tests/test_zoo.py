@@ -248,8 +248,10 @@ def test_relative_urls_follow_the_base_url(server, tmp_path: Path, monkeypatch) 
     assert zoo.get_entry("tiny", manifest).files[0].url == (mirror / "tiny" / "1" / "model.bin").as_uri()
     assert zoo.get_entry("tiny", manifest, base_url=server.url + "/x/").files[0].url == f"{server.url}/x/tiny/1/model.bin"
     monkeypatch.setenv("FCBV_ZOO_URL", "ftp://example.org/zoo")
-    with pytest.raises(zoo.ZooError, match="zoo base URL 'ftp://example.org/zoo': expected an https://"):
+    with pytest.raises(zoo.ZooError, match="FCBV_ZOO_URL 'ftp://example.org/zoo': expected an https://"):
         zoo.list_models(manifest)
+    with pytest.raises(zoo.ZooError, match="base URL 'https:///zoo' names no host"):
+        zoo.list_models(manifest, base_url="https:///zoo")
 
 
 def test_offline_uses_only_the_cache_and_names_what_is_missing(server, tmp_path: Path, monkeypatch) -> None:

@@ -117,18 +117,18 @@ def is_offline() -> bool:
     raise ZooError(f"{ENV_OFFLINE}={os.environ[ENV_OFFLINE]!r}: expected 1 (offline) or 0")
 
 
-def base_url_of(value: str, relative_to: str | None = None) -> str:
+def base_url_of(value: str, source: str = "zoo base URL", relative_to: str | None = None) -> str:
     """A base URL with its trailing ``/``: an ``http(s)://`` or ``file://`` address as given, a
     folder as ``file://`` (relative folders against ``relative_to``, a base URL, else the
-    working directory)."""
+    working directory). Errors name the ``source`` of the value."""
     text = str(value).strip()
     scheme = urlparse(text).scheme.lower()
     if scheme in BASE_URL_SCHEMES:
         if scheme != "file" and not urlparse(text).netloc:
-            raise ZooError(f"zoo base URL {value!r} names no host")
+            raise ZooError(f"{source} {value!r} names no host")
         return text.rstrip("/") + "/"
     if scheme and len(scheme) > 1:  # one letter: a Windows drive
-        raise ZooError(f"zoo base URL {value!r}: expected an https:// (or http://, file://) address or a folder")
+        raise ZooError(f"{source} {value!r}: expected an https:// (or http://, file://) address or a folder")
     if relative_to is not None and not Path(text).expanduser().is_absolute():
         return urljoin(relative_to, text.rstrip("/") + "/")
     return Path(text).expanduser().resolve().as_uri() + "/"
@@ -139,11 +139,11 @@ def zoo_base_url(path: Path, data: dict, base_url: str | None = None) -> str:
     ``base_url`` key (relative to its folder), or its folder, first one set."""
     folder = path.resolve().parent.as_uri() + "/"
     if base_url:
-        return base_url_of(base_url)
+        return base_url_of(base_url, "base URL")
     if os.environ.get(ENV_URL):
-        return base_url_of(os.environ[ENV_URL])
+        return base_url_of(os.environ[ENV_URL], ENV_URL)
     if data.get("base_url"):
-        return base_url_of(data["base_url"], relative_to=folder)
+        return base_url_of(data["base_url"], f"{path}: base_url", relative_to=folder)
     return folder
 
 
