@@ -439,12 +439,16 @@ def run_zoo_list(cfg: Namespace) -> int:
           + ("; offline (FCBV_OFFLINE): cached and local files only" if offline else ""))
     if not entries:
         print("the zoo lists no models yet")
-    newest = set()
+    shown = set()  # names listed already: entries come newest version first
     for e in entries:
         size = sum(f.size for f in e.files) / 1e6
         metrics = ", ".join(f"{k} {v}" for k, v in e.metrics.items())
-        marks = [m for m, on in (("default", e.name == default and e.name not in newest), ("cached", all(is_cached(e, f, verify=False) for f in e.files))) if on]
-        newest.add(e.name)
+        marks = []
+        if e.name == default and e.name not in shown:
+            marks.append("default")  # what fcbv demo runs: the default name's newest version
+        if all(is_cached(e, f, verify=False) for f in e.files):
+            marks.append("cached")
+        shown.add(e.name)
         mark = f"  ({', '.join(marks)})" if marks else ""
         print(f"{e.name}  v{e.version}{mark}  {size:.1f} MB  {e.description}" + (f"  [{metrics}]" if metrics else ""))
     return 0

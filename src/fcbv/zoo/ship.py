@@ -229,7 +229,7 @@ def add_model(checkpoint: str | Path, name: str, config: str | Path, metrics: st
     folder.mkdir(parents=True, exist_ok=True)
     target = folder / str(version)
     if target.exists() and previous is None:
-        raise ZooError(f"{target} exists but the manifest does not name it; remove it or pick another --version")
+        raise ZooError(f"{target} exists but the manifest does not name it; remove it or pick another --model_version")
     staging = Path(tempfile.mkdtemp(prefix=f".{version}.", suffix=".staging", dir=folder))
     try:
         export_onnx(checkpoint, staging, int(num_points), camera=asdict(CameraConfig()), selection=shipped_selection)
