@@ -132,7 +132,8 @@ def test_implausible_size_is_an_error_naming_scale(long_sleeve: Garment, tmp_pat
 
 def test_plausible_size_range_is_a_setting(long_sleeve: Garment, tmp_path: Path) -> None:
     path, _ = write_shirt(tmp_path, long_sleeve)
-    config = dataclasses.replace(COARSE_GARMENTS, plausible_size_range=(0.05, 2.0))
+    # the file's own triangles: a 6 cm garment re-triangulated at 5 cm edges would lose its corners
+    config = dataclasses.replace(COARSE_GARMENTS, plausible_size_range=(0.05, 2.0), remesh="never")
     with pytest.warns(GarmentScaleWarning):
         assert load_garment(path, config, up_axis="y").size == pytest.approx(0.061, rel=1e-3)
 

@@ -59,6 +59,13 @@ garments:
   plausible_size_range: [0.2, 2.0]  # size across a loaded top (m), else an error asking for its scale; our choice: a child's tank top to a T-pose long sleeve, with margin
   seam_band_ratio: 0.1  # |depth| below this * half the depth extent -> seam vertex
   max_faces: 20000  # a file with more triangles is refused before any work; our choice: 3x the densest procedural top at the default edge length (3k-6.5k faces), since simulation time grows with the particles and a 200k-face scan would run for minutes per action
+  remesh: auto  # "always": re-triangulate the flat outline at edge_length; "never": keep the file's triangles; "auto" (our choice): keep them only where the edges already suit the simulator
+  remesh_keep_edge_range: [0.5, 1.6]  # "auto" keeps a mesh whose flat edges lie in this many edge_length ... (the generator's own spread, 99.8 % of its edges)
+  remesh_keep_fraction: 0.99  # ... for at least this share of its edges
+  max_side_overlap: 1.5  # a flattened side whose faces cover its outline this many times over folds onto itself and is refused; our choice: 13 public tops measure 1.00-1.11 (docs/garments.md)
+  outline_simplify_ratio: 0.25  # outline detail below this * edge_length is smoothed away
+  outline_corner_deg: 45.0  # outline turns sharper than this stay corners of the new mesh
+  min_opening_ratio: 1.0  # outline runs (openings, seams) and corners closer than this * edge_length join their neighbours; our choice: keeping them would need edges shorter than the target
 cloth:
   fps: 60  # our choice: frame rate at which grippers get new targets and states are checked
   substeps: 16  # our choice: 960 Hz; a particle at the 8 m/s speed cap moves < the 1.6 cm contact distance per substep

@@ -21,7 +21,9 @@ from pathlib import Path
 from typing import Mapping, Sequence
 
 import numpy as np
+import shapely
 import shapely.geometry
+import shapely.validation
 import trimesh
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
@@ -157,6 +159,9 @@ UNSEEN_ONLY_STYLES: tuple[str, ...] = ("batwing",)
 #: Every style :func:`generate_garment` understands.
 STYLES: tuple[str, ...] = SHARED_STYLES + UNSEEN_ONLY_STYLES
 
+#: ``GarmentConfig.remesh`` values: when the loader re-triangulates a file's flattened outline.
+REMESH_MODES: tuple[str, ...] = ("auto", "always", "never")
+
 _SLEEVED_STYLES = ("tshirt", "long_sleeve", "crop_top", "tunic", "batwing")
 _SPLITS = ("train", "unseen")
 
@@ -265,6 +270,17 @@ class GarmentConfig:
     max_faces: int = 20_000  # a file with more triangles is refused before any work; our choice:
     #   3x the densest procedural top at the default edge length (3k-6.5k faces), since simulation
     #   time grows with the particles and a 200k-face scan would run for minutes per action
+    remesh: str = "auto"  # "always": re-triangulate the flat outline at edge_length; "never": keep
+    #   the file's triangles; "auto" (our choice): keep them only where the edges already suit the simulator
+    remesh_keep_edge_range: tuple[float, float] = (0.5, 1.6)  # "auto" keeps a mesh whose flat edges lie
+    #   in this many edge_length ... (the generator's own spread, 99.8 % of its edges)
+    remesh_keep_fraction: float = 0.99  # ... for at least this share of its edges
+    max_side_overlap: float = 1.5  # a flattened side whose faces cover its outline this many times over
+    #   folds onto itself and is refused; our choice: 13 public tops measure 1.00-1.11 (docs/garments.md)
+    outline_simplify_ratio: float = 0.25  # outline detail below this * edge_length is smoothed away
+    outline_corner_deg: float = 45.0  # outline turns sharper than this stay corners of the new mesh
+    min_opening_ratio: float = 1.0  # outline runs (openings, seams) and corners closer than this *
+    #   edge_length join their neighbours; our choice: keeping them would need edges shorter than the target
 
     def __post_init__(self) -> None:
         check_ranges(
@@ -290,7 +306,15 @@ class GarmentConfig:
             plausible_size_range="range>0",
             seam_band_ratio="0..1",
             max_faces=">=1",
+            remesh_keep_edge_range="range>0",
+            remesh_keep_fraction="0..1",
+            max_side_overlap=">=1",
+            outline_simplify_ratio=">=0",
+            outline_corner_deg=">0 and <180",
+            min_opening_ratio=">=0",
         )
+        if self.remesh not in REMESH_MODES:
+            raise ValueError(f"GarmentConfig.remesh must be one of {', '.join(REMESH_MODES)}, got {self.remesh!r}")
 
     @property
     def num_garments(self) -> int:
@@ -518,7 +542,16 @@ def _resample_polyline(points: np.ndarray, edge_length: float, min_segments: int
     return np.stack([np.interp(s, arc, points[:, 0]), np.interp(s, arc, points[:, 1])], axis=1)
 
 
-def _resample_outline(pieces: list[_Piece], edge_length: float) -> _Boundary:
+def _resample_pieces(pieces: list[_Piece], edge_length: float) -> tuple[np.ndarray, np.ndarray, dict[str, np.ndarray]]:
+    """One closed loop of pieces resampled at ``edge_length``, each piece's end points kept.
+
+    A vertex where a sewn piece meets an open one is sewn; an open piece gets at least
+    ``_MIN_OPEN_SEGMENTS`` segments, so that it has an unshared vertex.
+
+    Returns:
+        ``(points (Nb, 2), sewn (Nb,) bool, members)``: the loop without its closing point, and
+        piece tag -> indices of its points (both end points).
+    """
     chunks, sewn, members = [], [], {}
     start = 0
     for k, pc in enumerate(pieces):
@@ -532,7 +565,11 @@ def _resample_outline(pieces: list[_Piece], edge_length: float) -> _Boundary:
         start += len(pts)
     total = start
     members = {tag: idx % total for tag, idx in members.items()}
-    points = np.concatenate(chunks)
+    return np.concatenate(chunks), np.concatenate(sewn), members
+
+
+def _resample_outline(pieces: list[_Piece], edge_length: float) -> _Boundary:
+    points, sewn, members = _resample_pieces(pieces, edge_length)
     corners = {}
     for side in ("left", "right"):
         hem = points[members[f"{side}_hem"]]
@@ -540,7 +577,7 @@ def _resample_outline(pieces: list[_Piece], edge_length: float) -> _Boundary:
         # shoulder tip: where the shoulder seam meets the sleeve (or the armhole on a tank top)
         shoulder = pieces[[pc.tag for pc in pieces].index(f"{side}_shoulder")].points
         corners[f"{side}_shoulder"] = shoulder[0] if side == "right" else shoulder[-1]
-    return _Boundary(points, np.concatenate(sewn), members, corners)
+    return _Boundary(points, sewn, members, corners)
 
 
 def _outline_fault(boundary: _Boundary, config: GarmentConfig) -> str:
@@ -571,16 +608,37 @@ def _triangulate(boundary: _Boundary, config: GarmentConfig) -> tuple[np.ndarray
     Triangle's ``Y`` switch forbids Steiner points on the boundary, so the boundary vertices are
     exactly the resampled outline (indices ``0 .. Nb-1``) and their sewn / open flags hold.
     """
-    import triangle  # local: only the generator needs it
-
     nb = len(boundary.points)
     segments = np.stack([np.arange(nb), (np.arange(nb) + 1) % nb], axis=1)
+    return _triangulate_pslg(boundary.points, segments, np.zeros((0, 2)), config)
+
+
+def _triangulate_pslg(
+    boundary: np.ndarray, segments: np.ndarray, holes: np.ndarray, config: GarmentConfig
+) -> tuple[np.ndarray, np.ndarray]:
+    """Triangle's quality mesh of the region that closed loops of ``segments`` bound.
+
+    Args:
+        boundary: Loop vertices, shape ``(Nb, 2)``; they come back first and unchanged.
+        segments: Loop edges, shape ``(S, 2)``, indices into ``boundary``.
+        holes: One point inside each hole of the region, shape ``(H, 2)``.
+        config: ``min_angle``, ``max_area_factor`` and ``edge_length``.
+
+    Returns:
+        ``(points (V2, 2), tris (F2, 3))``, triangles counter-clockwise.
+    """
+    import triangle  # local: only the generator and the re-triangulating loader need it
+
+    nb = len(boundary)
     max_area = config.max_area_factor * config.edge_length**2
     switches = f"pq{config.min_angle:g}a{max_area:.12f}YQ"
-    out = triangle.triangulate({"vertices": boundary.points, "segments": segments}, switches)
+    geometry = {"vertices": boundary, "segments": segments}
+    if len(holes):
+        geometry["holes"] = holes
+    out = triangle.triangulate(geometry, switches)
     points = np.asarray(out["vertices"], dtype=np.float64)
     tris = np.asarray(out["triangles"], dtype=np.int64)
-    if not np.allclose(points[:nb], boundary.points, atol=_POSITION_ATOL):
+    if len(points) < nb or not np.allclose(points[:nb], boundary, atol=_POSITION_ATOL):
         raise GarmentError("triangulation moved boundary vertices")  # Triangle contract broken
     return points, _counter_clockwise(points, tris)
 
@@ -1230,6 +1288,205 @@ def _boundary_loops(faces: np.ndarray, num_vertices: int) -> list[np.ndarray]:
     return [loop for loop in loops if len(loop) >= 3]
 
 
+# --------------------------------------------------------------------------------------------
+# Re-triangulation of a loaded garment
+# --------------------------------------------------------------------------------------------
+
+_SLIVER_AREA_REL = 1e-9  # a projected face smaller than this * size^2 adds nothing to an outline
+_ON_BOUNDARY_REL = 1e-6  # an outline segment this close (* size) to a file boundary edge lies on it
+
+
+def _needs_remesh(flat: np.ndarray, faces: np.ndarray, config: GarmentConfig) -> bool:
+    """Whether ``config.remesh`` asks to re-triangulate this flat mesh (``"auto"``: unless at least
+    ``remesh_keep_fraction`` of its edges are ``remesh_keep_edge_range`` edge lengths long)."""
+    if config.remesh != "auto":
+        return config.remesh == "always"
+    edges = _unique_edges(faces, len(flat))[0]
+    lengths = np.linalg.norm(flat[edges[:, 0]] - flat[edges[:, 1]], axis=1) / config.edge_length
+    low, high = config.remesh_keep_edge_range
+    return float(np.mean((lengths >= low) & (lengths <= high))) < config.remesh_keep_fraction
+
+
+def _flat_outline(xy: np.ndarray, faces: np.ndarray, side: np.ndarray, config: GarmentConfig, path: Path):
+    """The region the flattened garment covers (the union of its projected faces).
+
+    Each side (faces mostly on the front, mostly on the back) must exist and cover its own
+    outline no more than ``max_side_overlap`` times over; holes smaller than one target
+    triangle are filled.
+
+    Returns:
+        A :class:`shapely.geometry.Polygon`.
+    """
+    areas = np.abs(_signed_areas(xy, faces))
+    size = float(np.ptp(xy, axis=0).max())
+    seen = areas > _SLIVER_AREA_REL * size**2
+    face_side = side[faces].sum(axis=1)
+    for name, on_side in (("front", face_side > 0), ("back", face_side < 0)):
+        mine = on_side & seen
+        if not mine.any():
+            raise GarmentError(
+                f"{path}: it has no {name} side when flattened along its thinnest axis, so it is a single sheet, "
+                "not a two-layer top (fcbv garments have a front and a back joined at seams)"
+            )
+        covered = shapely.unary_union([shapely.geometry.Polygon(t) for t in xy[faces[mine]]]).area
+        overlap = float(areas[mine].sum() / covered)
+        if overlap > config.max_side_overlap:
+            raise GarmentError(
+                f"{path}: flattened along its thinnest axis, its {name} side covers its own outline {overlap:.2f} times "
+                f"over (max_side_overlap = {config.max_side_overlap:g}): the mesh folds over itself, which no flat "
+                "state can hold; pass up_axis if the orientation is wrong, else lay the garment flat in a modelling tool first"
+            )
+    region = shapely.unary_union([shapely.geometry.Polygon(t) for t in xy[faces[seen]]])
+    if isinstance(region, shapely.geometry.MultiPolygon):
+        parts = sorted((p.area for p in region.geoms), reverse=True)
+        raise GarmentError(
+            f"{path}: flattened, it falls apart into {len(parts)} regions ({', '.join(f'{a:.3g}' for a in parts[:4])} m^2) "
+            "joined only by faces seen edge-on; fcbv needs one flat garment"
+        )
+    holes = [ring for ring in region.interiors if shapely.geometry.Polygon(ring).area > config.edge_length**2]
+    return shapely.geometry.Polygon(region.exterior, holes)
+
+
+def _runs(flags: np.ndarray, lengths: np.ndarray, min_length: float) -> list[tuple[int, int, bool]]:
+    """Maximal runs of equal ``flags`` around a closed loop of segments, as ``(first, count, flag)``;
+    a run shorter than ``min_length`` takes its neighbours' flag (the shortest first), except the
+    last sewn (True) run."""
+    flags = flags.copy()
+    while True:
+        n = len(flags)
+        change = np.flatnonzero(flags != np.roll(flags, 1))
+        if len(change) == 0:
+            return [(0, n, bool(flags[0]))]
+        bounds = np.append(change, change[0] + n)
+        runs = [(int(a), int(b - a), bool(flags[a % n])) for a, b in zip(bounds[:-1], bounds[1:])]
+        sewn_runs = sum(flag for _, _, flag in runs)
+        short = [
+            (lengths[np.arange(a, a + k) % n].sum(), a, k, flag)
+            for a, k, flag in runs
+            if lengths[np.arange(a, a + k) % n].sum() < min_length and not (flag and sewn_runs == 1)
+        ]
+        if not short:
+            return runs
+        _, a, k, flag = min(short)
+        flags[np.arange(a, a + k) % n] = not flag
+
+
+def _corner_split(points: np.ndarray, max_turn_deg: float, min_length: float) -> list[np.ndarray]:
+    """Split a polyline ``(k, 2)`` at the interior points where it turns more than
+    ``max_turn_deg``, sharpest first, skipping a corner closer than ``min_length`` (along the
+    line) to an end or a corner already kept."""
+    d = np.diff(points, axis=0)
+    arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(d, axis=1))])
+    heading = np.arctan2(d[:, 1], d[:, 0])
+    turn = np.abs((np.diff(heading) + np.pi) % (2 * np.pi) - np.pi)
+    cuts = [0, len(points) - 1]
+    for k in np.argsort(-turn):
+        if turn[k] <= math.radians(max_turn_deg):
+            break
+        if np.min(np.abs(arc[cuts] - arc[k + 1])) >= min_length:
+            cuts.append(int(k + 1))
+    cuts.sort()
+    return [points[a : b + 1] for a, b in zip(cuts[:-1], cuts[1:])]
+
+
+def _ring_pieces(ring: np.ndarray, openings, size: float, config: GarmentConfig) -> list[_Piece]:
+    """A closed outline ring ``(N, 2)`` (no closing point) as sewn and open pieces.
+
+    A segment lies on an opening when it runs along a boundary edge of the file's mesh
+    (``openings``, their projection); seams are the rest of the outline, where the flattened
+    garment folds from front to back.
+    """
+    n = len(ring)
+    nxt = np.roll(ring, -1, axis=0)
+    lengths = np.linalg.norm(nxt - ring, axis=1)
+    on_opening = shapely.distance(openings, shapely.points(0.5 * (ring + nxt))) <= _ON_BOUNDARY_REL * size
+    pieces: list[_Piece] = []
+    min_length = config.min_opening_ratio * config.edge_length
+    for first, count, sewn in _runs(~on_opening, lengths, min_length):
+        run = ring[np.arange(first, first + count + 1) % n]
+        line = shapely.geometry.LineString(run).simplify(config.outline_simplify_ratio * config.edge_length)
+        for part in _corner_split(np.asarray(line.coords), config.outline_corner_deg, min_length):
+            pieces.append(_Piece(part, sewn, "seam" if sewn else "opening"))
+    return pieces
+
+
+@dataclass(frozen=True)
+class _Remeshed:
+    layers: _TwoLayers
+    seams: int  # sewn outline vertices
+    openings: int  # unsewn outline vertices
+
+
+def _remesh(xy: np.ndarray, faces: np.ndarray, side: np.ndarray, config: GarmentConfig, path: Path) -> _Remeshed:
+    """Re-triangulate a flattened garment at ``edge_length``, as the generator builds a top.
+
+    The outline (see :func:`_flat_outline`) is split into openings and seams (see
+    :func:`_ring_pieces`) and resampled at the edge length; Triangle fills it, and the two layers
+    are built from that one triangulation, sharing the seam vertices (:func:`_two_layers`).
+
+    Args:
+        xy: Flat positions of the file's (cleaned) vertices, shape ``(V, 2)``, metres.
+        faces: Its triangles, shape ``(F, 3)``.
+        side: Its vertices' sides, shape ``(V,)``: +1 front, -1 back, 0 seam.
+    """
+    region = _flat_outline(xy, faces, side, config, path)
+    unique, _, counts = _unique_edges(faces, len(xy))
+    rim = unique[counts == 1]
+    openings = shapely.geometry.MultiLineString([xy[e] for e in rim]) if len(rim) else shapely.geometry.MultiLineString()
+    size = float(np.ptp(xy, axis=0).max())
+    rings = [region.exterior, *region.interiors]
+    chunks, sewn, segments, start = [], [], [], 0
+    for ring in rings:
+        pieces = _ring_pieces(np.asarray(ring.coords)[:-1], openings, size, config)
+        points, flags, _ = _resample_pieces(pieces, config.edge_length)
+        chunks.append(points)
+        sewn.append(flags)
+        k = np.arange(len(points))
+        segments.append(start + np.stack([k, (k + 1) % len(points)], axis=1))
+        start += len(points)
+    boundary = np.concatenate(chunks)
+    if not np.concatenate(sewn).any():
+        raise GarmentError(
+            f"{path}: its whole flattened outline is open (the file's boundary edges), so no seam joins front and back: "
+            "a single sheet, not a two-layer top"
+        )
+    resampled = shapely.geometry.Polygon(chunks[0], chunks[1:])
+    if not resampled.is_valid:
+        raise GarmentError(
+            f"{path}: its flattened outline comes closer to itself than one edge ({config.edge_length:g} m; "
+            f"{shapely.validation.explain_validity(resampled)}); a smaller --sim.garments.edge_length resolves it"
+        )
+    holes = np.array([shapely.geometry.Polygon(r).representative_point().coords[0] for r in region.interiors]).reshape(-1, 2)
+    points, tris = _triangulate_pslg(boundary, np.concatenate(segments), holes, config)
+    flags = np.zeros(len(points), dtype=bool)
+    flags[: len(boundary)] = np.concatenate(sewn)
+    points, tris, flags = _split_sewn_chords(points, tris, flags)
+    outline = np.concatenate(sewn)
+    return _Remeshed(_two_layers(points, tris, flags, config.layer_gap_ratio), int(outline.sum()), int((~outline).sum()))
+
+
+def _nearest_on_layer(xy: np.ndarray, side: np.ndarray, targets_xy: np.ndarray, target_side: np.ndarray) -> np.ndarray:
+    """For each target point, the nearest vertex that its layer holds.
+
+    Args:
+        xy, side: Vertices of a two-layer garment, shapes ``(V, 2)`` and ``(V,)``.
+        targets_xy, target_side: Points and their sides, ``(T, 2)`` and ``(T,)``; a front point
+            (+1) maps to a front or seam vertex, a back point (-1) to a back or seam vertex, a
+            seam point (0) to any vertex.
+
+    Returns:
+        Vertex indices, shape ``(T,)``, int64.
+    """
+    found = np.zeros(len(targets_xy), dtype=np.int64)
+    for layer in (-1, 0, 1):
+        wanted = target_side == layer
+        if not wanted.any():
+            continue
+        pool = np.flatnonzero(side * layer >= 0) if layer else np.arange(len(xy))
+        found[wanted] = pool[cKDTree(xy[pool]).query(targets_xy[wanted])[1]]
+    return found
+
+
 def _derived_labels(flat: np.ndarray, faces: np.ndarray, config: GarmentConfig) -> dict[str, np.ndarray]:
     """Landmarks read off the boundary loops of a loaded garment (see docs/garments.md)."""
     loops = _boundary_loops(faces, len(flat))
@@ -1261,9 +1518,11 @@ def _derived_labels(flat: np.ndarray, faces: np.ndarray, config: GarmentConfig) 
 
 
 def _user_labels(
-    labels: Mapping[str, Sequence[int]], old_to_new: np.ndarray, path: Path
+    labels: Mapping[str, Sequence[int]], old_to_new: np.ndarray, to_output: np.ndarray, path: Path
 ) -> dict[str, np.ndarray]:
-    """User labels index the file's vertices (as trimesh reads them); map them through the clean-up."""
+    """User labels index the file's vertices (as trimesh reads them); map them through the
+    clean-up (``old_to_new``, -1 for a dropped vertex) and then to the output mesh (``to_output``:
+    cleaned vertex -> garment vertex)."""
     mapped = {}
     for label, idx in labels.items():
         idx = np.asarray(idx, dtype=np.int64).reshape(-1)
@@ -1272,7 +1531,7 @@ def _user_labels(
                 f"{path}: label {label!r} indexes outside the file's 0..{len(old_to_new) - 1} vertices"
             )
         new = old_to_new[idx]
-        mapped[label] = np.unique(new[new >= 0])
+        mapped[label] = np.unique(to_output[new[new >= 0]])
     return mapped
 
 
@@ -1332,9 +1591,16 @@ def load_garment(
     if report is not None:
         warnings.warn(report, GarmentScaleWarning, stacklevel=2)
     faces = _orient_outward(flat, faces, side)
+    params = {"scale": factor, "file_vertices": float(len(flat)), "remeshed": 0.0}
+    to_output = np.arange(len(flat))
+    if _needs_remesh(flat, faces, config):
+        remeshed = _remesh(flat[:, :2], faces, side, config, path).layers
+        to_output = _nearest_on_layer(remeshed.vertices[:, :2], remeshed.side, flat[:, :2], side)
+        flat, faces, side, layer_gap = remeshed.vertices, remeshed.faces, remeshed.side, remeshed.layer_gap
+        params["remeshed"] = 1.0
     found = _derived_labels(flat, faces, config)
     if labels:
-        found.update(_user_labels(labels, old_to_new, path))
+        found.update(_user_labels(labels, old_to_new, to_output, path))
     return Garment(
         name=name or path.stem,
         vertices=flat.astype(np.float32),
@@ -1344,5 +1610,5 @@ def load_garment(
         garment_id=None,
         split="external",
         style="mesh",
-        params={"scale": factor, "layer_gap": layer_gap},
+        params={**params, "layer_gap": layer_gap},
     )
