@@ -147,6 +147,8 @@ def test_sim_show_honours_scale(long_sleeve: Garment, tmp_path: Path, capsys) ->
     assert main(["sim", "show", "--mesh", str(path), "--up_axis", "y", "--scale", repr(metres_per_unit), "--out", str(out), *FAST]) == 0
     captured = capsys.readouterr()
     assert f"shirt ({long_sleeve.size:.2f} m across): flat" in captured.out
+    # its 5 cm edges are twice demo.yaml's 2.5 cm: the loader re-triangulates it and says so
+    assert f"shirt: re-triangulated at 0.025 m edges, {long_sleeve.num_vertices} file vertices -> " in captured.out
     assert "warning" not in captured.err and out.is_file()
 
 

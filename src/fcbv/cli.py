@@ -252,6 +252,10 @@ def run_sim_show(cfg: Namespace) -> int:
     ]
     path = show.save_image(show.strip(frames), out)
     garment = env.batch.garments[0]
+    if "remeshed" in garment.params:  # a loaded mesh: say what the loader did with its triangles
+        file_vertices = int(garment.params["file_vertices"])
+        print(f"{garment.name}: re-triangulated at {cfg.sim.garments.edge_length:g} m edges, {file_vertices} file vertices -> "
+              f"{garment.num_vertices}" if garment.params["remeshed"] else f"{garment.name}: kept the file's triangles ({file_vertices} vertices)")
     print(f"{garment.name} ({garment.size:.2f} m across): flat {flat_cov:.3f}, crumpled {crumpled_cov:.3f}, "
           f"after {action.primitive.value} {after_cov:.3f} -> {path}")
     return 0
