@@ -1410,14 +1410,7 @@ def _ring_pieces(ring: np.ndarray, openings, size: float, config: GarmentConfig)
     return pieces
 
 
-@dataclass(frozen=True)
-class _Remeshed:
-    layers: _TwoLayers
-    seams: int  # sewn outline vertices
-    openings: int  # unsewn outline vertices
-
-
-def _remesh(xy: np.ndarray, faces: np.ndarray, side: np.ndarray, config: GarmentConfig, path: Path) -> _Remeshed:
+def _remesh(xy: np.ndarray, faces: np.ndarray, side: np.ndarray, config: GarmentConfig, path: Path) -> _TwoLayers:
     """Re-triangulate a flattened garment at ``edge_length``, as the generator builds a top.
 
     The outline (see :func:`_flat_outline`) is split into openings and seams (see
@@ -1461,8 +1454,7 @@ def _remesh(xy: np.ndarray, faces: np.ndarray, side: np.ndarray, config: Garment
     flags = np.zeros(len(points), dtype=bool)
     flags[: len(boundary)] = np.concatenate(sewn)
     points, tris, flags = _split_sewn_chords(points, tris, flags)
-    outline = np.concatenate(sewn)
-    return _Remeshed(_two_layers(points, tris, flags, config.layer_gap_ratio), int(outline.sum()), int((~outline).sum()))
+    return _two_layers(points, tris, flags, config.layer_gap_ratio)
 
 
 def _nearest_on_layer(xy: np.ndarray, side: np.ndarray, targets_xy: np.ndarray, target_side: np.ndarray) -> np.ndarray:
@@ -1594,7 +1586,7 @@ def load_garment(
     params = {"scale": factor, "file_vertices": float(len(flat)), "remeshed": 0.0}
     to_output = np.arange(len(flat))
     if _needs_remesh(flat, faces, config):
-        remeshed = _remesh(flat[:, :2], faces, side, config, path).layers
+        remeshed = _remesh(flat[:, :2], faces, side, config, path)
         to_output = _nearest_on_layer(remeshed.vertices[:, :2], remeshed.side, flat[:, :2], side)
         flat, faces, side, layer_gap = remeshed.vertices, remeshed.faces, remeshed.side, remeshed.layer_gap
         params["remeshed"] = 1.0
