@@ -132,7 +132,8 @@ def test_implausible_size_is_an_error_naming_scale(long_sleeve: Garment, tmp_pat
 
 def test_plausible_size_range_is_a_setting(long_sleeve: Garment, tmp_path: Path) -> None:
     path, _ = write_shirt(tmp_path, long_sleeve)
-    config = dataclasses.replace(COARSE_GARMENTS, plausible_size_range=(0.05, 2.0))
+    # the file's own triangles: a 6 cm garment re-triangulated at 5 cm edges would lose its corners
+    config = dataclasses.replace(COARSE_GARMENTS, plausible_size_range=(0.05, 2.0), remesh="never")
     with pytest.warns(GarmentScaleWarning):
         assert load_garment(path, config, up_axis="y").size == pytest.approx(0.061, rel=1e-3)
 
@@ -146,6 +147,8 @@ def test_sim_show_honours_scale(long_sleeve: Garment, tmp_path: Path, capsys) ->
     assert main(["sim", "show", "--mesh", str(path), "--up_axis", "y", "--scale", repr(metres_per_unit), "--out", str(out), *FAST]) == 0
     captured = capsys.readouterr()
     assert f"shirt ({long_sleeve.size:.2f} m across): flat" in captured.out
+    # its 5 cm edges are twice demo.yaml's 2.5 cm: the loader re-triangulates it and says so
+    assert f"shirt: re-triangulated at 0.025 m edges, {long_sleeve.num_vertices} file vertices -> " in captured.out
     assert "warning" not in captured.err and out.is_file()
 
 
