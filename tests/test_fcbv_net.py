@@ -488,10 +488,17 @@ def test_loss_settings_are_declared_once_and_reach_both_networks(features_file) 
         SimSF(net=tiny_sim_sf_net(), lambda_valu=3.0)
 
 
-def test_the_shipped_zoo_checkpoint_loads_with_every_hyper_parameter() -> None:
-    """checkpoints/fcbv-cpu (written before the loss settings moved to the base class) loads
-    and keeps each stored hyper-parameter."""
-    checkpoint = next((Path(__file__).parents[1] / "checkpoints" / "fcbv-cpu").glob("*/fcbv-cpu.ckpt"))
+SHIPPED = sorted((Path(__file__).parents[1] / "checkpoints" / "fcbv-cpu").glob("*/fcbv-cpu.ckpt"))
+
+
+def test_the_zoo_ships_fcbv_cpu() -> None:
+    assert SHIPPED
+
+
+@pytest.mark.parametrize("checkpoint", SHIPPED, ids=lambda p: f"v{p.parent.name}")
+def test_the_shipped_zoo_checkpoint_loads_with_every_hyper_parameter(checkpoint: Path) -> None:
+    """Every shipped version of checkpoints/fcbv-cpu (some written before the loss settings
+    moved to the base class) loads and keeps each stored hyper-parameter."""
     stored = torch.load(checkpoint, weights_only=True)["hyper_parameters"]
     model = FCBVNet.load_checkpoint(checkpoint)
     for key, value in stored.items():
