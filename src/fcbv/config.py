@@ -22,6 +22,31 @@ import yaml
 
 #: Repository root when fcbv runs from a source checkout (editable install).
 REPO_ROOT = Path(__file__).resolve().parents[2]
+#: Where a built wheel keeps the checkout's ``configs/`` and ``checkpoints/`` (setup.py copies them
+#: in): ``fcbv/_data/`` inside the installed package, read through importlib.resources.
+PACKAGE_DATA = "_data"
+
+
+def is_checkout() -> bool:
+    """Whether fcbv runs from a source checkout (its pyproject.toml beside ``src/``)."""
+    return (REPO_ROOT / "pyproject.toml").is_file() and (REPO_ROOT / "src" / "fcbv").is_dir()
+
+
+def resource(relative: str | Path) -> Path | None:
+    """A file the project ships (``configs/sim/demo.yaml``, ``checkpoints/manifest.json``): the
+    source checkout's when fcbv runs from one, else the installed package's copy
+    (:data:`PACKAGE_DATA`); ``None`` if neither has it."""
+    relative = Path(relative)
+    if is_checkout():
+        candidate = REPO_ROOT / relative
+        return candidate if candidate.exists() else None
+    from importlib.resources import as_file, files
+
+    traversable = files("fcbv").joinpath(PACKAGE_DATA, *relative.parts)
+    if not traversable.is_file() and not traversable.is_dir():
+        return None
+    with as_file(traversable) as path:  # a real path for an installed (unzipped) wheel
+        return Path(path)
 
 
 def plain(value: Any) -> Any:
@@ -166,10 +191,11 @@ def dataclass_yaml(config: Any, indent: int = 0) -> str:
 
 
 def find_config(relative: str | Path) -> Path | None:
-    """``relative`` (e.g. ``configs/sim/demo.yaml``) in the working directory, else in the source
-    checkout fcbv was installed from; ``None`` if neither has it."""
-    for base in (Path.cwd(), REPO_ROOT):
-        candidate = base / relative
-        if candidate.is_file():
-            return candidate
-    return None
+    """``relative`` (e.g. ``configs/sim/demo.yaml``) in the working directory, else the copy fcbv
+    ships (:func:`resource`: the source checkout's, or the installed package's); ``None`` if
+    none has it."""
+    candidate = Path.cwd() / relative
+    if candidate.is_file():
+        return candidate
+    shipped = resource(relative)
+    return shipped if shipped is not None and shipped.is_file() else None

@@ -31,8 +31,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from urllib.parse import urljoin, urlparse
 
-#: Default manifest: the repository's ``checkpoints/manifest.json`` (``$FCBV_ZOO_MANIFEST`` overrides).
-DEFAULT_MANIFEST = Path(__file__).resolve().parents[3] / "checkpoints" / "manifest.json"
+#: Default manifest: the shipped ``checkpoints/manifest.json``, the checkout's or the installed package's copy
+#: (``$FCBV_ZOO_MANIFEST`` overrides).
+DEFAULT_MANIFEST = Path("checkpoints") / "manifest.json"  # a shipped resource (fcbv.config.resource)
 
 #: Environment variables the zoo reads.
 ENV_MANIFEST, ENV_URL, ENV_OFFLINE, ENV_HOME = "FCBV_ZOO_MANIFEST", "FCBV_ZOO_URL", "FCBV_OFFLINE", "FCBV_HOME"
@@ -93,7 +94,11 @@ def version_key(version: str) -> tuple:
 
 def manifest_path() -> Path:
     """The manifest in use: ``$FCBV_ZOO_MANIFEST``, else :data:`DEFAULT_MANIFEST`."""
-    return Path(os.environ.get(ENV_MANIFEST) or DEFAULT_MANIFEST)
+    if os.environ.get(ENV_MANIFEST):
+        return Path(os.environ[ENV_MANIFEST])
+    from fcbv.config import REPO_ROOT, resource
+
+    return resource(DEFAULT_MANIFEST) or REPO_ROOT / DEFAULT_MANIFEST  # the latter: named in the error that it is missing
 
 
 def cache_dir() -> Path:
