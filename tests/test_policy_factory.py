@@ -54,3 +54,4 @@ def test_collection_and_evaluation_build_the_same_policy_for_a_name(features_fil
         CollectConfig(policy="orcale")
     with pytest.raises(ValueError, match="method 'b': unknown policy 'simsf'"):
         EvalConfig(methods=[{"name": "b", "policy": "simsf"}])
+

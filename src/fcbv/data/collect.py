@@ -43,7 +43,7 @@ from fcbv.data.shards import (
     FINGERPRINT, FolderLock, ShardError, ShardWarning, ShardWriter, concatenate, read_manifest, settings_fingerprint,
     sha256_of,
 )
-from fcbv.policy.base import Policy
+from fcbv.policy.base import Policy, run_steps
 from fcbv.policy.factory import NEEDS, canonical_name
 from fcbv.policy.factory import make_policy as build_policy
 from fcbv.policy.oracle import OracleConfig, OraclePolicy
@@ -251,25 +251,15 @@ def run_episodes(env: GarmentEnv, policy: Policy, config: CollectConfig, episode
     episode-then-step order."""
     garments = [episode_garment(env, config, e) for e in episodes]
     seeds = [episode_seed(config, e) for e in episodes]
-    observations = env.reset(garments, seed=seeds)
     per_episode: list[list[dict]] = [[] for _ in episodes]
-    for step in range(config.max_steps):
-        if env.done.all():
-            break
-        active = ~env.done  # an episode ends with its Done (which is recorded: it is a label too)
-        actions = policy.act(env, observations)
-        coverage_before = env.coverage.copy()
-        next_observations, rewards, coverage_after, _ = env.step(actions)
-        for b, (obs, action) in enumerate(zip(observations, actions)):
-            if not active[b]:
-                continue
+    for step in run_steps(env, policy, env.reset(garments, seed=seeds), config.max_steps):
+        for b in np.flatnonzero(step.active):  # an episode's Done is recorded: it is a label too
             per_episode[b].append(
                 transition_record(
-                    obs, action, coverage_before[b], coverage_after[b], rewards[b], policy.source,
-                    policy.name, garments[b], seeds[b], step, episodes[b],
+                    step.observations[b], step.actions[b], step.coverage_before[b], step.coverage_after[b],
+                    step.rewards[b], policy.source, policy.name, garments[b], seeds[b], step.index, episodes[b],
                 )
             )
-        observations = next_observations
     return [r for ep in per_episode for r in ep]
 
 

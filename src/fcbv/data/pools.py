@@ -25,6 +25,7 @@ from typing import Sequence
 
 import numpy as np
 
+from fcbv.policy.base import run_steps
 from fcbv.policy.exploration import RandomPolicy, RandomPolicyConfig
 from fcbv.data.shards import ShardError, atomic_write_bytes, sha256_of
 from fcbv.sim.batch import GarmentBatch
@@ -76,8 +77,8 @@ def build_pools(config: PoolConfig, progress: bool = True) -> dict:
         for k in range(1, config.states):
             if not config.chain:
                 observations = env.reset(chunk, seed=[config.seed * 100003 + k] * len(chunk), crumpled=config.crumpled)
-            for _ in range(config.random_actions):
-                observations, _, _, _ = env.step(policy.act(env, observations))
+            for step in run_steps(env, policy, observations, config.random_actions):
+                observations = step.next_observations
             q = env.sim.positions()
             for b in range(len(chunk)):
                 states[b].append(q[env.batch.env_slice(b)])

@@ -17,6 +17,7 @@ from typing import Sequence
 import numpy as np
 
 from fcbv.eval.diagnostics import action_record
+from fcbv.policy.base import run_steps
 from fcbv.sim.env import GarmentEnv
 
 
@@ -64,16 +65,11 @@ def rollout_with_log(env: GarmentEnv, policy, starts: Sequence[tuple], max_actio
         observations = env.reset([g for g, _ in chunk], seed=[s for _, s in chunk], positions=given)
         coverage = [[float(c)] for c in env.coverage]
         log: list[list[dict]] = [[] for _ in chunk]
-        for _ in range(max_actions):
-            if env.done.all():
-                break
-            active = ~env.done
-            actions = policy.act(env, observations)
-            observations, _, after, infos = env.step(actions)
-            for b in np.flatnonzero(active):
-                log[b].append(action_record(infos[b], float(after[b])))
-            for b in np.flatnonzero(active & ~env.done):
-                coverage[b].append(float(after[b]))
+        for step in run_steps(env, policy, observations, max_actions):
+            for b in np.flatnonzero(step.active):
+                log[b].append(action_record(step.infos[b], float(step.coverage_after[b])))
+            for b in np.flatnonzero(step.active & ~env.done):
+                coverage[b].append(float(step.coverage_after[b]))
         trajectories += coverage
         action_log += log
         if on_trial is not None:

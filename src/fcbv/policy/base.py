@@ -3,7 +3,8 @@ that make a policy's randomness a function of its episode and observation alone.
 
 from __future__ import annotations
 
-from typing import Protocol, Sequence
+from dataclasses import dataclass
+from typing import Iterator, Protocol, Sequence
 
 import numpy as np
 
@@ -44,3 +45,45 @@ def episode_rng(seed: int, salt: int, env: GarmentEnv, index: int, points: np.nd
 def _packed(*values: int) -> int:
     """Integers packed into one non-negative integer, 64 bits each (an entropy for SeedSequence)."""
     return sum((int(v) % 2**64) << (64 * i) for i, v in enumerate(values))
+
+
+@dataclass(frozen=True)
+class Step:
+    """One executed step of every environment of a batch (:func:`run_steps`).
+
+    Attributes:
+        index: The step's number, from 0.
+        active: ``(B,)`` bool: environments that had not ended before this step (an ended one's
+            action is ignored by ``env.step``).
+        observations: What the policy acted on, one per environment.
+        actions: The policy's actions.
+        coverage_before, rewards, coverage_after: ``(B,)`` arrays.
+        infos: ``env.step``'s per-environment info dicts.
+        next_observations: What the environments show after the step.
+    """
+
+    index: int
+    active: np.ndarray
+    observations: Sequence[Observation]
+    actions: Sequence[Action]
+    coverage_before: np.ndarray
+    rewards: np.ndarray
+    coverage_after: np.ndarray
+    infos: Sequence[dict]
+    next_observations: Sequence[Observation]
+
+
+def run_steps(env: GarmentEnv, policy: Policy, observations: Sequence[Observation], max_steps: int) -> Iterator[Step]:
+    """The one loop every rollout runs (collection, evaluation, deformation pools): ``policy`` acts on the
+    observations of a reset ``env`` until every environment is done (an episode ends with its
+    Done, which is a step too) or ``max_steps`` steps; one :class:`Step` per executed step."""
+    for index in range(max_steps):
+        if env.done.all():
+            return
+        active = ~env.done
+        actions = policy.act(env, observations)
+        before = env.coverage.copy()
+        next_observations, rewards, after, infos = env.step(actions)
+        yield Step(index, active, observations, actions, before, np.asarray(rewards), np.asarray(after), infos,
+                   next_observations)
+        observations = next_observations
