@@ -9,6 +9,7 @@ import pytest
 
 from fcbv.cli import main
 from fcbv.config import check_ranges
+from fcbv.policy.depth import SegmentationConfig
 from fcbv.sim.camera import CameraConfig
 from fcbv.sim.cloth import ClothConfig
 from fcbv.sim.coverage import CoverageConfig
@@ -21,7 +22,7 @@ INF = float("inf")
 
 CONFIGS = [
     GarmentConfig, ParamRanges, CameraConfig, CrumpleConfig, ClothConfig,
-    FlingConfig, DragConfig, PickPlaceConfig, PrimitiveConfig, CoverageConfig,
+    FlingConfig, DragConfig, PickPlaceConfig, PrimitiveConfig, CoverageConfig, SegmentationConfig,
 ]
 
 #: Numeric fields without a rule: gravity may point either way, colours and the light direction
@@ -131,7 +132,7 @@ def test_every_numeric_field_rejects_nan(cls, name: str, value) -> None:
 
 def test_numeric_field_list_is_complete() -> None:
     fields = {(cls.__name__, name) for cls, name, _ in _numeric_fields()}
-    assert len(fields) == 112  # a new numeric field needs its rule, and this count its update
+    assert len(fields) == 115  # a new numeric field needs its rule, and this count its update
     assert ("CameraConfig", "num_points") in fields and ("ParamRanges", "strap_width") in fields
     assert ("GarmentConfig", "plausible_size_range") in fields and ("GarmentConfig", "max_side_overlap") in fields
     assert ("ClothConfig", "gravity") not in fields and ("CameraConfig", "table_color") not in fields

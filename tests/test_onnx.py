@@ -277,3 +277,44 @@ def test_an_export_is_written_whole_with_ordinary_permissions(exported) -> None:
     assert sorted(p.name for p in folder.iterdir()) == ["pair_value.onnx", "policy.json", "scores.onnx"]
     for name in ("scores.onnx", "pair_value.onnx", "policy.json"):
         assert (folder / name).stat().st_mode & 0o777 == ordinary_file_mode(), name
+
+
+def test_infer_on_a_depth_view_acts_as_on_its_garment_cloud_and_answers_in_the_cameras_frame(exported, coarse_config, tmp_path, capsys) -> None:
+    """``fcbv infer view.npz`` (a depth image from a camera beside the table, its K and pose):
+    the action is the one for the same garment points given as a table-frame cloud, and its
+    points come back in the camera's frame and as pixels of its image, where the depth image
+    holds them."""
+    import json
+
+    from fcbv.cli import main
+    from fcbv.policy.depth import garment_cloud, make_depth_view
+    from fcbv.sim.camera import Camera, CameraConfig
+    from fcbv.sim.env import GarmentEnv
+
+    _, folder = exported
+    env = GarmentEnv(coarse_config)
+    env.reset([2], seed=[5])
+    camera = Camera(CameraConfig(image_size=160, fov_deg=50.0, position=(0.9, -0.7, 1.2)))
+    images = camera.render(env.batch, env.sim.particle_q)
+    K = camera.K.copy()
+    K[:2, 2] -= 0.5  # OpenCV: a pixel's centre at its integer coordinates
+    np.savez(tmp_path / "view.npz", depth=images.depth[0], K=K, table_from_camera=camera.world_from_camera_pose, rgb=images.rgb[0])
+    points, colors = garment_cloud(make_depth_view(images.depth[0], K, camera.world_from_camera_pose, images.rgb[0]))
+    np.savez(tmp_path / "cloud.npz", points=points, colors=colors)
+    with pytest.warns(UserWarning, match="resampled"):
+        assert main(["infer", str(tmp_path / "view.npz"), "--model", str(folder)]) == 0
+    from_view = json.loads(capsys.readouterr().out)
+    with pytest.warns(UserWarning, match="resampled"):
+        assert main(["infer", str(tmp_path / "cloud.npz"), "--model", str(folder)]) == 0
+    from_cloud = json.loads(capsys.readouterr().out)
+    assert from_view["schema"] == 1 and {k: v for k, v in from_view.items() if k != "camera"} == from_cloud
+    if from_view["primitive"] == "done":
+        assert from_view["camera"] == {}
+        return
+    for key in ("p1", "p2"):
+        u, v = from_view["camera"][f"{key}_pixel"]
+        if from_view["primitive"] == "pick_place" and key == "p2":
+            continue  # a place is a table point, not a depth pixel
+        assert abs(u - round(u)) < 1e-3 and abs(v - round(v)) < 1e-3  # a garment point is a pixel of the view
+        xyz = np.array(from_view["camera"][f"{key}_xyz"])
+        assert abs(images.depth[0][round(v), round(u)] - xyz[2]) < 1e-4  # at the depth the image holds there

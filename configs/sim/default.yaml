@@ -95,6 +95,8 @@ cloth:
 camera:
   image_size: 192  # paper: 192x192 projected plane for the heatmaps, so observation pixels ARE action pixels
   height: 2.0  # our choice: high enough to keep perspective mild (a 1 cm fold moves a point < 0.5 px)
+  position: null  # None (the policy's camera): overhead, `height` m above the origin, image rows along -y. Else the centre of a second view in world metres, e.g. a robot's depth camera beside the table, looking at `look_at` with the image's top towards +y (rendering and re-projection tests; the policy always observes through the overhead camera)
+  look_at: [0.0, 0.0, 0.0]
   fov_deg: 51.28  # our choice: vertical (= horizontal) field of view covering 2 * 2.0 * tan(25.64 deg) = 1.92 m of table, i.e. 1 cm per pixel: the widest flat top of the registry (a long sleeve, 1.71 m sleeve to sleeve) fits with margin
   num_points: 10000  # paper: N = 10,000 points per observation
   max_resample_rounds: 4  # our choice: rounds of re-sampling rays that slipped past a silhouette edge before the remainder is filled with repeated hits

@@ -579,7 +579,8 @@ def run_export(cfg: Namespace) -> int:
 
 
 def _infer_arguments(parser: ArgumentParser) -> None:
-    parser.add_argument("cloud", type=str, help="A point cloud: .ply, .obj or .npz (points, optional colors)")
+    parser.add_argument("cloud", type=str, help="A point cloud in the table frame (.ply, .obj, or .npz with points and optional "
+                        "colors), or a depth view (.npz with depth, K, table_from_camera and optional rgb, mask, depth_scale)")
     parser.add_argument("--model", type=str, required=True, help="An export folder (fcbv export) or a zoo model name")
     parser.add_argument("--seed", type=int, default=0, help="Resampling seed")
     parser.add_argument("--plot", type=str | None, default=None,
@@ -587,23 +588,37 @@ def _infer_arguments(parser: ArgumentParser) -> None:
                              "points, beside the chosen primitive's Q map")
 
 
+#: The version of ``fcbv infer``'s JSON: a key's meaning never changes within one version.
+INFER_SCHEMA = 1
+
+
 def run_infer(cfg: Namespace) -> int:
     from fcbv.policy.cloud import CloudError, cloud_observation, load_cloud
+    from fcbv.policy.depth import DepthViewError, garment_cloud, in_camera_frame, is_depth_view, load_depth_view
     from fcbv.policy.onnx import onnx_policy
     from fcbv.sim.camera import Camera, CameraConfig
 
     folder, _ = _onnx_model(cfg.model)
+    frame = None  # the caller's camera: (table_from_camera, K or None)
     try:
         policy = onnx_policy(folder)
-        points, colors = load_cloud(cfg.cloud)
+        if is_depth_view(cfg.cloud):
+            view = load_depth_view(cfg.cloud)
+            points, colors = garment_cloud(view)
+            frame = (view.table_from_camera, view.K)
+        else:
+            points, colors = load_cloud(cfg.cloud)
         camera = Camera(CameraConfig(**policy.backend.spec.get("camera", {})))
         obs = cloud_observation(points, colors, policy.backend.num_points, camera, cfg.seed, Path(cfg.cloud).name)
         decision = policy.decide([obs], maps=cfg.plot is not None)[0]
-    except (CloudError, FileNotFoundError, ValueError) as error:
+    except (CloudError, DepthViewError, FileNotFoundError, ValueError) as error:
         raise UsageError(str(error)) from None
     if cfg.plot is not None:
         _plot_decision(decision, obs, camera.config.image_size, cfg.plot)
-    print(json.dumps({k: decision[k] for k in ("primitive", "p1", "p2", "p1_xyz", "p2_xyz", "value", "probabilities")}, indent=1))
+    out = {"schema": INFER_SCHEMA, **{k: decision[k] for k in ("primitive", "p1", "p2", "p1_xyz", "p2_xyz", "value", "probabilities")}}
+    if frame is not None:
+        out["camera"] = in_camera_frame(decision, *frame)
+    print(json.dumps(out, indent=1))
     return 0
 
 
@@ -633,7 +648,7 @@ SUBCOMMANDS: dict[str, Subcommand] = {
     "data pools": Subcommand("Simulate and store deformation pools (states per garment) for feature pre-training", _pools_arguments, run_pools, "pools"),
     "evaluate": Subcommand("Steps80, FinalCovH5 and Drop80 of several methods on seen and unseen garments, with the coverage figure", _evaluate_arguments, run_evaluate, "evaluate"),
     "export": Subcommand("ONNX graphs of an FCBV-Net checkpoint for torch-free inference", _export_arguments, run_export),
-    "infer": Subcommand("The action for a point-cloud file (.ply/.obj/.npz) from an ONNX export or zoo model, as JSON", _infer_arguments, run_infer),
+    "infer": Subcommand("The action for a point cloud or a depth camera's image from an ONNX export or zoo model, as JSON", _infer_arguments, run_infer),
     "zoo list": Subcommand("Pretrained models of the zoo, every version, with their metrics and what is cached", _zoo_list_arguments,
                            run_zoo_list),
     "zoo add": Subcommand("Export a checkpoint and register it in the zoo manifest with its config and evaluated metrics", _zoo_add_arguments, run_zoo_add, None),

@@ -51,6 +51,12 @@ class CameraConfig:
     image_size: int = 192
     # our choice: high enough to keep perspective mild (a 1 cm fold moves a point < 0.5 px)
     height: float = 2.0
+    # None (the policy's camera): overhead, `height` m above the origin, image rows along -y.
+    # Else the centre of a second view in world metres, e.g. a robot's depth camera beside the
+    # table, looking at `look_at` with the image's top towards +y (rendering and re-projection
+    # tests; the policy always observes through the overhead camera)
+    position: tuple[float, float, float] | None = None
+    look_at: tuple[float, float, float] = (0.0, 0.0, 0.0)
     # our choice: vertical (= horizontal) field of view covering 2 * 2.0 * tan(25.64 deg) = 1.92 m of
     # table, i.e. 1 cm per pixel: the widest flat top of the registry (a long sleeve, 1.71 m
     # sleeve to sleeve) fits with margin
@@ -108,6 +114,10 @@ class CameraConfig:
             texture_contrast="0..1",
             ambient="0..1",
         )
+        for name in ("position", "look_at"):
+            value = getattr(self, name)
+            if value is not None and (len(value) != 3 or not all(math.isfinite(float(v)) for v in value)):
+                raise ValueError(f"CameraConfig.{name} must be three finite numbers (metres), got {value!r}")
 
 
 @dataclass(frozen=True)
@@ -215,7 +225,8 @@ def cast_camera_rays(
     ray_env: wp.array(dtype=wp.int32),
     ray_pixel: wp.array(dtype=wp.vec2),
     env_offset: wp.array(dtype=wp.vec3),
-    camera_height: float,
+    origin: wp.vec3,
+    world_from_camera: wp.mat33,
     focal: float,
     principal: wp.vec2,
     max_depth: float,
@@ -229,18 +240,18 @@ def cast_camera_rays(
 ):
     """Cast R camera rays, each in its own environment: (R,) rays -> (R,) hit records.
 
-    ``hit_face`` is -1 where the ray misses the garment and sees the table (z = 0). The direction
-    has a unit z component, so the ray parameter is the depth along the optical axis.
-    ``hit_point`` is in the environment's own (un-shifted) world frame.
+    ``hit_face`` is -1 where the ray misses the garment and sees the table (z = 0; a ray that
+    never reaches it reports ``max_depth``). The direction has a unit component along the optical
+    axis, so the ray parameter is the depth along it. ``hit_point`` is in the environment's own
+    (un-shifted) world frame.
     """
     r = wp.tid()
     pixel = ray_pixel[r]
-    direction = wp.vec3(
-        (pixel[0] - principal[0]) / focal, -(pixel[1] - principal[1]) / focal, -1.0
-    )
-    origin = wp.vec3(0.0, 0.0, camera_height)
+    direction = world_from_camera * wp.vec3((pixel[0] - principal[0]) / focal, (pixel[1] - principal[1]) / focal, 1.0)
     query = wp.mesh_query_ray(mesh, origin + env_offset[ray_env[r]], direction, max_depth)
-    depth = camera_height
+    depth = max_depth
+    if direction[2] < 0.0:
+        depth = -origin[2] / direction[2]
     face = int(-1)
     front = int(1)
     normal = wp.vec3(0.0, 0.0, 1.0)
@@ -483,8 +494,23 @@ class _RayHits:
     depth: wp.array
 
 
+def look_at_rotation(position: np.ndarray, target: np.ndarray) -> np.ndarray:
+    """``(3, 3)`` rotation taking OpenCV camera axes (x right, y down, z forward) to world for a
+    camera at ``position`` looking at ``target``, the image's top towards world +y (as the
+    overhead camera's) or, for a camera looking along y, towards +z."""
+    forward = target - position
+    if not np.linalg.norm(forward) > 0:
+        raise ValueError(f"a camera cannot look at its own position {tuple(position)}")
+    forward = forward / np.linalg.norm(forward)
+    top = np.array([0.0, 1.0, 0.0]) if abs(forward[1]) < 0.99 else np.array([0.0, 0.0, 1.0])
+    down = -(top - forward * (top @ forward))
+    down /= np.linalg.norm(down)
+    return np.column_stack([np.cross(down, forward), down, forward])
+
+
 class Camera:
-    """Overhead pinhole RGB-D camera over every environment of a batch.
+    """Pinhole RGB-D camera over every environment of a batch: overhead by default (the policy's
+    view), or posed (``CameraConfig.position``) for a second view.
 
     Args:
         config: Geometry, appearance and sampling settings.
@@ -497,6 +523,11 @@ class Camera:
         size = self.config.image_size
         self.focal = 0.5 * size / math.tan(math.radians(self.config.fov_deg) / 2.0)
         self.principal = np.array([0.5 * size, 0.5 * size])
+        if self.config.position is None:
+            self._position, self._rotation = np.array([0.0, 0.0, self.config.height]), np.diag([1.0, -1.0, -1.0])
+        else:
+            self._position = np.asarray(self.config.position, np.float64)
+            self._rotation = look_at_rotation(self._position, np.asarray(self.config.look_at, np.float64))
         light = np.asarray(self.config.light_direction, np.float64)
         self._light = light / np.linalg.norm(light)
 
@@ -516,12 +547,20 @@ class Camera:
     @property
     def position(self) -> np.ndarray:
         """Camera centre in the world frame, shape ``(3,)``."""
-        return np.array([0.0, 0.0, self.config.height])
+        return self._position.copy()
 
     @property
     def world_from_camera(self) -> np.ndarray:
-        """Rotation taking OpenCV camera axes (x right, y down, z forward) to world, ``(3, 3)``."""
-        return np.diag([1.0, -1.0, -1.0])
+        """Rotation taking OpenCV camera axes (x right, y down, z forward) to world, ``(3, 3)``
+        (overhead: ``diag(1, -1, -1)``)."""
+        return self._rotation.copy()
+
+    @property
+    def world_from_camera_pose(self) -> np.ndarray:
+        """The camera's pose, ``(4, 4)``: camera-frame points (OpenCV axes) to world."""
+        pose = np.eye(4)
+        pose[:3, :3], pose[:3, 3] = self._rotation, self._position
+        return pose
 
     @property
     def table_half_extent(self) -> float:
@@ -646,12 +685,28 @@ class Camera:
     def _scene(self, batch: GarmentBatch, positions: Positions) -> EnvScene:
         positions = device_positions(batch, positions, self.device)
         # rays reach at most max_depth along the axis, where the view is widest
-        view_radius = math.sqrt(2.0) * self.table_half_extent * self._max_depth / self.config.height
+        if self.config.position is None:
+            view_radius = math.sqrt(2.0) * self.table_half_extent * self._max_depth / self.config.height
+        else:
+            reach = self._position + self._max_depth * self._ray_directions(self._image_corners())
+            view_radius = float(np.linalg.norm(reach[:, :2], axis=1).max())
         return build_env_scene(batch, positions, self.device, self.config.env_spacing, view_radius)
 
     @property
     def _max_depth(self) -> float:
-        return self.config.height + self.config.below_table_depth
+        """How far along the optical axis a ray is cast: to the plane ``below_table_depth`` under
+        the table, at the image corner that reaches it last."""
+        if self.config.position is None:
+            return self.config.height + self.config.below_table_depth
+        down = -self._ray_directions(self._image_corners())[:, 2]  # unit depth: the descent per metre of depth
+        if (down <= 0).any():
+            raise ValueError(f"camera at {tuple(self._position)} looking at {tuple(self.config.look_at)}: the corners of its "
+                             "image see above the horizon; look further down at the table")
+        return float(((self._position[2] + self.config.below_table_depth) / down).max())
+
+    def _image_corners(self) -> np.ndarray:
+        size = float(self.config.image_size)
+        return np.array([[0.0, 0.0], [size, 0.0], [0.0, size], [size, size]])
 
     def _cast(
         self, scene: EnvScene, ray_env: np.ndarray | wp.array, ray_pixel: np.ndarray | wp.array
@@ -682,7 +737,8 @@ class Camera:
                 ray_env,
                 ray_pixel,
                 scene.env_offset,
-                float(self.config.height),
+                wp.vec3(*self._position),
+                wp.mat33(*self._rotation.ravel()),
                 float(self.focal),
                 wp.vec2(*self.principal),
                 float(self._max_depth),
