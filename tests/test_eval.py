@@ -16,6 +16,9 @@ from fcbv.eval.evaluate import EvalConfig, MethodConfig
 from fcbv.eval.rollout import trial_starts
 from fakes import tiny_network
 
+#: The tests' coarse, briefly crumpled garments start smooth; they measure other things than smoothing.
+SMOOTH_STARTS_KEPT = ["--evaluate.redraw_smooth_starts", "false"]
+
 
 def test_metrics_on_hand_made_trajectories() -> None:
     """Reaches 80 % after 2 actions; never reaches (counts 8 + 1); stops early with Done after
@@ -65,7 +68,7 @@ def test_trial_starts_are_identical_across_methods(tmp_path: Path) -> None:
     assert trial_starts([5, 7], 3, seed=2) == [(5, 2000), (7, 2001), (5, 2002)]
     sim = coarse_sim_config(camera=CameraConfig(num_points=300))
     out = tmp_path / "eval"
-    args = ["evaluate", "--evaluate.methods", '[{name: Oracle, policy: oracle}, {name: Random, policy: random}]',
+    args = ["evaluate", *SMOOTH_STARTS_KEPT, "--evaluate.methods", '[{name: Oracle, policy: oracle}, {name: Random, policy: random}]',
             "--evaluate.conditions", "[seen, unseen]", "--evaluate.trials", "2", "--evaluate.max_actions", "1", "--evaluate.final_actions", "1",
             "--evaluate.out", str(out), "--evaluate.sim.garments.edge_length", str(sim.garments.edge_length),
             "--evaluate.sim.camera.num_points", "300", "--evaluate.sim.primitives.grasp_radius", "0.04"]
@@ -118,7 +121,7 @@ def test_every_method_starts_from_the_one_crumple_of_each_start(tmp_path: Path, 
     monkeypatch.setattr(env_module, "crumple", drifting_crumple)
     sim = coarse_sim_config(camera=CameraConfig(num_points=300))
     methods = [MethodConfig("Random", "random"), MethodConfig("Random again", "random")]
-    config = EvalConfig(methods=methods, conditions=["unseen"], trials=3, max_actions=1, final_actions=1, batch_size=2,
+    config = EvalConfig(methods=methods, conditions=["unseen"], trials=3, max_actions=1, final_actions=1, batch_size=2, redraw_smooth_starts=False,
                         out=str(tmp_path / "eval"), sim=sim)
     results = evaluation.evaluate(config, progress=False)
     assert calls == [2, 1]  # 3 starts crumpled once, in batches of 2, for both methods
@@ -136,7 +139,7 @@ def test_two_workers_evaluate_exactly_as_one(tmp_path: Path) -> None:
     results = {}
     for workers in (1, 2):
         out = tmp_path / f"eval-{workers}"
-        args = ["evaluate", "--evaluate.methods", '[{name: Random, policy: random}, {name: Oracle, policy: oracle}]',
+        args = ["evaluate", *SMOOTH_STARTS_KEPT, "--evaluate.methods", '[{name: Random, policy: random}, {name: Oracle, policy: oracle}]',
                 "--evaluate.conditions", "[unseen]", "--evaluate.trials", "2", "--evaluate.max_actions", "2", "--evaluate.final_actions", "2",
                 "--evaluate.workers", str(workers), "--evaluate.out", str(out),
                 "--evaluate.sim.garments.edge_length", str(sim.garments.edge_length), "--evaluate.sim.camera.num_points", "300",
@@ -163,7 +166,8 @@ def test_an_evaluation_resumes_with_the_rows_it_kept(tmp_path: Path, monkeypatch
     methods = [MethodConfig("Random", "random"), MethodConfig("Oracle", "oracle")]
 
     def config(out: Path, chosen, **changes) -> EvalConfig:
-        settings = dict(methods=chosen, conditions=["unseen"], trials=2, max_actions=2, final_actions=2, out=str(out), sim=sim)
+        settings = dict(methods=chosen, conditions=["unseen"], trials=2, max_actions=2, final_actions=2, out=str(out), sim=sim,
+                        redraw_smooth_starts=False)
         return EvalConfig(**{**settings, **changes})
 
     evaluation.evaluate(config(tmp_path / "whole", methods), progress=False)
@@ -222,7 +226,7 @@ def test_ctrl_c_in_fcbv_evaluate_names_the_kept_methods_and_exits_130(tmp_path: 
     from fcbv.eval import evaluate as evaluation
 
     sim = coarse_sim_config()
-    args = ["evaluate", "--evaluate.methods", "[{name: Random, policy: random}, {name: Oracle, policy: oracle}]",
+    args = ["evaluate", *SMOOTH_STARTS_KEPT, "--evaluate.methods", "[{name: Random, policy: random}, {name: Oracle, policy: oracle}]",
             "--evaluate.conditions", "[unseen]", "--evaluate.trials", "2", "--evaluate.max_actions", "1", "--evaluate.final_actions", "1",
             "--evaluate.out", str(tmp_path / "eval"), "--evaluate.sim.garments.edge_length", str(sim.garments.edge_length),
             "--evaluate.sim.camera.num_points", "300", "--evaluate.sim.primitives.grasp_radius", "0.04"]
@@ -276,7 +280,7 @@ def test_ugm_policy_transfer_flings_by_the_template_matches(tmp_path: Path) -> N
     for pixel, name in ((action.p1, "left_shoulder"), (action.p2, "right_shoulder")):
         nearest = int(np.argmin(np.linalg.norm(obs.points - rest[garment.labels[name]].mean(axis=0), axis=1)))
         assert np.allclose(pixel, obs.pixels[nearest]), name
-    args = ["evaluate", "--evaluate.methods", f'[{{name: UGM, policy: ugm, features: {features}}}]', "--evaluate.conditions", "[unseen]",
+    args = ["evaluate", *SMOOTH_STARTS_KEPT, "--evaluate.methods", f'[{{name: UGM, policy: ugm, features: {features}}}]', "--evaluate.conditions", "[unseen]",
             "--evaluate.trials", "1", "--evaluate.max_actions", "1", "--evaluate.final_actions", "1", "--evaluate.out", str(tmp_path / "eval"),
             "--evaluate.sim.garments.edge_length", str(sim.garments.edge_length), "--evaluate.sim.camera.num_points", "300",
             "--evaluate.sim.primitives.grasp_radius", "0.04"]
@@ -297,7 +301,7 @@ def test_a_folder_of_meshes_is_a_third_condition(tmp_path: Path) -> None:
     for gid in (3, 470):
         registry[gid].to_trimesh().export(meshes / f"top-{gid}.obj")
     out = tmp_path / "eval"
-    args = ["evaluate", "--evaluate.methods", "[{name: Random, policy: random}]", "--evaluate.conditions", "[unseen]",
+    args = ["evaluate", *SMOOTH_STARTS_KEPT, "--evaluate.methods", "[{name: Random, policy: random}]", "--evaluate.conditions", "[unseen]",
             "--evaluate.meshes", str(meshes), "--evaluate.meshes_up_axis", "y", "--evaluate.trials", "2", "--evaluate.max_actions", "1", "--evaluate.final_actions", "1",
             "--evaluate.out", str(out), "--evaluate.sim.garments.edge_length", str(sim.garments.edge_length),
             "--evaluate.sim.camera.num_points", "300", "--evaluate.sim.primitives.grasp_radius", "0.04"]
@@ -433,3 +437,22 @@ def test_fling_widths_split_flings_by_the_distance_between_their_grasps(tmp_path
     text = diagnostics_text(tmp_path, log)
     assert "| method | condition | [0.00, 0.30) m | [0.30, 0.45) m | [0.45, 0.60) m | >= 0.60 m |" in text
     assert "| Hand | unseen | 2 (+0.050) | 1 (+0.200) | 0 | 1 (-0.050) |" in text
+
+
+def test_a_start_that_crumples_smooth_is_crumpled_again_and_counted(coarse_config) -> None:
+    """The coarse garment's crumples leave coverage near 0.9: against a threshold of 0.8 such a
+    start is re-drawn with another seed until it lies below (and the count is kept), and a
+    garment that never does is refused by name."""
+    from fcbv.eval.rollout import REDRAW_SEED_STRIDE, crumpled_starts
+    from fcbv.sim.env import GarmentEnv
+
+    env = GarmentEnv(coarse_config)
+    kept = crumpled_starts(env, [(0, 1), (1, 2)], batch_size=2)
+    assert kept.redrawn == 0 and kept.starts == [(0, 1), (1, 2)]
+    below = float(np.sort(kept.coverage)[0]) + 1e-6  # the lower of the two is kept, the other re-drawn
+    redrawn = crumpled_starts(env, [(0, 1), (1, 2)], batch_size=2, below=max(below, 0.5), max_redraws=30)
+    assert (redrawn.coverage < max(below, 0.5)).all() and redrawn.redrawn >= 1
+    assert all(s[1] % REDRAW_SEED_STRIDE in (1, 2) for s in redrawn.starts)
+    assert any(s[1] >= REDRAW_SEED_STRIDE for s in redrawn.starts)
+    with pytest.raises(ValueError, match=r"garment 0: 3 crumples all left coverage at or above 0.01"):
+        crumpled_starts(env, [(0, 1)], below=0.01, max_redraws=2)

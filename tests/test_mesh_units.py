@@ -190,7 +190,7 @@ def meshes_folder(tmp_path: Path, tshirt: Garment, long_sleeve: Garment, setting
 
 def mesh_condition(folder: Path, **fields) -> list[Garment]:
     """The ``meshes`` condition's garments (an environment stand-in: only its config is read)."""
-    config = EvalConfig(meshes=str(folder), meshes_up_axis="y", sim=coarse_sim_config(), **fields)
+    config = EvalConfig(meshes=str(folder), meshes_up_axis="y", sim=coarse_sim_config(), redraw_smooth_starts=False, **fields)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", GarmentScaleWarning)
         return condition_garments(SimpleNamespace(config=config.sim), "meshes", config)
@@ -232,7 +232,7 @@ def test_meshes_yaml_mistakes_are_refused(tshirt: Garment, long_sleeve: Garment,
 def test_meshes_yaml_is_part_of_the_fingerprint(tshirt: Garment, long_sleeve: Garment, tmp_path: Path) -> None:
     """Kept evaluation rows are not reused once a mesh's settings change."""
     folder, metres_per_unit = meshes_folder(tmp_path, tshirt, long_sleeve, {"shirt.obj": {"scale": 0.1}})
-    config = EvalConfig(meshes=str(folder), sim=coarse_sim_config())
+    config = EvalConfig(meshes=str(folder), sim=coarse_sim_config(), redraw_smooth_starts=False)
     method = MethodConfig("Random", "random")
     before = method_fingerprint(method, config)
     (folder / MESH_SETTINGS).write_text(yaml.safe_dump({"shirt.obj": {"scale": metres_per_unit}}))

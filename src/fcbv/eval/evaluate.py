@@ -28,7 +28,7 @@ from fcbv.config import check_ranges
 from fcbv.io import atomic_write_bytes, check_writable, sha256_of
 from fcbv.eval.diagnostics import format_diagnostics, summarise_actions
 from fcbv.eval.metrics import drop80, pad_trajectory, paired_comparison, summarise
-from fcbv.eval.rollout import rollout_with_log, start_positions, trial_starts
+from fcbv.eval.rollout import CrumpledStarts, crumpled_starts, rollout_with_log, trial_starts
 from fcbv.policy.select import PolicyConfig
 from fcbv.sim.env import GarmentEnv, SimConfig
 
@@ -51,6 +51,8 @@ class EvalConfig:
     trials: int = 20  # paper: 20 per condition
     max_actions: int = 8  # paper: at most 8
     threshold: float = 0.8  # paper: Steps80
+    redraw_smooth_starts: bool = True  # a start that crumples to coverage >= threshold is crumpled again with another seed (counted in results.json)
+    max_redraws: int = 10  # our choice: crumples tried per start before its garment is refused
     final_actions: int = 5  # paper: FinalCovH5
     seed: int = 0
     batch_size: int = 8
@@ -79,7 +81,8 @@ class EvalConfig:
             self.conditions = [*self.conditions, "meshes"]
         if not self.methods:
             raise ValueError("no methods to evaluate")
-        check_ranges(self, trials=">=1", max_actions=">=1", threshold="0..1", final_actions=">=1", batch_size=">=1", workers=">=1")
+        check_ranges(self, trials=">=1", max_actions=">=1", threshold="0..1", final_actions=">=1", batch_size=">=1", workers=">=1",
+                     max_redraws=">=0")
         if self.final_actions > self.max_actions:
             raise ValueError(f"EvalConfig.final_actions ({self.final_actions}) must be <= max_actions ({self.max_actions}): "
                              f"FinalCovH{self.final_actions} needs {self.final_actions} actions")
@@ -325,14 +328,19 @@ def condition_starts(env: GarmentEnv, condition: str, config: EvalConfig) -> lis
     return [(garments[int(k)], s) for k, s in trial_starts(order, config.trials, config.seed)]
 
 
-def condition_states(env: GarmentEnv, config: EvalConfig) -> dict[str, list[np.ndarray]]:
+def condition_states(env: GarmentEnv, config: EvalConfig) -> dict[str, CrumpledStarts]:
     """Each condition's crumpled starts, made once for every method
-    (:func:`fcbv.eval.rollout.start_positions`)."""
-    return {c: start_positions(env, condition_starts(env, c, config), config.batch_size) for c in config.conditions}
+    (:func:`fcbv.eval.rollout.crumpled_starts`; starts that crumple smooth are re-drawn)."""
+    return {c: crumpled_start_states(env, c, config) for c in config.conditions}
+
+
+def crumpled_start_states(env: GarmentEnv, condition: str, config: EvalConfig) -> CrumpledStarts:
+    below = config.threshold if config.redraw_smooth_starts else None
+    return crumpled_starts(env, condition_starts(env, condition, config), config.batch_size, below, config.max_redraws)
 
 
 def evaluate_method(env: GarmentEnv, method: MethodConfig, config: EvalConfig, on_trial=None,
-                    states: dict[str, list[np.ndarray]] | None = None) -> dict:
+                    states: dict[str, CrumpledStarts] | None = None) -> dict:
     """One method's summary per condition (:func:`fcbv.eval.metrics.summarise` plus its starts,
     trajectories, action log and diagnostics), and ``drop80`` when both seen and unseen ran.
     One fresh policy runs the conditions in order; ``on_trial(count)`` counts trials done.
@@ -342,13 +350,15 @@ def evaluate_method(env: GarmentEnv, method: MethodConfig, config: EvalConfig, o
     per: dict = {}
     finished = 0
     for condition in config.conditions:
-        starts = condition_starts(env, condition, config)
+        crumpled = states[condition] if states is not None else crumpled_start_states(env, condition, config)
+        starts = crumpled.starts
         progress = None if on_trial is None else (lambda count, _base=finished: on_trial(_base + count))
         trajectories, action_log = rollout_with_log(env, policy, starts, config.max_actions, config.batch_size, progress,
-                                                    None if states is None else states[condition])
+                                                    crumpled.positions)
         padded = np.stack([pad_trajectory(t, config.max_actions) for t in trajectories])
         summary = summarise(padded, config.threshold, config.final_actions)
         summary["starts"] = [[g if isinstance(g, (int, np.integer)) else g.name, s] for g, s in starts]
+        summary["redrawn_starts"] = crumpled.redrawn
         summary["trajectories"] = trajectories
         summary["diagnostics"] = summarise_actions(action_log)
         summary["action_log"] = action_log
@@ -359,7 +369,7 @@ def evaluate_method(env: GarmentEnv, method: MethodConfig, config: EvalConfig, o
     return per
 
 
-def _evaluate_method_alone(method: MethodConfig, config: EvalConfig, states: dict[str, list[np.ndarray]]) -> dict:
+def _evaluate_method_alone(method: MethodConfig, config: EvalConfig, states: dict[str, CrumpledStarts]) -> dict:
     """:func:`evaluate_method` in a worker process: its own environment, one torch thread (the
     processes share the cores)."""
     import sys
@@ -433,6 +443,12 @@ def format_table(results: dict, config: EvalConfig) -> str:
         if "drop80" in per:
             cells.append(f"{100 * per['drop80']:+.1f} %")
         lines.append("| " + " | ".join(cells) + " |")
+    first = next(iter(results["methods"].values()), {})
+    redrawn = {c: first.get(c, {}).get("redrawn_starts", 0) for c in conds}
+    if any(redrawn.values()):
+        lines.append("")
+        lines.append("Starts crumpled again because their first crumple left coverage at or above "
+                     f"{config.threshold:g}: " + ", ".join(f"{c} {n}" for c, n in redrawn.items()) + ".")
     return "\n".join(lines) + "\n"
 
 

@@ -12,6 +12,7 @@ identical ones. Trials run in batches of environments; each stops on Done or aft
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from typing import Sequence
 
 import numpy as np
@@ -29,15 +30,59 @@ def trial_starts(garment_ids: Sequence[int], trials: int, seed: int) -> list[tup
     return [(int(ids[k % len(ids)]), seed * 1000 + k) for k in range(trials)]
 
 
-def start_positions(env: GarmentEnv, starts: Sequence[tuple], batch_size: int = 8) -> list[np.ndarray]:
-    """The crumpled state of each ``(garment, seed)`` start: its particle positions ``(n, 3)``,
-    what :meth:`GarmentEnv.reset` takes as ``positions``. Crumpled ``batch_size`` at a time."""
+def _crumple(env: GarmentEnv, starts: Sequence[tuple], batch_size: int) -> tuple[list[np.ndarray], np.ndarray]:
+    """Each ``(garment, seed)`` start crumpled, ``batch_size`` at a time: its particle positions
+    ``(n, 3)`` (what :meth:`GarmentEnv.reset` takes as ``positions``) and its coverage."""
     positions: list[np.ndarray] = []
+    coverage: list[float] = []
     for first in range(0, len(starts), batch_size):
         chunk = starts[first : first + batch_size]
         env.reset([g for g, _ in chunk], seed=[s for _, s in chunk])
         positions += env.garment_positions()
-    return positions
+        coverage += [float(c) for c in env.coverage]
+    return positions, np.asarray(coverage)
+
+
+#: A re-drawn start's crumple seed: the start's seed plus this times the attempt.
+REDRAW_SEED_STRIDE = 1_000_003
+
+
+@dataclass
+class CrumpledStarts:
+    """A condition's starts as every method plays them: ``starts`` ``(garment, crumple seed)``,
+    their crumpled ``positions`` and ``coverage``, and how many were ``redrawn``."""
+
+    starts: list[tuple]
+    positions: list[np.ndarray]
+    coverage: np.ndarray
+    redrawn: int = 0
+
+
+def crumpled_starts(env: GarmentEnv, starts: Sequence[tuple], batch_size: int = 8, below: float | None = None,
+                    max_redraws: int = 10) -> CrumpledStarts:
+    """The crumpled state of each start; with ``below``, a start whose crumple leaves coverage
+    at or above it (a trial that would begin already smooth, which measures nothing) is crumpled
+    again with the seed ``seed + k * REDRAW_SEED_STRIDE``, ``k = 1, 2, ...``, up to
+    ``max_redraws`` times; a garment that never crumples below it is a :class:`ValueError`
+    naming it."""
+    starts = [tuple(s) for s in starts]
+    positions, coverage = _crumple(env, starts, batch_size)
+    redrawn = 0
+    for attempt in range(1, max_redraws + 1):
+        high = [] if below is None else [i for i, c in enumerate(coverage) if c >= below]
+        if not high:
+            break
+        redrawn += len(high)
+        retry = [(starts[i][0], starts[i][1] + attempt * REDRAW_SEED_STRIDE) for i in high]
+        new_positions, new_coverage = _crumple(env, retry, batch_size)
+        for i, start, p, c in zip(high, retry, new_positions, new_coverage):
+            starts[i], positions[i], coverage[i] = start, p, c
+    else:
+        if below is not None and (coverage >= below).any():
+            name = starts[int(np.argmax(coverage >= below))][0]
+            raise ValueError(f"garment {getattr(name, 'name', name)}: {max_redraws + 1} crumples all left coverage at or above "
+                             f"{below}; a trial from there would start smooth (check the garment: an open front, a tiny mesh)")
+    return CrumpledStarts(starts, positions, coverage, redrawn)
 
 
 def rollout(env: GarmentEnv, policy, starts: Sequence[tuple], max_actions: int, batch_size: int = 8,
