@@ -318,3 +318,28 @@ def test_infer_on_a_depth_view_acts_as_on_its_garment_cloud_and_answers_in_the_c
         assert abs(u - round(u)) < 1e-3 and abs(v - round(v)) < 1e-3  # a garment point is a pixel of the view
         xyz = np.array(from_view["camera"][f"{key}_xyz"])
         assert abs(images.depth[0][round(v), round(u)] - xyz[2]) < 1e-4  # at the depth the image holds there
+
+
+def test_model_version_picks_one_of_a_zoo_names_versions(exported, tmp_path: Path, monkeypatch, capsys) -> None:
+    """``fcbv infer`` (and ``fcbv demo``, through the same lookup) ``--model_version`` picks one of
+    a zoo name's versions side by side; it is refused for an export folder, and an unknown
+    version is named."""
+    import json
+
+    from fcbv.cli import main, parse_subcommand
+
+    assert parse_subcommand("demo", ["--model", "fcbv-cpu", "--model_version", "5"]).model_version == "5"
+
+    monkeypatch.setenv("FCBV_HOME", str(tmp_path / "cache"))
+    _, folder = exported
+    rng = np.random.default_rng(0)
+    points = np.column_stack([rng.uniform(-0.25, 0.25, (150, 2)), rng.uniform(0, 0.05, 150)]).astype(np.float32)
+    np.savez(tmp_path / "cloud.npz", points=points)
+    with pytest.warns(UserWarning, match="resampled"):
+        assert main(["infer", str(tmp_path / "cloud.npz"), "--model", "fcbv-cpu", "--model_version", "5"]) == 0
+    assert json.loads(capsys.readouterr().out)["schema"] == 1
+    assert (tmp_path / "cache" / "models" / "fcbv-cpu" / "5" / "scores.onnx").is_file()
+    assert main(["infer", str(tmp_path / "cloud.npz"), "--model", str(folder), "--model_version", "5"]) == 2
+    assert "is an export folder, not a zoo name" in capsys.readouterr().err
+    assert main(["infer", str(tmp_path / "cloud.npz"), "--model", "fcbv-cpu", "--model_version", "99"]) == 2
+    assert "99" in capsys.readouterr().err

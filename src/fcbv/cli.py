@@ -74,6 +74,7 @@ def _demo_arguments(parser: ArgumentParser) -> None:
     parser.add_argument("--policy", type=str, default="fcbv", help=f"One of {', '.join(DEMO_POLICIES)}: the zoo model on ONNX Runtime, or the scripted baseline")
     parser.add_argument("--model", type=str | None, default=None,
                         help="--policy fcbv: a zoo model name or an export folder (fcbv export); default: the zoo's default model")
+    parser.add_argument("--model_version", type=str | None, default=None, help="A zoo model's version (default: its newest)")
     parser.add_argument("--max_actions", type=int, default=8, help="Action budget (the paper evaluates with 8)")
     parser.add_argument("--out", type=str, default="outputs/demo", help="Folder for strip.png, demo.gif, summary.json")
     parser.add_argument("--video_every", type=int, default=4,
@@ -141,16 +142,18 @@ def _scripted_action(primitive: str, obs, policy_config=None):
     return Action(primitive, *fling_pixels(obs.mask, c.inset_px, c.min_grasp_separation_px))
 
 
-def _onnx_model(model: str | None) -> tuple[Path, str]:
+def _onnx_model(model: str | None, version: str | None = None) -> tuple[Path, str]:
     """An export folder and its label from a folder path, a zoo name or ``None`` (the zoo's
-    default model), downloaded and verified once."""
+    default model), downloaded and verified once; ``version`` a zoo version (default: the newest)."""
     from fcbv.zoo import ZooError, default_model, onnx_folder
 
     if model is not None and Path(model).is_dir():
+        if version is not None:
+            raise UsageError(f"--model_version {version}: --model {model} is an export folder, not a zoo name")
         return Path(model), str(model)
     try:
         name = model or default_model()
-        return onnx_folder(name), name
+        return onnx_folder(name, version=version), name if version is None else f"{name} v{version}"
     except ZooError as error:
         raise UsageError(f"--model {model}: not an export folder, and {error}" if model else str(error)) from None
 
@@ -187,7 +190,7 @@ def run_demo(cfg: Namespace) -> int:
     console = Console(soft_wrap=True)
     start = time.perf_counter()
     if cfg.policy == "fcbv":
-        folder, model_label = _onnx_model(cfg.model)
+        folder, model_label = _onnx_model(cfg.model, cfg.model_version)
         policy = _onnx_policy(folder)
         title = f"FCBV-Net ({model_label}, ONNX Runtime) smoothing"
     else:
@@ -582,6 +585,7 @@ def _infer_arguments(parser: ArgumentParser) -> None:
     parser.add_argument("cloud", type=str, help="A point cloud in the table frame (.ply, .obj, or .npz with points and optional "
                         "colors), or a depth view (.npz with depth, K, table_from_camera and optional rgb, mask, depth_scale)")
     parser.add_argument("--model", type=str, required=True, help="An export folder (fcbv export) or a zoo model name")
+    parser.add_argument("--model_version", type=str | None, default=None, help="A zoo model's version (default: its newest)")
     parser.add_argument("--seed", type=int, default=0, help="Resampling seed")
     parser.add_argument("--plot", type=str | None, default=None,
                         help="Also write a PNG of the decision: the cloud as the policy's camera sees it with the chosen "
@@ -598,7 +602,7 @@ def run_infer(cfg: Namespace) -> int:
     from fcbv.policy.onnx import onnx_policy
     from fcbv.sim.camera import Camera, CameraConfig
 
-    folder, _ = _onnx_model(cfg.model)
+    folder, _ = _onnx_model(cfg.model, cfg.model_version)
     frame = None  # the caller's camera: (table_from_camera, K or None)
     try:
         policy = onnx_policy(folder)
