@@ -55,8 +55,8 @@ def test_a_side_view_gives_the_garment_surface_without_the_table(crumpled) -> No
     hits, hit = camera.raycast_pixels(crumpled.batch, crumpled.sim.particle_q, (garment_pixels + 0.5)[None])
     assert hit.all()
     np.testing.assert_allclose(points, hits[0], atol=1e-4)  # metres: unprojected onto the cloth where its rays hit
-    np.testing.assert_allclose(image_pixels(view, all_points), pixels, atol=1e-6)  # back into the image
-    seen = camera_points(view, points[:5])
+    np.testing.assert_allclose(image_pixels(view.K, view.table_from_camera, all_points), pixels, atol=1e-6)  # back into the image
+    seen = camera_points(view.table_from_camera, points[:5])
     np.testing.assert_allclose(seen @ camera.world_from_camera.T + camera.position, points[:5], atol=1e-5)
     assert colors.shape == points.shape and 0 <= colors.min() and colors.max() <= 1
 

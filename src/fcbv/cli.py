@@ -246,7 +246,7 @@ def _demo_decision(policy, obs):
     import numpy as np
 
     from fcbv.sim import show
-    from fcbv.vocabulary import HEADS, PAIR_HEADS, Action
+    from fcbv.vocabulary import Action
 
     if not hasattr(policy, "decide"):
         return policy.act(obs), None
@@ -255,9 +255,7 @@ def _demo_decision(policy, obs):
     if action.primitive.value == "done":
         p = max(decision["probabilities"])
         return action, show.caption(np.full_like(obs.rgb, 40), f"done (p {p:.2f})")
-    head = PAIR_HEADS[action.primitive.value][0]
-    return action, show.q_overlay(obs.rgb, decision["pixels"], decision["q"][head], action,
-                                  f"Q {HEADS[head]}, value {decision['value']:+.2f}")
+    return action, show.decision_map(obs.rgb, decision, action)
 
 
 def run_sim_show(cfg: Namespace) -> int:
@@ -631,16 +629,14 @@ def _plot_decision(decision: dict, obs, size: int, path: str) -> Path:
     points, beside the chosen primitive's Q map (Done: the cloud alone)."""
     from fcbv.io import check_writable
     from fcbv.sim import show
-    from fcbv.vocabulary import HEADS, PAIR_HEADS, Action
+    from fcbv.vocabulary import Action
 
     check_writable(Path(path).parent if Path(path).parent != Path("") else Path("."))
     action = Action(decision["primitive"], decision["p1"], decision["p2"])
     cloud = show.splat(obs.pixels, obs.colors, size)
     panels = [show.caption(cloud, f"{action.primitive.value}, p {max(decision['probabilities']):.2f}", action)]
     if action.primitive.value != "done":
-        head = PAIR_HEADS[action.primitive.value][0]
-        panels.append(show.q_overlay(cloud, decision["pixels"], decision["q"][head], action,
-                                     f"Q {HEADS[head]}, value {decision['value']:+.2f}"))
+        panels.append(show.decision_map(cloud, decision, action))
     return show.save_image(show.strip(panels), path)
 
 

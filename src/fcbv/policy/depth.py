@@ -12,7 +12,7 @@ Frames (docs/inference.md has the figure):
 
 >>> view = load_depth_view("view.npz")          # depth, K, table_from_camera [, rgb, mask, depth_scale]
 >>> points, colors = garment_cloud(view)          # (M, 3) table frame, the table removed
->>> camera_points(view, points[:2]), image_pixels(view, points[:2])   # back to the camera
+>>> camera_points(view.table_from_camera, points[:2]), image_pixels(view.K, view.table_from_camera, points[:2])
 """
 
 from __future__ import annotations
@@ -124,19 +124,19 @@ def to_table(table_from_camera: np.ndarray, points: np.ndarray) -> np.ndarray:
     return np.asarray(points, np.float64) @ table_from_camera[:3, :3].T + table_from_camera[:3, 3]
 
 
-def camera_points(view: DepthView, points: np.ndarray) -> np.ndarray:
-    """Table-frame points ``(N, 3)`` in the camera's frame."""
-    rotation, translation = view.table_from_camera[:3, :3], view.table_from_camera[:3, 3]
+def camera_points(table_from_camera: np.ndarray, points: np.ndarray) -> np.ndarray:
+    """Table-frame points ``(N, 3)`` in the camera's frame (the inverse of :func:`to_table`)."""
+    rotation, translation = table_from_camera[:3, :3], table_from_camera[:3, 3]
     return (np.asarray(points, np.float64) - translation) @ rotation
 
 
-def image_pixels(view: DepthView, points: np.ndarray) -> np.ndarray:
-    """Table-frame points ``(N, 3)`` as pixels ``(N, 2)`` of the depth image (OpenCV's
+def image_pixels(K: np.ndarray, table_from_camera: np.ndarray, points: np.ndarray) -> np.ndarray:
+    """Table-frame points ``(N, 3)`` as pixels ``(N, 2)`` of the camera's image (OpenCV's
     convention, as ``K``: pixel ``(u, v)``'s centre at ``(u, v)``)."""
-    p = camera_points(view, points)
+    p = camera_points(table_from_camera, points)
     if (p[:, 2] <= 0).any():
         raise DepthViewError("a point lies behind the depth camera")
-    uvw = p @ view.K.T
+    uvw = p @ np.asarray(K, np.float64).T
     return uvw[:, :2] / uvw[:, 2:3]
 
 
@@ -190,8 +190,8 @@ def in_camera_frame(decision: dict, table_from_camera: np.ndarray, K: np.ndarray
     if decision.get("p1_xyz") is None:
         return {}
     table = np.array([decision["p1_xyz"], decision["p2_xyz"]], np.float64)
-    view = DepthView(np.zeros((2, 2)), np.eye(3) if K is None else np.asarray(K, np.float64), np.asarray(table_from_camera, np.float64))
-    out = {f"{key}_xyz": tuple(map(float, p)) for key, p in zip(("p1", "p2"), camera_points(view, table))}
+    pose = np.asarray(table_from_camera, np.float64)
+    out = {f"{key}_xyz": tuple(map(float, p)) for key, p in zip(("p1", "p2"), camera_points(pose, table))}
     if K is not None:
-        out.update({f"{key}_pixel": tuple(map(float, p)) for key, p in zip(("p1", "p2"), image_pixels(view, table))})
+        out.update({f"{key}_pixel": tuple(map(float, p)) for key, p in zip(("p1", "p2"), image_pixels(K, pose, table))})
     return out

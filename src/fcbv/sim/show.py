@@ -14,7 +14,8 @@ import numpy as np
 from PIL import Image, ImageDraw, ImageFont
 
 from fcbv.io import atomic_write_bytes
-from fcbv.vocabulary import Action, Primitive
+from fcbv.sim.camera import CameraConfig
+from fcbv.vocabulary import HEADS, PAIR_HEADS, Action, Primitive
 
 #: Marker colours of the two grasp pixels and the place pixel (our choice: visible on every palette colour).
 P1_COLOR = (255, 235, 59)
@@ -72,8 +73,8 @@ def grid(rows: Sequence[Sequence[np.ndarray]]) -> np.ndarray:
     return np.concatenate([np.pad(s, ((0, 0), (0, width - s.shape[1]), (0, 0))) for s in strips], axis=0)
 
 
-#: The table colour behind a splatted cloud (CameraConfig's default table colour).
-TABLE_RGB = (158, 140, 120)
+#: The table colour behind a splatted cloud: the camera's default table colour, as 8-bit RGB.
+TABLE_RGB = tuple(round(255 * c) for c in CameraConfig().table_color)
 
 
 def splat(pixels: np.ndarray, colors: np.ndarray, size: int, radius: int = 1) -> np.ndarray:
@@ -162,6 +163,14 @@ def save_gif(frames: Sequence[np.ndarray], path: str | Path, seconds_per_frame: 
         lambda f: images[0].save(f, format="GIF", save_all=True, append_images=images[1:], duration=duration, loop=0),
     )
 
+
+
+def decision_map(rgb: np.ndarray, decision: dict, action: Action) -> np.ndarray:
+    """:func:`q_overlay` of a decision (``SelectingPolicy.decide(..., maps=True)``): the Q map of
+    the chosen primitive's first head on ``rgb``, the chosen pair, the head and the pair's value
+    in the caption. ``action`` is the decision's; not for Done, which has no pair."""
+    head = PAIR_HEADS[action.primitive.value][0]
+    return q_overlay(rgb, decision["pixels"], decision["q"][head], action, f"Q {HEADS[head]}, value {decision['value']:+.2f}")
 
 #: Our choice: how long a video shows each decision frame (the observation with its action).
 STILL_SECONDS = 0.8
