@@ -456,3 +456,29 @@ def test_a_start_that_crumples_smooth_is_crumpled_again_and_counted(coarse_confi
     assert any(s[1] >= REDRAW_SEED_STRIDE for s in redrawn.starts)
     with pytest.raises(ValueError, match=r"garment 0: 3 crumples all left coverage at or above 0.01"):
         crumpled_starts(env, [(0, 1)], below=0.01, max_redraws=2)
+
+
+def test_done_at_the_threshold_holds_the_first_coverage_above_it(tmp_path: Path) -> None:
+    """Trial 1 passes 0.8 after 2 actions and then loses coverage (a Done there keeps 0.85);
+    trial 2 passes it and gains on (a Done would lose 0.1); trial 3 never reaches it (as run);
+    trial 4 stops early with Done (as run)."""
+    from fcbv.eval.diagnostics import rewrite_diagnostics, stopping_at_threshold
+    from fcbv.eval.metrics import stopped_at
+
+    raw = [[0.4, 0.6, 0.85, 0.7, 0.6, 0.5], [0.5, 0.82, 0.9, 0.92, 0.92, 0.92], [0.3, 0.5, 0.6, 0.7, 0.75, 0.79], [0.6, 0.81]]
+    t = np.stack([pad_trajectory(r, 5) for r in raw])
+    held = stopped_at(t, 0.8)
+    assert held[0].tolist() == [0.4, 0.6, 0.85, 0.85, 0.85, 0.85]
+    assert held[1].tolist() == [0.5, 0.82, 0.82, 0.82, 0.82, 0.82]
+    assert held[2].tolist() == t[2].tolist() and held[3].tolist() == t[3].tolist()
+    s = stopping_at_threshold(raw, max_actions=5, threshold=0.8, final_actions=5)
+    assert s["final_cov"] == pytest.approx((0.5 + 0.92 + 0.79 + 0.81) / 4)
+    assert s["final_cov_done_at_threshold"] == pytest.approx((0.85 + 0.82 + 0.79 + 0.81) / 4)
+    assert s["difference"]["mean"] == pytest.approx((0.35 - 0.10) / 4)
+    assert (s["difference"]["above"], s["difference"]["below"], s["trials_acting_past_threshold"]) == (1, 1, 2)
+    results = {"config": {"conditions": ["unseen"], "max_actions": 5, "threshold": 0.8, "final_actions": 5},
+               "methods": {"Hand": {"unseen": {"diagnostics": summarise_actions([]), "trajectories": raw}}}}
+    (tmp_path / "results.json").write_text(json.dumps(results))
+    text = rewrite_diagnostics(tmp_path / "results.json").read_text()
+    assert "| method | condition | FinalCovH5 | with Done at 0.80 | difference | t | trials acting past it |" in text
+    assert "| Hand | unseen | 0.755 | 0.818 | +0.062" in text

@@ -17,8 +17,9 @@ trials into, per primitive:
 
 :func:`coverage_bands` splits the same records by the coverage before each action
 (:data:`fcbv.data.info.COVERAGE_BANDS`): what a policy does, and what it gains, on a crumpled, a half-smoothed
-and a nearly flat garment; :func:`fling_widths` splits the Flings by grasp width.
-``diagnostics.md`` holds the three tables; ``python -m
+and a nearly flat garment; :func:`fling_widths` splits the Flings by grasp width;
+:func:`stopping_at_threshold` compares FinalCovH5 with what a Done at the first coverage at or
+above the threshold would have kept. ``diagnostics.md`` holds the four tables; ``python -m
 fcbv.eval.diagnostics RESULTS_JSON`` writes it again from a run's ``results.json``.
 """
 
@@ -31,6 +32,7 @@ from typing import Callable, Sequence
 import numpy as np
 
 from fcbv.data.info import band_cell, band_label, coverage_bands
+from fcbv.eval.metrics import coverage_after, pad_trajectory, paired_difference, stopped_at
 from fcbv.io import atomic_write_bytes
 from fcbv.vocabulary import PRIMITIVE_NAMES, Primitive
 
@@ -145,7 +147,46 @@ def format_diagnostics(results: dict, conditions: Sequence[str]) -> str:
               "pick→place: metres carried in the table plane. Empty grasps: grippers meant to grasp that held no "
               "particle (two per fling or drag, one per pick_place). dCov: mean coverage change per action (count). "
               "See docs/results.md.\n")
-    return "\n".join(lines) + "\n" + legend + _format_bands(results, conditions) + _format_fling_widths(results, conditions)
+    return ("\n".join(lines) + "\n" + legend + _format_bands(results, conditions) + _format_fling_widths(results, conditions)
+            + _format_stopping(results, conditions))
+
+
+def stopping_at_threshold(trajectories: Sequence[Sequence[float]], max_actions: int, threshold: float = 0.8,
+                          final_actions: int = 5) -> dict:
+    """FinalCovH``final_actions`` of a condition's trials as run, and as it would be had each
+    trial said Done at its first coverage ``>= threshold`` (:func:`~fcbv.eval.metrics.stopped_at`):
+    both means, the paired difference (stopped minus as run) and how many trials acted on past
+    the threshold within the first ``final_actions`` actions."""
+    padded = np.stack([pad_trajectory(t, max_actions) for t in trajectories])
+    stopped = stopped_at(padded, threshold)
+    run, held = coverage_after(padded, final_actions), coverage_after(stopped, final_actions)
+    acted_on = int((run != held).sum())
+    return {"final_cov": float(run.mean()), "final_cov_done_at_threshold": float(held.mean()),
+            "difference": paired_difference(held, run), "trials_acting_past_threshold": acted_on}
+
+
+def _format_stopping(results: dict, conditions: Sequence[str]) -> str:
+    """The :func:`stopping_at_threshold` table; empty when the results hold no trajectories."""
+    config = results.get("config", {})
+    threshold, final_actions = config.get("threshold", 0.8), config.get("final_actions", 5)
+    rows = []
+    for name, per in results["methods"].items():
+        for condition in conditions:
+            trajectories = per[condition].get("trajectories")
+            if not trajectories:
+                return ""
+            max_actions = config.get("max_actions", max(len(t) for t in trajectories) - 1)
+            if max_actions < final_actions:
+                return ""
+            s = stopping_at_threshold(trajectories, max_actions, threshold, final_actions)
+            d = s["difference"]
+            rows.append(f"| {name} | {condition} | {s['final_cov']:.3f} | {s['final_cov_done_at_threshold']:.3f} | "
+                        f"{d['mean']:+.3f} ± {d['ci95']:.3f} | {d['t']:.2f} | {s['trials_acting_past_threshold']} |")
+    return (f"\n### Done at the threshold\n\n| method | condition | FinalCovH{final_actions} | with Done at {threshold:.2f} | "
+            f"difference | t | trials acting past it |\n|---|---|---:|---:|---:|---:|---:|\n" + "\n".join(rows) + "\n"
+            f"\nFinalCovH{final_actions} as run, and had every trial said Done at its first coverage >= {threshold:.2f} "
+            f"(that coverage kept): a positive difference is what acting on past the threshold lost, a negative one "
+            f"what it gained; trials acting past it: those whose coverage after {final_actions} actions differs.\n")
 
 
 def _action_log_table(results: dict, conditions: Sequence[str], title: str, heads: Sequence[str],

@@ -38,6 +38,18 @@ def coverage_after(trajectories: np.ndarray, actions: int = 5) -> np.ndarray:
     return trajectories[:, min(actions, trajectories.shape[1] - 1)]
 
 
+def stopped_at(trajectories: np.ndarray, threshold: float = 0.8) -> np.ndarray:
+    """The trajectories ``(T, A + 1)`` as they would read had each trial said Done at its first
+    coverage ``>= threshold``: that coverage held to the end (unchanged for a trial that never
+    gets there). Its FinalCovH5 against the real one says what a perfect Done decision at the
+    threshold would be worth, and what acting on past it cost or gained."""
+    steps, ever = steps_to(trajectories, threshold)
+    columns = np.arange(trajectories.shape[1])
+    held = np.minimum(columns[None, :], steps[:, None]).astype(np.int64)
+    return np.where(ever[:, None], np.take_along_axis(trajectories, np.minimum(held, trajectories.shape[1] - 1), axis=1),
+                    trajectories)
+
+
 def mean_ci95(values: np.ndarray) -> tuple[float, float]:
     """Mean and the half-width of its 95 % confidence interval (Student t)."""
     from scipy import stats
