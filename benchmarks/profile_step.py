@@ -9,7 +9,8 @@ The training step is FCBV-Net's own ``losses`` on a batch shaped like the DataMo
 ``SelectingPolicy.act`` on one simulated observation. Each phase is a ``record_function`` range:
 F_feat and the value decoder as wholes, and inside them farthest-point sampling, ball query and
 k-NN interpolation (the PointNet++ steps that are loops of small kernels); the rest of a phase
-is its MLPs, heads and losses. Prints, and with ``--out`` appends, one JSON line per phase:
+is its MLPs, heads and losses. On a GPU every range ends in ``torch.cuda.synchronize()``, so a
+range's time is the GPU work inside it (the syncs cost a little on their own). Prints, and with ``--out`` appends, one JSON line per phase:
 milliseconds per step (inclusive: a range counts what runs inside it) and its share of the
 step's wall time.
 """
@@ -35,11 +36,19 @@ SHIPPED = REPO / "checkpoints" / "fcbv-cpu" / "5" / "fcbv-cpu.ckpt"
 SAMPLING = ("farthest_point_sample", "ball_query", "knn_interpolate")
 
 
+#: Synchronise the GPU at the end of every range, so that a range's wall time is the GPU work it
+#: launched rather than the time to queue it (set by ``--device cuda``).
+SYNC_RANGES = False
+
+
 def labelled(fn, label: str):
-    """``fn`` inside a profiler range named ``label``."""
+    """``fn`` inside a profiler range named ``label`` (ending in a GPU sync if ``SYNC_RANGES``)."""
     def wrapped(*args, **kwargs):
         with record_function(label):
-            return fn(*args, **kwargs)
+            out = fn(*args, **kwargs)
+            if SYNC_RANGES:
+                torch.cuda.synchronize()
+            return out
 
     return wrapped
 
@@ -93,14 +102,10 @@ def training_step_profile(model, batch, steps: int, warmup: int, device: str) ->
     batch = {k: v.to(device) for k, v in batch.items()}
 
     def step() -> None:
-        with record_function("losses (forward)"):
-            losses, _ = model.losses(batch)
-            loss = losses["loss"]
+        losses, _ = labelled(model.losses, "losses (forward)")(batch)
         optimizer.zero_grad(set_to_none=True)
-        with record_function("backward"):
-            loss.backward()
-        with record_function("optimizer"):
-            optimizer.step()
+        labelled(losses["loss"].backward, "backward")()
+        labelled(optimizer.step, "optimizer")()
         if device.startswith("cuda"):
             torch.cuda.synchronize()
 
@@ -163,6 +168,8 @@ def main() -> None:
     parser.add_argument("--out", help="append the JSON lines to this file")
     args = parser.parse_args()
     torch.manual_seed(0)
+    global SYNC_RANGES
+    SYNC_RANGES = args.device.startswith("cuda")
 
     commit = subprocess.run(["git", "-C", str(REPO), "rev-parse", "--short", "HEAD"], capture_output=True, text=True).stdout.strip()
     model = model_for(args)

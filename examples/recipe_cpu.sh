@@ -5,7 +5,7 @@
 #   data:     oracle transitions (configs/collect/cpu-oracle.yaml)            -> data/cpu/oracle
 #   fit:      FCBV-Net (8 and 14 epochs), its two ablations (random-init F_feat, xyz only) and
 #             Sim-SF, all on the same transitions                             -> runs/*/best.ckpt
-#   eval:     every method on identical seeded starts (configs/eval/cpu.yaml) -> runs/eval-cpu
+#   eval:     every method on identical seeded starts (configs/eval/oracle-data-cpu.yaml) -> runs/eval-cpu
 #   round2:   the paper's self-supervised round: the 14-epoch model collects 400 transitions
 #             (configs/collect/cpu-self-supervised.yaml), FCBV-Net and Sim-SF are fitted again on
 #             oracle + round 2, and evaluated (configs/eval/self-supervised-cpu.yaml) -> runs/eval-self-supervised-cpu
@@ -92,7 +92,7 @@ if has fit; then
 fi
 
 if has eval; then
-  $FCBV evaluate --config configs/eval/cpu.yaml --evaluate.device "$DEVICE" --evaluate.model_device "$DEVICE" "${EVAL[@]}" "${EVAL_ARGS[@]}"
+  $FCBV evaluate --config configs/eval/oracle-data-cpu.yaml --evaluate.device "$DEVICE" --evaluate.model_device "$DEVICE" "${EVAL[@]}" "${EVAL_ARGS[@]}"
 fi
 
 if has round2; then

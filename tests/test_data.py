@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -99,10 +100,13 @@ def test_relabelling_replays_the_exact_states_and_annotates_them(tmp_path: Path)
     source, _ = read_shards(config.out)
     relabel_config = RelabelConfig(source=config.out, out=str(tmp_path / "relabelled"), share=0.5,
                                    batch_size=3, sim=config.sim)
-    writer = relabel(relabel_config, progress=False)
+    first = relabel(replace(relabel_config, limit=1), progress=False)  # stops after the first chosen state
+    assert first.count == 1
+    writer = relabel(relabel_config, progress=False)  # the same folder goes on to the rest
     data, _ = read_shards(writer.root)
     assert writer.count == 3 and set(data["source"]) == {"annotated"}
     picked = data["episode"]  # the source transition each re-label belongs to
+    assert picked[0] == min(picked) and sorted(picked) == list(picked)  # taken in source order
     # the replayed state is the recorded one: its coverage matches to float precision
     np.testing.assert_allclose(data["coverage_before"], source["coverage_before"][picked], atol=1e-5)
     assert relabel(relabel_config, progress=False).count == 3  # a rerun adds nothing

@@ -451,6 +451,7 @@ class RelabelConfig:
     source: str = "data/recipe/self_supervised"  # dataset whose states are re-labelled
     out: str = "data/recipe/relabelled"
     share: float = 0.64  # paper: 700 / 1,100
+    limit: int | None = None  # re-label only the first `limit` chosen states (in source order); may change between runs of one folder
     batch_size: int = 8
     seed: int = 0
     device: str = "cpu"
@@ -464,15 +465,21 @@ def relabel(config: RelabelConfig, progress: bool = True) -> ShardWriter:
     A state is rebuilt by resetting its episode's garment and crumple seed and replaying the
     episode's recorded actions before it (environments are independent of their batch, so the
     replay reproduces the state on the CPU exactly); the oracle's action is then executed and
-    recorded as an annotated transition. Resumable like :func:`collect`.
+    recorded as an annotated transition. Resumable like :func:`collect`. The chosen states are
+    taken in source order, so ``limit`` stops a run after the first ones (a later run without it
+    goes on to the rest, in the same folder: like ``collect``'s ``target`` it is no part of the
+    folder's fingerprint).
     """
     from fcbv.data.shards import read_shards
 
     if not 0.0 < config.share <= 1.0:
         raise ValueError(f"share must lie in (0, 1], got {config.share}")
+    if config.limit is not None and config.limit < 0:
+        raise ValueError(f"limit must be >= 0 (or None: every chosen state), got {config.limit}")
     data, _ = read_shards(config.source)
     count = len(data["reward"])
     chosen = np.sort(np.random.default_rng(config.seed).permutation(count)[: int(round(config.share * count))])
+    chosen = chosen[: config.limit]
     settings = {"relabelled_from": str(config.source), "share": config.share, "seed": config.seed,
                 "sim": asdict(config.sim), "oracle": asdict(config.oracle)}
     with FolderLock(config.out):
