@@ -26,6 +26,13 @@ COARSE_GARMENTS = GarmentConfig(edge_length=COARSE_EDGE)
 COARSE_PRIMITIVES = PrimitiveConfig(grasp_radius=0.04)
 
 
+@pytest.fixture(autouse=True)
+def no_wandb_runs(monkeypatch) -> None:
+    """The commands the tests run log nothing to W&B (each would start a W&B process and write an
+    offline run); a test of the logging sets ``WANDB_MODE`` itself."""
+    monkeypatch.setenv("WANDB_MODE", "disabled")
+
+
 def coarse_sim_config(**overrides) -> SimConfig:
     kwargs = dict(garments=COARSE_GARMENTS, camera=CameraConfig(num_points=2000), primitives=COARSE_PRIMITIVES)
     kwargs.update(overrides)

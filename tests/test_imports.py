@@ -13,22 +13,23 @@ import pytest
 SRC = Path(__file__).resolve().parents[1] / "src"
 
 #: Each layer of ``fcbv`` and the layers it may import (docs/architecture.md). The shared words
-#: (vocabulary, config, io) are below everything; the simulator knows nothing of learning;
+#: (vocabulary, config, io, wandb_run) are below everything; the simulator knows nothing of learning;
 #: the networks need only the label semantics of the data; policies wrap networks and produce
 #: the simulator's actions; data collection runs policies; eval, zoo and the CLI sit on top.
 LAYERS: dict[str, set[str]] = {
     "vocabulary": set(),
     "io": set(),
     "config": set(),
-    "sim": {"vocabulary", "io", "config"},
-    "data.labels": {"vocabulary", "io", "config"},  # what an annotated transition's labels mean
-    "models": {"vocabulary", "io", "config", "data.labels"},
-    "policy": {"vocabulary", "io", "config", "sim", "models"},
-    "data": {"vocabulary", "io", "config", "sim", "models", "policy"},
-    "trainer": {"vocabulary", "io", "config", "sim", "models", "policy", "data"},
-    "eval": {"vocabulary", "io", "config", "sim", "models", "policy", "data"},
-    "zoo": {"vocabulary", "io", "config", "sim", "models", "policy", "data"},
-    "cli": {"vocabulary", "io", "config", "sim", "models", "policy", "data", "trainer", "eval", "zoo"},
+    "wandb_run": set(),  # whether and how a command logs to W&B
+    "sim": {"vocabulary", "io", "config", "wandb_run"},
+    "data.labels": {"vocabulary", "io", "config", "wandb_run"},  # what an annotated transition's labels mean
+    "models": {"vocabulary", "io", "config", "wandb_run", "data.labels"},
+    "policy": {"vocabulary", "io", "config", "wandb_run", "sim", "models"},
+    "data": {"vocabulary", "io", "config", "wandb_run", "sim", "models", "policy"},
+    "trainer": {"vocabulary", "io", "config", "wandb_run", "sim", "models", "policy", "data"},
+    "eval": {"vocabulary", "io", "config", "wandb_run", "sim", "models", "policy", "data"},
+    "zoo": {"vocabulary", "io", "config", "wandb_run", "sim", "models", "policy", "data"},
+    "cli": {"vocabulary", "io", "config", "wandb_run", "sim", "models", "policy", "data", "trainer", "eval", "zoo"},
 }
 
 

@@ -435,9 +435,9 @@ def _evaluate_arguments(parser: ArgumentParser) -> None:
 
 
 def run_evaluate(cfg: Namespace) -> int:
-    """Evaluate; Ctrl-C (exit 130) says which methods are kept and that the same command
-    resumes."""
-    from fcbv.eval.evaluate import evaluate, interrupted_message
+    """Evaluate, then log the results to W&B (offline unless ``WANDB_MODE`` says otherwise);
+    Ctrl-C (exit 130) says which methods are kept and that the same command resumes."""
+    from fcbv.eval.evaluate import RESULT_FILES, evaluate, interrupted_message, log_evaluation
 
     try:
         results = _data_job(cfg.evaluate, evaluate)
@@ -445,7 +445,8 @@ def run_evaluate(cfg: Namespace) -> int:
         print(interrupted_message(cfg.evaluate), file=sys.stderr)
         return 130
     print(results["table"], end="")
-    print(f"-> {cfg.evaluate.out}/table.md, diagnostics.md, results.csv, results.json, coverage.png")
+    print(f"-> {cfg.evaluate.out}/{', '.join(RESULT_FILES)}")
+    log_evaluation(results, cfg.evaluate)
     return 0
 
 
@@ -545,7 +546,10 @@ def _zoo_add_arguments(parser: ArgumentParser) -> None:
 
 
 def run_zoo_add(cfg: Namespace) -> int:
-    from fcbv.zoo import ZooError
+    """Ship a model, then log its zoo folder to W&B as a model artifact named after it, with the
+    manifest entry (version, metrics, evaluation, selection) in its metadata."""
+    from fcbv.policy.export import log_export
+    from fcbv.zoo import ZooError, manifest_path
     from fcbv.zoo.ship import add_model
 
     try:
@@ -556,6 +560,9 @@ def run_zoo_add(cfg: Namespace) -> int:
     size = sum(f["size"] for f in entry["files"]) / 1e6
     print(f"{entry['name']} v{entry['version']}: {len(entry['files'])} files, {size:.1f} MB -> "
           f"{', '.join(f['url'] for f in entry['files'])}; manifest updated")
+    folder = Path(cfg.manifest or manifest_path()).parent / entry["name"] / entry["version"]
+    log_export(folder, cfg.ckpt, name=entry["name"], job_type="zoo-add",
+               metadata={"zoo": {k: v for k, v in entry.items() if k != "files"}})
     return 0
 
 
@@ -566,9 +573,11 @@ def _export_arguments(parser: ArgumentParser) -> None:
 
 
 def run_export(cfg: Namespace) -> int:
+    """Export, then log the folder to W&B as a model artifact (offline unless ``WANDB_MODE`` says
+    otherwise)."""
     from dataclasses import asdict
 
-    from fcbv.policy.export import export_onnx
+    from fcbv.policy.export import export_onnx, log_export
     from fcbv.sim.camera import CameraConfig
 
     try:
@@ -576,6 +585,7 @@ def run_export(cfg: Namespace) -> int:
     except (FileNotFoundError, ValueError) as error:
         raise UsageError(str(error)) from None
     print(f"{out}: scores.onnx, pair_value.onnx, policy.json (N = {cfg.num_points}, checked with onnx.checker)")
+    log_export(out, cfg.ckpt)
     return 0
 
 

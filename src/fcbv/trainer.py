@@ -15,7 +15,6 @@ by the model class, and holds the resolved config.
 
 from __future__ import annotations
 
-import importlib.util
 import os
 import sys
 from typing import Sequence
@@ -24,30 +23,32 @@ import lightning as L
 import yaml
 from lightning.pytorch.cli import LightningCLI
 
+from fcbv.wandb_run import PROJECT, folder_name, wandb_mode
+
 #: Where runs, logs and checkpoints go unless the config says otherwise.
 RUNS_DIR = "runs"
-PROJECT = "fcbv"
 
 
 def default_loggers(save_dir: str = RUNS_DIR, name: str | None = None, group: str | None = None) -> list:
     """W&B (offline unless ``WANDB_MODE=online``; none when ``WANDB_MODE=disabled`` or wandb is
-    not installed) named ``name`` in group ``group``, and a CSV log under ``save_dir/csv``."""
+    not installed: :func:`fcbv.wandb_run.wandb_mode`) named ``name`` in group ``group``, and a
+    CSV log under ``save_dir/csv``."""
     from lightning.pytorch.loggers import CSVLogger
 
     loggers = []
-    mode = os.environ.get("WANDB_MODE", "offline")
-    if mode != "disabled" and importlib.util.find_spec("wandb") is not None:
+    mode = wandb_mode()
+    if mode is not None:
         from lightning.pytorch.loggers import WandbLogger
 
         os.makedirs(save_dir, exist_ok=True)
-        loggers.append(WandbLogger(project=PROJECT, name=name, group=group, save_dir=save_dir, offline=mode != "online"))
+        loggers.append(WandbLogger(project=PROJECT, name=name, group=group, save_dir=save_dir, offline=mode == "offline"))
     loggers.append(CSVLogger(save_dir, name="csv", version=""))
     return loggers
 
 
 def run_name(default_root_dir: str | None) -> str:
     """A run's name: the last part of its folder (``runs/fcbv-cpu`` -> ``fcbv-cpu``)."""
-    return os.path.basename(os.path.normpath(default_root_dir or RUNS_DIR))
+    return folder_name(default_root_dir or RUNS_DIR)
 
 
 def remote_checkpoint_error(ckpt_path) -> str | None:

@@ -135,12 +135,18 @@ DIAGNOSTICS_HEAD = ["method", "condition", "actions", "fling", "drag", "pick_pla
                     "empty grasps", "dCov fling", "dCov drag", "dCov pick_place"]
 
 
+def diagnostics_rows(results: dict, conditions: Sequence[str]) -> list[list[str]]:
+    """The cells of ``diagnostics.md``'s first table: one row per method x condition (columns
+    in ``DIAGNOSTICS_HEAD``)."""
+    return [[name, condition, *_diagnostics_cells(per[condition]["diagnostics"])]
+            for name, per in results["methods"].items() for condition in conditions]
+
+
 def format_diagnostics(results: dict, conditions: Sequence[str]) -> str:
-    """``diagnostics.md``: one row per method x condition (columns in ``DIAGNOSTICS_HEAD``)."""
+    """``diagnostics.md``: one row per method x condition (:func:`diagnostics_rows`), then the
+    tables by coverage band and by fling width."""
     lines = ["| " + " | ".join(DIAGNOSTICS_HEAD) + " |", "|---|---|" + "---:|" * (len(DIAGNOSTICS_HEAD) - 2)]
-    for name, per in results["methods"].items():
-        for condition in conditions:
-            lines.append("| " + " | ".join([name, condition, *_diagnostics_cells(per[condition]["diagnostics"])]) + " |")
+    lines += ["| " + " | ".join(row) + " |" for row in diagnostics_rows(results, conditions)]
     legend = ("\nPrimitive cells: count (share of all actions). Widths: metres between the two 3D grasp points; "
               "pick→place: metres carried in the table plane. Empty grasps: grippers meant to grasp that held no "
               "particle (two per fling or drag, one per pick_place). dCov: mean coverage change per action (count). "

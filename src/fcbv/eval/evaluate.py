@@ -6,6 +6,9 @@ unseen: the held-out ones), at most ``max_actions`` actions, stopping on Done. W
 ``diagnostics``, see :mod:`fcbv.eval.diagnostics`), ``diagnostics.md`` and ``coverage.png``
 (mean +- std per action, one panel per condition, one line per method).
 
+``fcbv evaluate`` then logs them to W&B (:func:`log_evaluation`; offline by default, nothing
+with ``WANDB_MODE=disabled``, see :mod:`fcbv.wandb_run`).
+
 A killed or extended evaluation resumes: each method's rows are kept under ``out/methods/`` as
 soon as they are done, with a fingerprint of everything that decides them (the method's
 settings, the content of the files it loads, the evaluation's settings, fcbv's code); a run of the same
@@ -26,11 +29,12 @@ import numpy as np
 
 from fcbv.config import check_ranges
 from fcbv.io import atomic_write_bytes, check_writable, sha256_of
-from fcbv.eval.diagnostics import format_diagnostics, summarise_actions
+from fcbv.eval.diagnostics import DIAGNOSTICS_HEAD, diagnostics_rows, format_diagnostics, summarise_actions
 from fcbv.eval.metrics import drop80, pad_trajectory, paired_comparison, summarise
 from fcbv.eval.rollout import CrumpledStarts, crumpled_starts, rollout_with_log, trial_starts
 from fcbv.policy.select import PolicyConfig
 from fcbv.sim.env import GarmentEnv, SimConfig
+from fcbv.wandb_run import artifact_name, folder_name, log_run
 
 
 @dataclass
@@ -452,6 +456,34 @@ def format_table(results: dict, config: EvalConfig) -> str:
     return "\n".join(lines) + "\n"
 
 
+#: The files :func:`write_outputs` writes under ``out``.
+RESULT_FILES = ("table.md", "diagnostics.md", "results.csv", "results.json", "coverage.png")
+#: The columns of ``results.csv``: a method on a condition, its metrics and their 95 % half-widths.
+RESULT_COLUMNS = ("method", "condition", "trials", "steps80", "steps80_ci95", "never_reached_80", "final_cov_h5", "final_cov_h5_ci95",
+                  "drop80")
+#: The columns of :func:`paired_rows`: a method against a reference on a condition, per metric the
+#: mean paired difference, its 95 % half-width, the paired t and the trials above/equal/below.
+PAIRED_COLUMNS = ("reference", "condition", "method", "trials",
+                  *(f"{metric}_{key}" for metric in ("final_cov_h5", "steps80") for key in ("mean", "ci95", "t", "above", "equal", "below")))
+
+
+def result_rows(results: dict, config: EvalConfig) -> list[list]:
+    """The rows of ``results.csv`` (:data:`RESULT_COLUMNS`): one per method and condition, the
+    numbers of ``table.md``'s first table; ``drop80`` ``None`` without seen and unseen."""
+    return [[name, c, per[c]["trials"], per[c]["steps80"], per[c]["steps80_ci95"], per[c]["never_reached_80"], per[c]["final_cov_h5"],
+             per[c]["final_cov_h5_ci95"], per.get("drop80")]
+            for name, per in results["methods"].items() for c in config.conditions]
+
+
+def paired_rows(results: dict) -> list[list]:
+    """``results["paired"]`` flat (:data:`PAIRED_COLUMNS`): one row per reference, condition and
+    method, the numbers of ``table.md``'s paired tables."""
+    return [[reference, condition, name, c["final_cov_h5"]["trials"],
+             *(c[metric][key] for metric in ("final_cov_h5", "steps80") for key in ("mean", "ci95", "t", "above", "equal", "below"))]
+            for reference, per_condition in results.get("paired", {}).items()
+            for condition, rows in per_condition.items() for name, c in rows.items()]
+
+
 def write_outputs(results: dict, config: EvalConfig) -> None:
     out = Path(config.out)
     out.mkdir(parents=True, exist_ok=True)
@@ -467,12 +499,8 @@ def write_outputs(results: dict, config: EvalConfig) -> None:
     atomic_write_bytes(out / "results.json", lambda f: f.write(json.dumps(results, indent=1, default=str).encode()))
     buffer = io.StringIO()
     writer = csv.writer(buffer)
-    writer.writerow(["method", "condition", "trials", "steps80", "steps80_ci95", "never_reached_80", "final_cov_h5", "final_cov_h5_ci95", "drop80"])
-    for name, per in results["methods"].items():
-        for c in config.conditions:
-            s = per[c]
-            writer.writerow([name, c, s["trials"], s["steps80"], s["steps80_ci95"], s["never_reached_80"], s["final_cov_h5"],
-                             s["final_cov_h5_ci95"], per.get("drop80", "")])
+    writer.writerow(RESULT_COLUMNS)
+    writer.writerows(result_rows(results, config))  # a missing drop80 (None) is an empty cell
     atomic_write_bytes(out / "results.csv", lambda f: f.write(buffer.getvalue().encode()))
     atomic_write_bytes(out / "coverage.png", lambda f: f.write(coverage_figure(results, config)))
 
@@ -501,3 +529,46 @@ def coverage_figure(results: dict, config: EvalConfig) -> bytes:
     fig.savefig(buffer, format="png", dpi=110)
     plt.close(fig)
     return buffer.getvalue()
+
+
+def log_evaluation(results: dict, config: EvalConfig) -> bool:
+    """An evaluation's results as a W&B run (:func:`fcbv.wandb_run.log_run`: offline by default,
+    nothing with ``WANDB_MODE=disabled``; a W&B error is one warning line), once
+    :func:`write_outputs` wrote them; returns whether it was logged. The run is named after
+    ``out``'s last part, in group ``evaluate`` (job type ``evaluate``), with the evaluation's
+    config as its config; its files go under ``out/wandb/`` (``WANDB_DIR`` if set). Logged: the
+    tables ``results`` (:func:`result_rows`), ``paired`` (:func:`paired_rows`) and
+    ``diagnostics`` (:func:`fcbv.eval.diagnostics.diagnostics_rows`), the image ``coverage``
+    (``coverage.png``), :func:`summary_metrics` in the run's summary, and the files
+    :data:`RESULT_FILES` as an artifact of type ``evaluation``. Neither ``results`` nor the
+    files are changed."""
+    out = Path(config.out)
+    name = folder_name(out)
+
+    def log(wandb, run) -> None:
+        run.config.update(json.loads(json.dumps(results["config"], default=str)))  # a copy, in JSON types
+        rows = result_rows(results, config)
+        run.log({"results": wandb.Table(columns=list(RESULT_COLUMNS), data=rows),
+                 "paired": wandb.Table(columns=list(PAIRED_COLUMNS), data=paired_rows(results)),
+                 "diagnostics": wandb.Table(columns=list(DIAGNOSTICS_HEAD), data=diagnostics_rows(results, config.conditions)),
+                 "coverage": wandb.Image(str(out / "coverage.png"))})
+        run.summary.update(summary_metrics(rows))
+        artifact = wandb.Artifact(artifact_name("evaluation", name), type="evaluation",
+                                  metadata={"methods": list(results["methods"]), "conditions": list(config.conditions),
+                                            "trials": config.trials, "max_actions": config.max_actions, "seed": config.seed})
+        for file in RESULT_FILES:
+            artifact.add_file(str(out / file))
+        run.log_artifact(artifact)
+
+    return log_run(f"evaluation {out}", log, name=name, group="evaluate", job_type="evaluate", folder=out)
+
+
+def summary_metrics(rows: list[list]) -> dict:
+    """:func:`result_rows` as W&B summary values: ``METHOD/CONDITION/METRIC``, and
+    ``METHOD/drop80`` (one per method)."""
+    summary = {}
+    for name, condition, *values in rows:
+        summary.update({f"{name}/{condition}/{column}": value for column, value in zip(RESULT_COLUMNS[2:-1], values[:-1])})
+        if values[-1] is not None:
+            summary[f"{name}/drop80"] = values[-1]
+    return summary

@@ -14,6 +14,7 @@ dense grouping (:func:`fcbv.models.pointnet2.set_grouping`; docs/inference.md sa
 ``policy.json`` says what the graphs expect: N, the sample counts, the graph's inputs, the
 camera the pixels come from, the normalisation.
 PyG's ``PointNetConv`` exports only with the dynamo exporter (opset 18).
+``fcbv export`` and ``fcbv zoo add`` log the folder to W&B as a model artifact (:func:`log_export`).
 """
 
 from __future__ import annotations
@@ -28,12 +29,13 @@ import numpy as np
 import torch
 from torch import Tensor, nn
 
-from fcbv.io import atomic_write_bytes
+from fcbv.io import atomic_write_bytes, sha256_of
 from fcbv.vocabulary import HEADS, PRIMITIVE_NAMES
 from fcbv.models.fcbv_net import FCBVNet
 from fcbv.models.pointnet2 import set_grouping
 from fcbv.policy.onnx import EXPORT_FORMAT
 from fcbv.policy.sampling import graph_samples, level_names
+from fcbv.wandb_run import artifact_name, folder_name, log_run
 
 
 class ScoresGraph(nn.Module):
@@ -182,3 +184,31 @@ def _export(module: nn.Module, args: tuple, path: Path, inputs: list[str], outpu
         node.doc_string = ""
     data = graph.SerializeToString()
     atomic_write_bytes(path, lambda f: f.write(data))
+
+
+def export_metadata(folder: str | Path, checkpoint: str | Path) -> dict:
+    """What an export folder's model artifact records: its ``policy.json`` (N, sample counts,
+    inputs, camera, normalisation, ``selection``), the source checkpoint's path and sha256."""
+    spec = json.loads((Path(folder) / "policy.json").read_text())
+    return {**spec, "checkpoint_path": str(checkpoint), "checkpoint_sha256": sha256_of(Path(checkpoint))}
+
+
+def log_export(folder: str | Path, checkpoint: str | Path, *, name: str | None = None, job_type: str = "export",
+               metadata: dict | None = None) -> bool:
+    """An export folder (every file in it) as a W&B artifact of type ``model``, named ``name``
+    (default: the folder's last part), in a run of group and job type ``job_type``
+    (:func:`fcbv.wandb_run.log_run`: offline by default, its files under ``WANDB_DIR`` or the
+    working directory's ``wandb/``; nothing with ``WANDB_MODE=disabled``; a W&B error is one
+    warning line). The artifact's metadata, also the run's config, is :func:`export_metadata`
+    updated with ``metadata``. Returns whether it was logged."""
+    folder = Path(folder)
+    name = name or folder_name(folder)
+
+    def log(wandb, run) -> None:
+        recorded = {**export_metadata(folder, checkpoint), **(metadata or {})}
+        run.config.update(recorded)
+        artifact = wandb.Artifact(artifact_name(name), type="model", metadata=recorded)
+        artifact.add_dir(str(folder))
+        run.log_artifact(artifact)
+
+    return log_run(f"export {folder}", log, name=name, group=job_type, job_type=job_type)
