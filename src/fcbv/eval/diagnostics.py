@@ -167,8 +167,14 @@ def stopping_at_threshold(trajectories: Sequence[Sequence[float]], max_actions: 
     stopped = stopped_at(padded, threshold)
     run, held = coverage_after(padded, final_actions), coverage_after(stopped, final_actions)
     acted_on = int((run != held).sum())
+    if len(run) >= 2:
+        difference = paired_difference(held, run)
+    else:  # one trial: a difference without a spread
+        d = float(held[0] - run[0])
+        difference = {"mean": d, "ci95": float("nan"), "t": float("nan"), "above": int(d > 0), "equal": int(d == 0),
+                      "below": int(d < 0), "trials": 1}
     return {"final_cov": float(run.mean()), "final_cov_done_at_threshold": float(held.mean()),
-            "difference": paired_difference(held, run), "trials_acting_past_threshold": acted_on}
+            "difference": difference, "trials_acting_past_threshold": acted_on}
 
 
 def _format_stopping(results: dict, conditions: Sequence[str]) -> str:
