@@ -3,6 +3,7 @@
     python benchmarks/profile_step.py                          # the shipped CPU-scale model, on the CPU
     python benchmarks/profile_step.py --paper --points 10000   # paper-scale networks (random init)
     python benchmarks/profile_step.py --device cuda            # on a GPU
+    python benchmarks/profile_step.py --sampling-plans         # the batch carries its FPS samples
 
 The training step is FCBV-Net's own ``losses`` on a batch shaped like the DataModule's
 (``train_speed.SyntheticTransitions``), then backward and Adam; the decision is
@@ -12,7 +13,9 @@ k-NN interpolation (the PointNet++ steps that are loops of small kernels); the r
 is its MLPs, heads and losses. On a GPU every range ends in ``torch.cuda.synchronize()``, so a
 range's time is the GPU work inside it (the syncs cost a little on their own). Prints, and with ``--out`` appends, one JSON line per phase:
 milliseconds per step (inclusive: a range counts what runs inside it) and its share of the
-step's wall time.
+step's wall time. With ``--sampling-plans`` the batch carries the FPS samples of every level, as
+GarmentDataModule's loaders give them (``transitions.sampling_plans``), drawn before the
+profile: the step's own cost without farthest-point sampling.
 """
 
 from __future__ import annotations
@@ -99,7 +102,7 @@ def training_step_profile(model, batch, steps: int, warmup: int, device: str) ->
     optimizer = model.configure_optimizers()["optimizer"]
     model.features.forward = labelled(model.features.forward, "F_feat forward")
     model.decoder.forward = labelled(model.decoder.forward, "decoder forward")
-    batch = {k: v.to(device) for k, v in batch.items()}
+    batch = {k: [t.to(device) for t in v] if isinstance(v, list) else v.to(device) for k, v in batch.items()}
 
     def step() -> None:
         losses, _ = labelled(model.losses, "losses (forward)")(batch)
@@ -165,6 +168,7 @@ def main() -> None:
     parser.add_argument("--steps", type=int, default=5)
     parser.add_argument("--warmup", type=int, default=2)
     parser.add_argument("--device", default="cpu")
+    parser.add_argument("--sampling-plans", action="store_true", help="the batch carries its FPS samples (drawn before the profile)")
     parser.add_argument("--out", help="append the JSON lines to this file")
     args = parser.parse_args()
     torch.manual_seed(0)
@@ -173,12 +177,14 @@ def main() -> None:
 
     commit = subprocess.run(["git", "-C", str(REPO), "rev-parse", "--short", "HEAD"], capture_output=True, text=True).stdout.strip()
     model = model_for(args)
-    items = SyntheticTransitions(args.batch, args.points)
+    items = SyntheticTransitions(args.batch, args.points, plan=model.sampling_plan() if args.sampling_plans else None)
     batch = torch.utils.data.default_collate([items[i] for i in range(args.batch)])
     rows = []
     train, train_wall = training_step_profile(model, batch, args.steps, args.warmup, args.device)
     rows += [{"profile": "training step", "phase": k, "ms": round(v, 1), "share": round(v / train_wall, 3)} for k, v in train.items()]
     rows.append({"profile": "training step", "phase": "wall", "ms": round(train_wall, 1), "share": 1.0})
+    for row in rows:
+        row["sampling_plans"] = args.sampling_plans  # the decision always samples itself
     if not args.paper:
         decide, decide_wall = decision_profile(args.ckpt, args.points, args.steps, args.warmup, args.device)
         rows += [{"profile": "decision", "phase": k, "ms": round(v, 1), "share": round(v / decide_wall, 3)} for k, v in decide.items()]

@@ -7,7 +7,12 @@ its reward, the same points before the augmentation (``feature_points``: what a 
 reads, so that it sees clouds as the camera gives them), and per-head 2D Gaussian targets on the heatmap plane computed at load time after the
 augmentation, scaled by the reward as the paper does. Heads: Fling (both grasp points), Pick
 and Place (PickPlace's two points), Drag (both grasp points); ``heatmap_valid`` says which heads
-have a target (those of the executed primitive; none for Done).
+have a target (those of the executed primitive; none for Done). Once the model has handed over
+its sampling plan (:meth:`GarmentDataModule.use_sampling_plan`, called from FCBV-Net's
+``setup``), each item also carries the farthest-point samples of every set-abstraction level of
+F_feat and the value decoder (``feature_samples``, ``decoder_samples``: lists of ``(S_k,)``
+int64), drawn in the DataLoader workers from the clouds the networks read
+(:mod:`fcbv.models.plans`).
 
 ``deformations`` mode: pairs of observations of deformation-pool states for the feature
 pre-trainer, two states of one garment (for L_CD) or of two garments (for L_CO), each point
@@ -22,7 +27,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Sequence
+from typing import TYPE_CHECKING, Sequence
 
 import lightning as L
 import numpy as np
@@ -34,6 +39,9 @@ from fcbv.data.augment import AugmentConfig, sample_pixel_transform, transform_i
 from fcbv.data.shards import read_shards
 from fcbv.sim.env import SimConfig
 from fcbv.vocabulary import HEADS, PRIMITIVE_HEADS, Primitive
+
+if TYPE_CHECKING:
+    from fcbv.models.plans import SamplingPlan
 
 #: The label source of the annotator's transitions (the paper's human annotations); every other
 #: source (``self_supervised``) is the policy's own.
@@ -65,10 +73,16 @@ class TransitionConfig:
     heatmap_size: int = 192  # paper: the 192x192 projected plane
     heatmap_sigma: float = 4.0  # pixels; our choice (the paper does not give it)
     num_points: int | None = None  # subsample the cloud (None: keep all, paper N = 10,000)
+    # Draw the model's farthest-point samples in the DataLoader workers (fcbv.models.plans) when
+    # the model hands over a plan (FCBV-Net does). Our choice, on: the indices are the ones the
+    # model would draw itself (same frame, same FPS, after the augmentation), so training is
+    # unchanged, and the sequential FPS loop leaves the training step (false: the model samples).
+    sampling_plans: bool = True
 
 
 class TransitionDataset(Dataset):
-    """Transitions held in memory, augmented per item from a per-epoch seeded generator."""
+    """Transitions held in memory, augmented per item from a per-epoch seeded generator; with a
+    ``plan`` (:class:`~fcbv.models.plans.SamplingPlan`) each item also carries its samples."""
 
     def __init__(
         self,
@@ -80,6 +94,7 @@ class TransitionDataset(Dataset):
     ) -> None:
         self.data, self.indices, self.config, self.augment, self.seed = data, indices, config, augment, seed
         self.epoch = 0
+        self.plan: SamplingPlan | None = None
         _check_image_size(data, config)
 
     def __len__(self) -> int:
@@ -88,7 +103,7 @@ class TransitionDataset(Dataset):
     def __getitem__(self, item: int) -> dict[str, torch.Tensor]:
         i = int(self.indices[item])
         rng = np.random.default_rng([self.seed, self.epoch, i])
-        return transition_item(self.data, i, self.config, self.augment, rng)
+        return transition_item(self.data, i, self.config, self.augment, rng, self.plan)
 
     def labels(self) -> dict[str, np.ndarray]:
         """The items' ``primitive`` (int64), ``reward`` (float32) and ``annotated`` (bool), each
@@ -100,10 +115,14 @@ class TransitionDataset(Dataset):
 
 def transition_item(
     data: dict[str, np.ndarray], i: int, config: TransitionConfig, augment: AugmentConfig | None,
-    rng: np.random.Generator,
+    rng: np.random.Generator, plan: SamplingPlan | None = None,
 ) -> dict[str, torch.Tensor]:
     """Item ``i`` of columnar transition ``data``: subsampled, augmented (one transform for
-    points, pixels, images and targets) and with its reward-scaled per-head targets."""
+    points, pixels, images and targets) and with its reward-scaled per-head targets; with a
+    ``plan``, also the samples of every level of its networks (``feature_samples``,
+    ``decoder_samples``: lists of ``(S_k,)`` int64), drawn from the clouds as subsampled and
+    augmented here, the ones the networks read (not from the transition as stored: the scale
+    augmentation, x and y only, and the subsampling change which points FPS picks)."""
     d, cfg = data, config
     points, colors, pixels = d["points"][i], d["colors"][i].astype(np.float32) / 255.0, d["pixels"][i]
     if cfg.num_points is not None and cfg.num_points < len(points):
@@ -131,7 +150,7 @@ def transition_item(
         centres = [{"p1": p1, "p2": p2}[n] for n in names]
         heatmaps[k] = reward * gaussian_heatmap(centres, cfg.heatmap_size, cfg.heatmap_sigma)
         valid[k] = True
-    return {
+    item = {
         "points": torch.from_numpy(np.ascontiguousarray(points, dtype=np.float32)),
         "feature_points": torch.from_numpy(np.ascontiguousarray(observed, dtype=np.float32)),
         "colors": torch.from_numpy(np.ascontiguousarray(colors)),
@@ -148,6 +167,9 @@ def transition_item(
         "heatmap_valid": torch.from_numpy(valid),
         "index": torch.tensor(i),
     }
+    if plan is not None:
+        item.update(plan.item(item))
+    return item
 
 
 def _check_image_size(data: dict[str, np.ndarray], config: TransitionConfig) -> None:
@@ -186,6 +208,7 @@ class OnlineTransitionDataset(IterableDataset):
             collect, transitions, config, augment, policy, seed,
         )
         self.epoch = 0
+        self.plan: SamplingPlan | None = None  # as TransitionDataset's
         self._env = None
 
     def __len__(self) -> int:
@@ -226,7 +249,7 @@ class OnlineTransitionDataset(IterableDataset):
             _check_image_size(data, self.config)
             for i in range(len(records)):
                 rng = np.random.default_rng([self.seed, self.epoch, int(data["episode"][i]), int(data["step"][i])])
-                yield transition_item(data, i, self.config, self.augment, rng)
+                yield transition_item(data, i, self.config, self.augment, rng, self.plan)
             produced += len(records)
 
 
@@ -340,8 +363,10 @@ class GarmentDataModule(L.LightningDataModule):
         seed: Split and augmentation seed.
         augment: Train-time augmentation (``None``: off). Validation is never augmented. In
             ``deformations`` mode each cloud of a pair gets its own transform.
-        transitions: Heatmap and subsampling settings.
-        num_workers: DataLoader workers.
+        transitions: Heatmap and subsampling settings, and whether items carry the model's
+            sampling plan (``sampling_plans``; :meth:`use_sampling_plan`).
+        num_workers: DataLoader workers (they also draw the sampling plans; with 0 the main
+            process does).
         online: ``transitions``: collect live instead of reading ``roots`` (which may be empty).
         collect: ``online``: the collector's settings (policy, split, environments, device).
         online_transitions: ``online``: fresh training transitions per epoch.
@@ -386,6 +411,20 @@ class GarmentDataModule(L.LightningDataModule):
         self.augment, self.transitions, self.num_workers = augment, transitions, num_workers
         self.train_set: TransitionDataset | None = None
         self.val_set: TransitionDataset | None = None
+        self.sampling_plan: SamplingPlan | None = None
+
+    def use_sampling_plan(self, plan: SamplingPlan | None) -> bool:
+        """Items of the transition datasets carry ``plan``'s samples from now on (for the loaders
+        built after this call), unless ``transitions.sampling_plans`` is off or the mode is
+        ``deformations``; returns whether they do. FCBV-Net calls this from its ``setup``."""
+        self.sampling_plan = plan if self.mode == "transitions" and self.transitions.sampling_plans else None
+        self._hand_plan()
+        return self.sampling_plan is not None
+
+    def _hand_plan(self) -> None:
+        for dataset in (self.train_set, self.val_set):
+            if isinstance(dataset, (TransitionDataset, OnlineTransitionDataset)):
+                dataset.plan = self.sampling_plan
 
     def setup(self, stage: str | None = None) -> None:
         if self.mode == "deformations":
@@ -393,6 +432,7 @@ class GarmentDataModule(L.LightningDataModule):
             return
         if self.online:
             self._setup_online()
+            self._hand_plan()
             return
         parts = [read_shards(root)[0] for root in self.roots]
         data = {k: np.concatenate([p[k] for p in parts]) for k in parts[0]}
@@ -403,6 +443,7 @@ class GarmentDataModule(L.LightningDataModule):
         num_val = int(round(self.val_fraction * count))
         self.train_set = TransitionDataset(data, order[num_val:], self.transitions, self.augment, self.seed)
         self.val_set = TransitionDataset(data, order[:num_val], self.transitions, None, self.seed)
+        self._hand_plan()
 
     def train_labels(self) -> dict[str, np.ndarray] | None:
         """The training split's labels (:meth:`TransitionDataset.labels`), for statistics a model

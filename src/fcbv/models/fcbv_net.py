@@ -32,7 +32,8 @@ from torch_geometric.nn import MLP
 
 from fcbv.data.labels import class_gate
 from fcbv.models.features import FeatureExtractor, FrozenFeatures, load_frozen_features, read_lightning_checkpoint
-from fcbv.models.ops import gather_points, project_to_image
+from fcbv.models.ops import centred_frame, gather_points, project_to_image
+from fcbv.models.plans import NetworkPlan, SamplingPlan, check_samples
 from fcbv.models.pointnet2 import PointNet2, PointNet2Config, PropagationConfig, SetAbstractionConfig
 from fcbv.vocabulary import HEADS, PRIMITIVE_HEADS as _PRIMITIVE_HEAD_NAMES, Primitive
 
@@ -102,7 +103,7 @@ class ValueDecoder(nn.Module):
         )
 
     def forward(self, points: Tensor, x_in: Tensor, sample_indices: list[Tensor] | None = None):
-        pos = points - points.mean(dim=1, keepdim=True)
+        pos = centred_frame(points)
         levels = self.trunk.encode(x_in, pos, sample_indices)
         trunk = self.trunk.decode(levels).transpose(1, 2)  # (B, C, N) for the 1D convolutions
         out = torch.stack([head(trunk) for head in self.heads], dim=1)  # (B, 4, 1 + M_e, N)
@@ -631,7 +632,7 @@ class CoordinateFeatures(nn.Module):
     use_rgb = False
 
     def forward(self, points: Tensor, colors: Tensor | None = None, sample_indices: list[Tensor] | None = None) -> Tensor:
-        return points - points.mean(dim=1, keepdim=True)
+        return centred_frame(points)
 
 
 #: What fills the feature channels of ``X_in``: the export's trained F_feat, the same network
@@ -744,10 +745,49 @@ class FCBVNet(BimanualValueTask):
             "descriptors": descriptors(q, embedding, pixels, cfg.image_size),
         }
 
+    # ------------------------------------------------------------------ sampling plans
+    def sampling_plan(self) -> SamplingPlan:
+        """How F_feat and the value decoder sample their levels, for the DataModule to draw per
+        item (:mod:`fcbv.models.plans`): the decoder reads the item's ``points``; F_feat the
+        cloud :meth:`forward_batch` hands it (``feature_points`` with ``features_frame:
+        observed``, else ``points``), in its principal frame if it has one. The ``xyz``
+        ablation has no F_feat levels."""
+        networks = {"decoder_samples": NetworkPlan("points", self.decoder.trunk.sample_counts)}
+        extractor = getattr(self.features, "extractor", None)
+        if extractor is not None:
+            cloud = "feature_points" if self.hparams.features_frame == "observed" else "points"
+            networks = {"feature_samples": NetworkPlan(cloud, extractor.network.sample_counts, extractor.principal_frame),
+                        **networks}
+        return SamplingPlan(networks)
+
+    def setup(self, stage: str) -> None:
+        """Hands :meth:`sampling_plan` to the trainer's DataModule, where it has
+        ``use_sampling_plan`` (:class:`~fcbv.data.datamodule.GarmentDataModule`; its
+        ``transitions.sampling_plans`` says whether it draws them). Lightning runs this after
+        the DataModule's ``setup`` and before it builds a loader."""
+        use = getattr(self.trainer.datamodule, "use_sampling_plan", None)
+        if callable(use):
+            use(self.sampling_plan())
+
+    def batch_samples(self, batch: dict[str, Tensor]) -> tuple[list[Tensor] | None, list[Tensor] | None]:
+        """The batch's ``feature_samples`` and ``decoder_samples`` (each ``[(B, S_k)]`` or
+        ``None``: the network samples itself), checked against the networks' levels."""
+        batch_size, count = batch["points"].shape[:2]
+        feature, decoder = batch.get("feature_samples"), batch.get("decoder_samples")
+        extractor = getattr(self.features, "extractor", None)
+        if feature is not None and extractor is not None:
+            check_samples("feature_samples", feature, extractor.network.sample_counts, batch_size, count)
+        if decoder is not None:
+            check_samples("decoder_samples", decoder, self.decoder.trunk.sample_counts, batch_size, count)
+        return feature, decoder
+
     # ------------------------------------------------------------------ loss hooks
     def forward_batch(self, batch: dict[str, Tensor]) -> dict[str, Tensor]:
+        """:meth:`forward` on a DataModule batch, with its sampling plan where it has one
+        (:meth:`batch_samples`)."""
         observed = batch.get("feature_points") if self.hparams.features_frame == "observed" else None
-        return self(batch["points"], batch["colors"], batch["pixels"], feature_points=observed)
+        feature, decoder = self.batch_samples(batch)
+        return self(batch["points"], batch["colors"], batch["pixels"], feature, decoder, feature_points=observed)
 
     def heatmap_images(self, batch: dict[str, Tensor], out: dict[str, Tensor]) -> tuple[Tensor, Tensor]:
         """The per-point Q of every head projected onto the plane (the max where points share a

@@ -21,7 +21,7 @@ import torch.nn.functional as F
 from torch import Tensor, nn
 
 from fcbv.io import atomic_write_bytes
-from fcbv.models.ops import gather_points, principal_turn
+from fcbv.models.ops import centred_frame, gather_points
 from fcbv.models.pointnet2 import PointNet2, PointNet2Config
 
 
@@ -62,9 +62,7 @@ class FeatureExtractor(nn.Module):
     def forward(self, points: Tensor, colors: Tensor | None = None, sample_indices: list[Tensor] | None = None) -> Tensor:
         if points.ndim != 3 or points.shape[-1] != 3:
             raise ValueError(f"points must be (B, N, 3), got {tuple(points.shape)}")
-        pos = points - points.mean(dim=1, keepdim=True)
-        if self.principal_frame:
-            pos = pos @ principal_turn(pos).transpose(1, 2)
+        pos = centred_frame(points, self.principal_frame)
         x = pos
         if self.use_rgb:
             if colors is None:

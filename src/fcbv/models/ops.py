@@ -133,6 +133,21 @@ def project_to_image(values: Tensor, pixels: Tensor, size: int) -> tuple[Tensor,
     return image.reshape(batch, size, size), hits.reshape(batch, size, size) > 0
 
 
+def centred_frame(points: Tensor, principal: bool = False) -> Tensor:
+    """A cloud in the frame fcbv's PointNet++ networks read it in: moved to its mean and, with
+    ``principal``, turned about z into its xy principal axes (:func:`principal_turn`). The one
+    place this frame is computed, so that a sampling plan drawn outside the model
+    (:mod:`fcbv.models.plans`) sees the same float32 coordinates as the model.
+
+    Shapes:
+        ``points (B, N, 3)`` -> ``(B, N, 3)``.
+    """
+    pos = points - points.mean(dim=1, keepdim=True)
+    if principal:
+        pos = pos @ principal_turn(pos).transpose(1, 2)
+    return pos
+
+
 def principal_turn(pos: Tensor, eps: float = 1e-12) -> Tensor:
     """Rotations about z that take each cloud's xy principal axes onto x (major) and y (minor).
 

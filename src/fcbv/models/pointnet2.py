@@ -267,6 +267,11 @@ class PointNet2(nn.Module):
     def forward(self, x: Tensor, pos: Tensor, sample_indices: list[Tensor] | None = None) -> Tensor:
         return self.decode(self.encode(x, pos, sample_indices))
 
+    @property
+    def sample_counts(self) -> tuple[int, ...]:
+        """The sample count of each set abstraction, finest first."""
+        return tuple(sa.config.samples for sa in self.abstractions)
+
     def sample_indices(self, pos: Tensor) -> list[Tensor]:
         """The farthest-point samples of every level (what :meth:`encode` would draw), for
         callers that sample outside an exported graph."""
