@@ -1,44 +1,25 @@
-"""Overhead pinhole RGB-D camera rendered by Warp ray casting, and the point cloud it observes.
-
-One camera looks straight down at every environment of a :class:`~fcbv.sim.batch.GarmentBatch`.
-All environments are ray cast in one launch against one ``wp.Mesh``: each environment's particles
-are shifted by its own offset (environments sit on a square grid whose pitch is far larger than
-any garment), so a ray cast from environment ``b``'s camera can only hit environment ``b``'s
-garment. The same code runs on ``"cpu"`` and ``"cuda:0"``; host <-> device copies are limited to
-the positions (when given as numpy), the per-environment bounds (``6 B`` floats), the rays that
-the host samples and the images / points that are returned.
-
-Conventions:
-
-* world frame: metres, z up, the table is the plane z = 0 (see :mod:`fcbv.sim.garments`);
-* the camera sits at ``(0, 0, height)`` of every environment and looks along -z. Image column
-  ``u`` grows with world +x, image row ``v`` grows downwards with world -y, so the top of the
-  image is +y (the collar side). In OpenCV terms the camera frame is (x, y, z)_cam =
-  (x, -y, height - z)_world;
-* pixel ``(column i, row j)`` covers the square ``[i, i + 1) x [j, j + 1)`` of continuous pixel
-  coordinates ``(u, v)``; its centre is ``(i + 0.5, j + 0.5)``, and images are indexed
-  ``image[row, column]``;
-* depth is the distance along the optical axis, ``height - z``; where no garment is hit the
-  table is seen, at depth ``height``.
+"""The camera: :class:`CameraConfig`, :class:`Camera` (rendering, point-cloud sampling, pixel ray
+casting), what it returns (:class:`Observation`, :class:`RenderedImages`, :class:`EmptyViewError`),
+the garments' colours (:func:`garment_colors`) and the sampling of mask pixels.
 """
 
 from __future__ import annotations
 
 import math
-import weakref
 import zlib
 from dataclasses import dataclass
-from typing import Sequence, Union
+from typing import Sequence
 
 import numpy as np
 import warp as wp
 
 from fcbv.config import check_ranges
 from fcbv.sim.batch import GarmentBatch
+from fcbv.sim.camera.kernels import cast_camera_rays, fill_pixel_centre_rays, shade_hits
+from fcbv.sim.camera.pinhole import PinholeGeometry, look_at_rotation
+from fcbv.sim.camera.scene import EnvScene, Positions, build_env_scene, device_positions
 from fcbv.sim.garments import Garment
 
-#: Particle positions as numpy ``(P, 3)`` float32 or a ``wp.array(dtype=wp.vec3)`` of length P.
-Positions = Union[np.ndarray, wp.array]
 
 RGB = tuple[float, float, float]
 
@@ -167,300 +148,6 @@ class EmptyViewError(RuntimeError):
     """No pixel of the image sees the garment, so there is nothing to observe."""
 
 
-# ----------------------------------------------------------------------------------------------
-# Warp kernels
-# ----------------------------------------------------------------------------------------------
-
-
-@wp.kernel
-def offset_env_positions(
-    # input
-    positions: wp.array(dtype=wp.vec3),
-    vertex_env: wp.array(dtype=wp.int32),
-    env_offset: wp.array(dtype=wp.vec3),
-    # output
-    shifted: wp.array(dtype=wp.vec3),
-):
-    """Shift every particle by its environment's offset: (P,), (P,), (B,) -> (P,)."""
-    p = wp.tid()
-    shifted[p] = positions[p] + env_offset[vertex_env[p]]
-
-
-@wp.kernel
-def accumulate_env_bounds(
-    # input
-    positions: wp.array(dtype=wp.vec3),
-    vertex_env: wp.array(dtype=wp.int32),
-    # output
-    lower: wp.array(dtype=wp.vec3),
-    upper: wp.array(dtype=wp.vec3),
-):
-    """Per-environment axis-aligned bounds: (P,), (P,) -> (B,), (B,) (pre-filled with +-inf)."""
-    p = wp.tid()
-    env = vertex_env[p]
-    wp.atomic_min(lower, env, positions[p])
-    wp.atomic_max(upper, env, positions[p])
-
-
-@wp.kernel
-def fill_pixel_centre_rays(
-    # input
-    image_width: int,
-    image_height: int,
-    # output
-    ray_env: wp.array(dtype=wp.int32),
-    ray_pixel: wp.array(dtype=wp.vec2),
-):
-    """One ray through each pixel centre of each environment: launch (B, H, W) -> (B*H*W,)."""
-    env, row, column = wp.tid()
-    r = (env * image_height + row) * image_width + column
-    ray_env[r] = env
-    ray_pixel[r] = wp.vec2(float(column) + 0.5, float(row) + 0.5)
-
-
-@wp.kernel
-def cast_camera_rays(
-    # input
-    mesh: wp.uint64,
-    ray_env: wp.array(dtype=wp.int32),
-    ray_pixel: wp.array(dtype=wp.vec2),
-    env_offset: wp.array(dtype=wp.vec3),
-    origin: wp.vec3,
-    world_from_camera: wp.mat33,
-    focal: float,
-    principal: wp.vec2,
-    max_depth: float,
-    # output
-    hit_face: wp.array(dtype=wp.int32),
-    hit_bary: wp.array(dtype=wp.vec2),
-    hit_front: wp.array(dtype=wp.int32),
-    hit_normal: wp.array(dtype=wp.vec3),
-    hit_point: wp.array(dtype=wp.vec3),
-    hit_depth: wp.array(dtype=wp.float32),
-):
-    """Cast R camera rays, each in its own environment: (R,) rays -> (R,) hit records.
-
-    ``hit_face`` is -1 where the ray misses the garment and sees the table (z = 0; a ray that
-    never reaches it reports ``max_depth``). The direction has a unit component along the optical
-    axis, so the ray parameter is the depth along it. ``hit_point`` is in the environment's own
-    (un-shifted) world frame.
-    """
-    r = wp.tid()
-    pixel = ray_pixel[r]
-    direction = world_from_camera * wp.vec3((pixel[0] - principal[0]) / focal, (pixel[1] - principal[1]) / focal, 1.0)
-    query = wp.mesh_query_ray(mesh, origin + env_offset[ray_env[r]], direction, max_depth)
-    depth = max_depth
-    if direction[2] < 0.0:
-        depth = -origin[2] / direction[2]
-    face = int(-1)
-    front = int(1)
-    normal = wp.vec3(0.0, 0.0, 1.0)
-    bary = wp.vec2(0.0, 0.0)
-    if query.result:
-        depth = query.t
-        face = query.face
-        normal = query.normal
-        bary = wp.vec2(query.u, query.v)
-        if query.sign < 0.0:
-            front = 0
-    hit_face[r] = face
-    hit_bary[r] = bary
-    hit_front[r] = front
-    hit_normal[r] = normal
-    hit_point[r] = origin + depth * direction
-    hit_depth[r] = depth
-
-
-@wp.kernel
-def shade_hits(
-    # input
-    ray_env: wp.array(dtype=wp.int32),
-    hit_face: wp.array(dtype=wp.int32),
-    hit_bary: wp.array(dtype=wp.vec2),
-    hit_front: wp.array(dtype=wp.int32),
-    hit_normal: wp.array(dtype=wp.vec3),
-    face_indices: wp.array(dtype=wp.int32),
-    canonical: wp.array(dtype=wp.vec3),
-    env_outside: wp.array(dtype=wp.vec3),
-    env_inside: wp.array(dtype=wp.vec3),
-    table_color: wp.vec3,
-    light_direction: wp.vec3,
-    ambient: float,
-    texture_period: float,
-    texture_contrast: float,
-    # output
-    color: wp.array(dtype=wp.vec3),
-):
-    """Lambert-shaded, check-textured colour of R hit records: (R,) -> (R,) RGB in [0, 1].
-
-    A front-side hit shows the environment's outside colour, a back-side hit its inside colour;
-    the check texture is taken from the canonical (u, v) interpolated at the hit.
-    """
-    r = wp.tid()
-    face = hit_face[r]
-    if face < 0:
-        table_light = ambient + (1.0 - ambient) * wp.max(light_direction[2], 0.0)
-        color[r] = table_color * table_light
-        return
-    env = ray_env[r]
-    base = env_inside[env]
-    visible_normal = -hit_normal[r]
-    if hit_front[r] == 1:
-        base = env_outside[env]
-        visible_normal = hit_normal[r]
-    bary = hit_bary[r]
-    uvw = (
-        bary[0] * canonical[face_indices[3 * face + 0]]
-        + bary[1] * canonical[face_indices[3 * face + 1]]
-        + (1.0 - bary[0] - bary[1]) * canonical[face_indices[3 * face + 2]]
-    )
-    check_u = int(wp.floor(uvw[0] / texture_period))
-    check_v = int(wp.floor(uvw[1] / texture_period))
-    check = wp.abs(check_u + check_v) % 2
-    texture = 1.0 - texture_contrast * float(check)
-    light = ambient + (1.0 - ambient) * wp.max(wp.dot(visible_normal, light_direction), 0.0)
-    color[r] = base * (texture * light)
-
-
-# ----------------------------------------------------------------------------------------------
-# Device-side batch data shared by the camera and coverage
-# ----------------------------------------------------------------------------------------------
-
-
-@dataclass(frozen=True)
-class BatchArrays:
-    """The static (topology) part of a batch, uploaded once per device.
-
-    Attributes:
-        face_indices: Global particle indices of all triangles, flat, shape ``(3 F,)``, int32.
-        face_env: Environment of each triangle, shape ``(F,)``, int32.
-        vertex_env: Environment of each particle, shape ``(P,)``, int32.
-        canonical: Canonical ``(u, v, side)`` of each particle, shape ``(P,)``, vec3.
-    """
-
-    face_indices: wp.array
-    face_env: wp.array
-    vertex_env: wp.array
-    canonical: wp.array
-
-
-_batch_arrays_cache: "weakref.WeakKeyDictionary[GarmentBatch, dict[str, BatchArrays]]" = (
-    weakref.WeakKeyDictionary()
-)
-
-
-def batch_arrays(batch: GarmentBatch, device: str) -> BatchArrays:
-    """Device copies of the batch's topology, cached per batch object and device."""
-    per_device = _batch_arrays_cache.setdefault(batch, {})
-    key = str(wp.get_device(device))
-    if key not in per_device:
-        per_device[key] = BatchArrays(
-            face_indices=wp.array(batch.faces.reshape(-1), dtype=wp.int32, device=device),
-            face_env=wp.array(batch.face_env, dtype=wp.int32, device=device),
-            vertex_env=wp.array(batch.vertex_env, dtype=wp.int32, device=device),
-            canonical=wp.array(batch.canonical, dtype=wp.vec3, device=device),
-        )
-    return per_device[key]
-
-
-def device_positions(batch: GarmentBatch, positions: Positions, device: str) -> wp.array:
-    """Positions as a ``wp.array(dtype=wp.vec3)`` of length P on ``device`` (copied only if numpy).
-
-    Raises:
-        ValueError: Wrong shape, dtype or device.
-    """
-    expected = batch.num_particles
-    if isinstance(positions, wp.array):
-        if positions.dtype != wp.vec3 or positions.ndim != 1 or positions.shape[0] != expected:
-            raise ValueError(
-                f"positions must be a wp.array(dtype=wp.vec3) of length {expected}, "
-                f"got dtype {positions.dtype} shape {positions.shape}"
-            )
-        if positions.device != wp.get_device(device):
-            raise ValueError(f"positions live on {positions.device}, expected {device}")
-        return positions
-    array = np.asarray(positions, dtype=np.float32)
-    if array.shape != (expected, 3):
-        raise ValueError(f"positions must have shape ({expected}, 3), got {array.shape}")
-    return wp.array(np.ascontiguousarray(array), dtype=wp.vec3, device=device)
-
-
-def env_bounds(batch: GarmentBatch, positions: wp.array, device: str) -> np.ndarray:
-    """Axis-aligned bounds of every environment's particles, shape ``(B, 2, 3)`` (lower, upper)."""
-    arrays = batch_arrays(batch, device)
-    num_envs = batch.num_envs
-    lower = wp.array(np.full((num_envs, 3), np.inf, np.float32), dtype=wp.vec3, device=device)
-    upper = wp.array(np.full((num_envs, 3), -np.inf, np.float32), dtype=wp.vec3, device=device)
-    wp.launch(
-        accumulate_env_bounds,
-        dim=batch.num_particles,
-        inputs=[positions, arrays.vertex_env],
-        outputs=[lower, upper],
-        device=device,
-    )
-    return np.stack([lower.numpy(), upper.numpy()], axis=1)
-
-
-@dataclass
-class EnvScene:
-    """All environments in one ray-casting mesh, each shifted by its own offset.
-
-    Attributes:
-        mesh: The shared mesh over the shifted particles (keeps ``shifted`` alive).
-        shifted: Shifted particle positions, shape ``(P,)``, vec3.
-        env_offset: Offset of each environment, shape ``(B,)``, vec3.
-        arrays: The batch's static device arrays.
-    """
-
-    mesh: wp.Mesh
-    shifted: wp.array
-    env_offset: wp.array
-    arrays: BatchArrays
-
-
-def env_grid_offsets(num_envs: int, spacing: float) -> np.ndarray:
-    """Offsets that lay environments on a square grid, shape ``(B, 3)``, float32.
-
-    A grid rather than a line keeps coordinates (and hence float32 round-off) small for large B.
-    """
-    columns = math.ceil(math.sqrt(num_envs))
-    index = np.arange(num_envs)
-    offsets = np.zeros((num_envs, 3), dtype=np.float32)
-    offsets[:, 0] = (index % columns) * spacing
-    offsets[:, 1] = (index // columns) * spacing
-    return offsets
-
-
-def build_env_scene(
-    batch: GarmentBatch, positions: wp.array, device: str, min_spacing: float, view_radius: float
-) -> EnvScene:
-    """Shift each environment by a grid offset and build one mesh over all of them.
-
-    The grid pitch is at least ``min_spacing`` and, so that no ray of environment ``b`` (which
-    stays within ``view_radius`` of b's origin in x and y) can reach another environment's
-    garment, at least ``max |x|, |y|`` over all particles plus ``view_radius``.
-    The BVH is rebuilt from scratch on every call: a crumpled garment would make a refitted
-    flat-state BVH slow, and building is cheap (a few ms for 10k triangles on one CPU core).
-    """
-    arrays = batch_arrays(batch, device)
-    bounds = env_bounds(batch, positions, device)
-    reach = float(np.max(np.abs(bounds[:, :, :2])))
-    if not np.isfinite(reach):
-        raise ValueError("particle positions contain NaN or infinity")
-    spacing = max(min_spacing, reach + view_radius)
-    env_offset = wp.array(env_grid_offsets(batch.num_envs, spacing), dtype=wp.vec3, device=device)
-    shifted = wp.empty(batch.num_particles, dtype=wp.vec3, device=device)
-    wp.launch(
-        offset_env_positions,
-        dim=batch.num_particles,
-        inputs=[positions, arrays.vertex_env, env_offset],
-        outputs=[shifted],
-        device=device,
-    )
-    mesh = wp.Mesh(points=shifted, indices=arrays.face_indices)
-    return EnvScene(mesh=mesh, shifted=shifted, env_offset=env_offset, arrays=arrays)
-
-
 def garment_colors(garment: Garment, config: CameraConfig) -> tuple[np.ndarray, np.ndarray]:
     """Outside and inside colour of a garment, each shape ``(3,)``, float32 in [0, 1].
 
@@ -494,21 +181,7 @@ class _RayHits:
     depth: wp.array
 
 
-def look_at_rotation(position: np.ndarray, target: np.ndarray) -> np.ndarray:
-    """``(3, 3)`` rotation taking OpenCV camera axes (x right, y down, z forward) to world for a
-    camera at ``position`` looking at ``target``, the image's top towards world +y (as the
-    overhead camera's) or, for a camera looking along y, towards +z."""
-    forward = target - position
-    if not np.linalg.norm(forward) > 0:
-        raise ValueError(f"a camera cannot look at its own position {tuple(position)}")
-    forward = forward / np.linalg.norm(forward)
-    top = np.array([0.0, 1.0, 0.0]) if abs(forward[1]) < 0.99 else np.array([0.0, 0.0, 1.0])
-    down = -(top - forward * (top @ forward))
-    down /= np.linalg.norm(down)
-    return np.column_stack([np.cross(down, forward), down, forward])
-
-
-class Camera:
+class Camera(PinholeGeometry):
     """Pinhole RGB-D camera over every environment of a batch: overhead by default (the policy's
     view), or posed (``CameraConfig.position``) for a second view.
 
@@ -530,81 +203,6 @@ class Camera:
             self._rotation = look_at_rotation(self._position, np.asarray(self.config.look_at, np.float64))
         light = np.asarray(self.config.light_direction, np.float64)
         self._light = light / np.linalg.norm(light)
-
-    # ----- geometry --------------------------------------------------------------------------
-
-    @property
-    def K(self) -> np.ndarray:
-        """Intrinsic matrix, shape ``(3, 3)``: fx = fy, principal point at the image centre."""
-        return np.array(
-            [
-                [self.focal, 0.0, self.principal[0]],
-                [0.0, self.focal, self.principal[1]],
-                [0.0, 0.0, 1.0],
-            ]
-        )
-
-    @property
-    def position(self) -> np.ndarray:
-        """Camera centre in the world frame, shape ``(3,)``."""
-        return self._position.copy()
-
-    @property
-    def world_from_camera(self) -> np.ndarray:
-        """Rotation taking OpenCV camera axes (x right, y down, z forward) to world, ``(3, 3)``
-        (overhead: ``diag(1, -1, -1)``)."""
-        return self._rotation.copy()
-
-    @property
-    def world_from_camera_pose(self) -> np.ndarray:
-        """The camera's pose, ``(4, 4)``: camera-frame points (OpenCV axes) to world."""
-        pose = np.eye(4)
-        pose[:3, :3], pose[:3, 3] = self._rotation, self._position
-        return pose
-
-    @property
-    def table_half_extent(self) -> float:
-        """Half the side of the square of table (z = 0) the image covers, metres."""
-        return 0.5 * self.config.image_size * self.config.height / self.focal
-
-    def project(self, points: np.ndarray) -> np.ndarray:
-        """Continuous pixel coordinates of world points.
-
-        Args:
-            points: Shape ``(N, 3)``, world metres, below the camera (z < height).
-
-        Returns:
-            ``(u, v)``, shape ``(N, 2)``, float64; pixel ``(i, j)`` spans ``[i, i+1) x [j, j+1)``.
-        """
-        points = np.asarray(points, np.float64).reshape(-1, 3)
-        in_camera = (points - self.position) @ self.world_from_camera  # rows: R^T (p - c)
-        if np.any(in_camera[:, 2] <= 0.0):
-            raise ValueError("points at or above the camera height cannot be projected")
-        return in_camera[:, :2] / in_camera[:, 2:3] * self.focal + self.principal
-
-    def pixel_rays(self, uv: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Rays through continuous pixel coordinates.
-
-        Args:
-            uv: Shape ``(N, 2)``.
-
-        Returns:
-            origins ``(N, 3)`` (the camera centre) and unit directions ``(N, 3)``, world frame.
-        """
-        directions = self._ray_directions(uv)
-        directions /= np.linalg.norm(directions, axis=1, keepdims=True)
-        return np.broadcast_to(self.position, directions.shape).copy(), directions
-
-    def unproject(self, uv: np.ndarray, depth: np.ndarray) -> np.ndarray:
-        """World points at ``depth`` along the optical axis behind pixels: (N, 2), (N,) -> (N, 3)."""
-        return self.position + np.asarray(depth, np.float64)[:, None] * self._ray_directions(uv)
-
-    def _ray_directions(self, uv: np.ndarray) -> np.ndarray:
-        """World ray directions with unit depth (z component -1), shape ``(N, 3)``."""
-        uv = np.asarray(uv, np.float64).reshape(-1, 2)
-        normalised = (uv - self.principal) / self.focal
-        in_camera = np.concatenate([normalised, np.ones((len(uv), 1))], axis=1)
-        return in_camera @ self.world_from_camera.T
 
     # ----- rendering -------------------------------------------------------------------------
 
