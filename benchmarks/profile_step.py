@@ -23,7 +23,6 @@ from __future__ import annotations
 import argparse
 import json
 import platform
-import subprocess
 import time
 from contextlib import contextmanager
 from pathlib import Path
@@ -32,7 +31,7 @@ import numpy as np
 import torch
 from torch.profiler import ProfilerActivity, profile, record_function
 
-from train_speed import SyntheticTransitions
+from train_speed import SyntheticTransitions, provenance
 
 REPO = Path(__file__).resolve().parents[1]
 SHIPPED = REPO / "checkpoints" / "fcbv-cpu" / "5" / "fcbv-cpu.ckpt"
@@ -86,14 +85,14 @@ def model_for(args):
 
 def phase_times(prof, labels: list[str], steps: int) -> dict[str, float]:
     """Milliseconds per step inside each range (its CPU-side wall time, inclusive)."""
-    events = {e.key: e for e in prof.key_averages()}
+    # with CUDA activity a range is listed twice (its CPU side and its GPU annotation): keep the CPU side
+    totals: dict[str, float] = {}
+    for e in prof.key_averages():
+        totals[e.key] = max(totals.get(e.key, 0.0), e.cpu_time_total)
     out = {}
     for label in labels:
-        e = events.get(label)
-        if e is None:
-            continue
-        ms = e.cpu_time_total / 1000.0
-        out[label] = ms / steps
+        if label in totals:
+            out[label] = totals[label] / 1000.0 / steps
     return out
 
 
@@ -175,7 +174,6 @@ def main() -> None:
     global SYNC_RANGES
     SYNC_RANGES = args.device.startswith("cuda")
 
-    commit = subprocess.run(["git", "-C", str(REPO), "rev-parse", "--short", "HEAD"], capture_output=True, text=True).stdout.strip()
     model = model_for(args)
     items = SyntheticTransitions(args.batch, args.points, plan=model.sampling_plan() if args.sampling_plans else None)
     batch = torch.utils.data.default_collate([items[i] for i in range(args.batch)])
@@ -190,7 +188,7 @@ def main() -> None:
         rows += [{"profile": "decision", "phase": k, "ms": round(v, 1), "share": round(v / decide_wall, 3)} for k, v in decide.items()]
         rows.append({"profile": "decision", "phase": "wall", "ms": round(decide_wall, 1), "share": 1.0})
     common = {"machine": machine(args.device), "points": args.points, "batch": args.batch, "steps": args.steps,
-              "model": "paper scale (random init)" if args.paper else Path(args.ckpt).name, "commit": commit}
+              "model": "paper scale (random init)" if args.paper else Path(args.ckpt).name, **provenance()}
     lines = [json.dumps({**row, **common}) for row in rows]
     print("\n".join(lines), flush=True)
     if args.out:

@@ -98,6 +98,16 @@ def commit() -> str:
     return subprocess.run(["git", "-C", str(REPO), "rev-parse", "--short", "HEAD"], capture_output=True, text=True).stdout.strip()
 
 
+def provenance() -> dict[str, str]:
+    """What code a benchmark line measured: the checkout's commit (``git rev-parse``; a copied
+    tree can carry older git metadata than its files) and the sha256 of fcbv's Python sources
+    (``source_sha256``, the first 12 hex digits of the fingerprint ``fcbv evaluate`` keys its
+    rows by), which is what the files themselves say."""
+    from fcbv.eval.evaluate import code_fingerprint
+
+    return {"commit": commit(), "source_sha256": code_fingerprint()[:12]}
+
+
 def model_for(ckpt: str | None, tmp: Path):
     """The paper-scale FCBV-Net with a random frozen F_feat (D = 512), or the one in ``ckpt``."""
     from fcbv.models.features import FeatureExtractor, export_features
@@ -142,7 +152,7 @@ def main() -> None:
     epoch_steps = int(np.ceil(1040 / args.batch))
     device = torch.cuda.get_device_name(0) if args.accelerator == "gpu" else "cpu"
     row = {
-        "device": device, "machine": machine(args.accelerator), "commit": commit(),
+        "device": device, "machine": machine(args.accelerator), **provenance(),
         "model": Path(args.ckpt).name if args.ckpt else "paper scale (random init)", "points": args.points,
         "batch": args.batch, "precision": args.precision, "workers": args.workers, "sampling_plans": args.sampling_plans,
         "steps": args.steps, "warmup": args.warmup,
