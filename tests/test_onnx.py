@@ -57,6 +57,22 @@ def test_onnx_outputs_match_torch_and_pick_the_same_action(exported) -> None:
         assert x["primitive"] == y["primitive"] and x["index"] == y["index"]
 
 
+def test_torch_decisions_with_the_plan_score_as_the_model_sampling_itself(exported) -> None:
+    """The torch back end draws FPS on the CPU by the model's plan (the default): the scores equal
+    those of the model sampling inside its forward, bit for bit on a CPU."""
+    from fcbv.policy.torch_backend import TorchBackend
+
+    checkpoint, _ = exported
+    batch = fake_batch(seed=11)
+    args = [batch[k].numpy() for k in ("points", "colors", "pixels")]
+    planned = TorchBackend(FCBVNet.load_checkpoint(checkpoint))
+    itself = TorchBackend(FCBVNet.load_checkpoint(checkpoint), sampling_plans=False)
+    assert planned.plan is not None and itself.plan is None
+    a, b = planned.scores(*args), itself.scores(*args)
+    for key in ("logits", "q", "descriptors"):
+        np.testing.assert_array_equal(a[key], b[key], err_msg=key)
+
+
 class ForcedPrimitive:
     """A back end's Q maps, descriptors and NN_Q with the primitive logits replaced."""
 

@@ -12,17 +12,35 @@ from fcbv.policy.select import ImageSelectingPolicy, PolicyConfig, SelectingPoli
 
 
 class TorchBackend:
-    """Scores with an FCBVNet in eval mode on ``device``."""
+    """Scores with an FCBVNet in eval mode on ``device``.
 
-    def __init__(self, model, device: str | torch.device = "cpu") -> None:
+    With ``sampling_plans`` (our choice, the default) the farthest-point samples of every level
+    are drawn on the CPU by the model's own plan (:meth:`FCBVNet.sampling_plan`, the numpy FPS
+    that returns torch's indices) and handed to the networks, as the ONNX policy does outside its
+    graph: a sequential loop of one small step per sampled point otherwise runs on ``device``
+    (86 % of a decision on a GPU, docs/benchmarks.md). The indices are the model's own, so the
+    scores are those of the model sampling itself (to the device's float rounding)."""
+
+    def __init__(self, model, device: str | torch.device = "cpu", sampling_plans: bool = True) -> None:
         self.model = model.eval().to(device)
         self.device = torch.device(device)
+        self.plan = model.sampling_plan() if sampling_plans else None
 
     @torch.no_grad()
     def scores(self, points: np.ndarray, colors: np.ndarray, pixels: np.ndarray) -> dict[str, np.ndarray]:
-        t = [torch.from_numpy(np.ascontiguousarray(a, dtype=np.float32)).to(self.device) for a in (points, colors, pixels)]
-        out = self.model(*t)
+        """``points``, ``colors`` ``(B, N, 3)``, ``pixels`` ``(B, N, 2)`` -> ``logits`` ``(B, 4)``,
+        ``q`` ``(B, N, H)``, ``descriptors``."""
+        t = [torch.from_numpy(np.ascontiguousarray(a, dtype=np.float32)) for a in (points, colors, pixels)]
+        samples = {} if self.plan is None else self._samples(t[0])
+        out = self.model(*(a.to(self.device) for a in t), **samples)
         return {k: out[k].cpu().numpy() for k in ("logits", "q", "descriptors")}
+
+    def _samples(self, points: torch.Tensor) -> dict[str, list[torch.Tensor]]:
+        """The plan's samples of each cloud of ``points`` ``(B, N, 3)`` (CPU), stacked per level
+        and moved to the device: ``{"feature_samples": [(B, S_0), ...], "decoder_samples": ...}``."""
+        items = [self.plan.item({"points": cloud}) for cloud in points]
+        return {key: [torch.stack([item[key][level] for item in items]).to(self.device) for level in range(len(items[0][key]))]
+                for key in items[0]}
 
     @torch.no_grad()
     def pair_values(self, first: np.ndarray, second: np.ndarray) -> np.ndarray:
