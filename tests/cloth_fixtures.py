@@ -65,3 +65,63 @@ def rotate_z(points: np.ndarray, angle: float) -> np.ndarray:
     c, s = np.cos(angle), np.sin(angle)
     rotation = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
     return (points @ rotation.T).astype(np.float32)
+
+
+def open_front_top(
+    width: float = 0.5,
+    length: float = 0.6,
+    cell: float = 0.025,
+    neck_width: float = 0.2,
+    armhole_depth: float = 0.2,
+    front_gap: float = 0.1,
+    name: str = "open_front",
+) -> Garment:
+    """A sleeveless two-layer top whose front is open from hem to neck (a cardigan, a vest).
+
+    The back is the whole ``width`` x ``length`` rectangle at z = 0 facing -z; the front is two
+    panels at z = ``LAYER_GAP`` facing +z, ``front_gap`` apart in the middle (0: their inner
+    edges touch, on separate vertices). The layers are sewn (share vertices) only at the side
+    seams (x = +-width/2, from the hem up to the armhole) and the shoulders (the top edge outside
+    the neck); the hem, the armholes, the neck and the front between the panels are open.
+    A lattice of ``cell``-sized quads, two triangles each; ``front_gap`` a multiple of ``cell``.
+    """
+    nx, ny = int(round(width / cell)), int(round(length / cell))
+    x = np.linspace(-0.5 * width, 0.5 * width, nx + 1)
+    y = np.linspace(-0.5 * length, 0.5 * length, ny + 1)
+    tol = 1e-9
+
+    def sewn(i: int, j: int) -> bool:
+        side_seam = i in (0, nx) and y[j] <= y[-1] - armhole_depth + tol
+        shoulder = j == ny and abs(x[i]) >= 0.5 * neck_width - tol
+        return side_seam or shoulder
+
+    index: dict[tuple, int] = {}
+    points: list[tuple[float, float, float, float]] = []  # x, y, z, side
+
+    def vertex(i: int, j: int, layer: int) -> int:
+        """Vertex of node (i, j) on ``layer`` (-1 back, 0 / 1 the left / right front panel)."""
+        key = ("seam", i, j) if sewn(i, j) else (layer, i, j)
+        if key not in index:
+            index[key] = len(points)
+            side = 0 if key[0] == "seam" else (-1 if layer < 0 else 1)
+            points.append((x[i], y[j], LAYER_GAP * 0.5 * (1 + side), side))
+        return index[key]
+
+    faces = []
+    for c in range(nx):
+        front_panel = 0 if x[c + 1] <= -0.5 * front_gap + tol else 1 if x[c] >= 0.5 * front_gap - tol else None
+        for r in range(ny):
+            corners = [(c, r), (c + 1, r), (c + 1, r + 1), (c, r + 1)]
+            back = [vertex(i, j, -1) for i, j in corners]
+            faces += [[back[0], back[2], back[1]], [back[0], back[3], back[2]]]  # facing -z
+            if front_panel is not None:
+                front = [vertex(i, j, front_panel) for i, j in corners]
+                faces += [[front[0], front[1], front[2]], [front[0], front[2], front[3]]]  # facing +z
+    p = np.array(points)
+    uv = (p[:, :2] - p[:, :2].min(axis=0)) / np.ptp(p[:, :2], axis=0)
+    return Garment(
+        name=name,
+        vertices=p[:, :3].astype(np.float32),
+        faces=np.array(faces, dtype=np.int32),
+        canonical=np.column_stack([uv, p[:, 3]]).astype(np.float32),
+    )

@@ -315,6 +315,36 @@ def test_a_folder_of_meshes_is_a_third_condition(tmp_path: Path) -> None:
     assert main(args[:7] + ["--evaluate.meshes", str(empty)] + args[9:]) == 2
 
 
+def test_the_oracle_on_meshes_without_its_landmarks_fails_before_any_rollout(tmp_path: Path, capsys, monkeypatch) -> None:
+    """A tube (two openings) gives the loader a collar and a hem but no cuffs: random actions
+    evaluate it; the oracle, which flings by the cuffs too, is refused up front, naming itself,
+    the mesh and the landmarks."""
+    from cloth_fixtures import two_layer_square
+    from conftest import coarse_sim_config
+    from fcbv.cli import main
+    import fcbv.eval.evaluate as evaluate_module
+
+    sim = coarse_sim_config()
+    meshes = tmp_path / "meshes"
+    meshes.mkdir()
+    two_layer_square(cells=20).to_trimesh().export(meshes / "tube.obj")
+    args = ["evaluate", *SMOOTH_STARTS_KEPT, "--evaluate.conditions", "[]", "--evaluate.meshes", str(meshes),
+            "--evaluate.meshes_up_axis", "y", "--evaluate.meshes_scale", "1.0", "--evaluate.trials", "1",
+            "--evaluate.max_actions", "1", "--evaluate.final_actions", "1", "--evaluate.out", str(tmp_path / "eval"),
+            "--evaluate.sim.garments.edge_length", str(sim.garments.edge_length), "--evaluate.sim.camera.num_points", "300",
+            "--evaluate.sim.primitives.grasp_radius", "0.04"]
+    rollouts = []
+    real_rollout = evaluate_module.rollout_with_log
+    monkeypatch.setattr(evaluate_module, "rollout_with_log", lambda *a, **k: rollouts.append(1) or real_rollout(*a, **k))
+    assert main([*args, "--evaluate.methods", "[{name: Random, policy: random}]"]) == 0 and len(rollouts) == 1
+    capsys.readouterr()
+    assert main([*args, "--evaluate.methods", "[{name: Random, policy: random}, {name: Oracle, policy: oracle}]",
+                 "--evaluate.out", str(tmp_path / "eval-oracle")]) == 2
+    err = capsys.readouterr().err
+    assert "method 'Oracle' (policy oracle) needs the landmarks left_cuff, right_cuff, which mesh 'tube' lacks" in err
+    assert len(rollouts) == 1  # nothing ran, not even the random actions
+
+
 class ScriptedActions:
     """Per step: a Fling on bare table 20 px apart; a PickPlace picked on bare table
     (environment 0) or on the garment (environment 1), placed 38 px / 30 px to the right; a Drag

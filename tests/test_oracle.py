@@ -112,3 +112,30 @@ def test_alignment_of_a_flipped_garment_has_no_residual(env) -> None:
     q[:, 0] = -q[:, 0] + 0.1  # back side up, shifted
     _, residual = Oracle(env).aligned_flat_positions(garment, q)
     assert residual.max() < 1e-5
+
+
+def test_a_garment_without_landmarks_runs_with_every_policy_but_the_oracle(env, coarse_registry) -> None:
+    """A loaded mesh may carry no landmarks (the loader derives none from a mesh of fewer than
+    two openings): random and scripted actions act on it; the oracle, which flings by them, names
+    what it misses and that it is the oracle that needs them."""
+    import dataclasses
+
+    from fcbv.policy.factory import make_policy, needed_landmarks
+    from fcbv.policy.oracle import NEEDED_LANDMARKS
+    from fcbv.sim.garments import GarmentError
+    from fcbv.sim.scripted import ScriptedPolicy
+
+    bare = dataclasses.replace(coarse_registry[3], name="bare", labels={}, garment_id=None, split="external")
+    obs = env.reset([bare], seed=1)
+    assert env.coverage[0] < OracleConfig().fling_below  # so the oracle would fling
+    with pytest.raises(GarmentError) as info:
+        make_policy("oracle").act(env, obs)
+    message = str(info.value)
+    assert "garment 'bare' has no landmark(s) left_cuff, left_hem, left_shoulder, right_cuff, right_hem, right_shoulder" in message
+    assert "the oracle (it flings and drags by them) needs them" in message
+    assert needed_landmarks("oracle") == needed_landmarks("mixture") == NEEDED_LANDMARKS
+    for name in ("random", "fcbv", "sim_sf", "ugm"):  # the learned policies act on observations alone
+        assert needed_landmarks(name) == ()
+    obs, _, _, info = env.step(make_policy("random", seed=0).act(env, obs))
+    obs, _, _, info = env.step([ScriptedPolicy().act(obs[0])])
+    assert env.steps[0] == 2

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 import trimesh
 
-from cloth_fixtures import single_sheet, two_layer_square
+from cloth_fixtures import open_front_top, single_sheet, two_layer_square
 from conftest import COARSE_EDGE, COARSE_GARMENTS, coarse_sim_config
 from fcbv.sim.garments import LANDMARKS, Garment, GarmentError, GarmentRegistry, load_garment, validate_garment
 from test_garments import boundary_loop_count, edge_face_counts, edge_lengths
@@ -42,6 +42,21 @@ def irregular(garment: Garment, seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
 def write_obj(path: Path, vertices: np.ndarray, faces: np.ndarray) -> Path:
     trimesh.Trimesh(vertices, faces, process=False).export(path)
     return path
+
+
+def layer_pieces(g: Garment, side: int) -> int:
+    """How many pieces one layer's faces (those with a vertex on ``side``) form, faces joined
+    where they share an edge: the panels of an open front are two."""
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+
+    faces = g.faces[(g.side[g.faces] == side).any(axis=1)].astype(np.int64)
+    sides = np.sort(np.concatenate([faces[:, [0, 1]], faces[:, [1, 2]], faces[:, [2, 0]]]), axis=1)
+    _, edge = np.unique(sides, axis=0, return_inverse=True)
+    nodes = len(faces) + edge.max() + 1  # faces, then edges: a face is linked to its three edges
+    links = (np.tile(np.arange(len(faces)), 3), len(faces) + edge.ravel())
+    graph = coo_matrix((np.ones(len(sides)), links), shape=(nodes, nodes))
+    return connected_components(graph, directed=False)[0]
 
 
 def layers_never_touch(g: Garment) -> bool:
@@ -142,3 +157,91 @@ def test_a_retriangulated_mesh_crumples_and_flings(tshirt: Garment, tmp_path: Pa
     c = ScriptedPolicyConfig()
     _, _, after, info = env.step(Action("fling", *fling_pixels(obs.mask, c.inset_px, c.min_grasp_separation_px)))
     assert min(info["grasped"]) > 0 and after > crumpled + 0.05  # 0.68 -> 0.77 at seed 3
+
+
+# ------------------------------------------------------------------------- open fronts
+#: The open-front top's gap between its front panels (m): two 5 cm edges.
+FRONT_GAP = 0.1
+
+
+@pytest.fixture(scope="module")
+def open_front(tmp_path_factory) -> tuple[Garment, Garment]:
+    """The sleeveless open-front top (front panels 10 cm apart, sewn at shoulders and sides only)
+    as an artist's irregular mesh, and the garment the loader makes of it."""
+    source = open_front_top(front_gap=FRONT_GAP)
+    path = write_obj(tmp_path_factory.mktemp("open_front") / "cardigan.obj", *irregular(source))
+    return source, load_garment(path, COARSE_GARMENTS, up_axis="y", scale=0.01)
+
+
+def test_an_open_front_stays_open_through_the_retriangulation(open_front: tuple[Garment, Garment]) -> None:
+    """The re-triangulation fills the outline once for both layers; the front is then cut along
+    the file's front edges and the gap between the panels left out, so the front stays open
+    from hem to neck and the layers are sewn at shoulders and sides only, as in the file."""
+    source, loaded = open_front
+    validate_garment(loaded)
+    assert loaded.params["remeshed"] == 1.0
+    _, counts = edge_face_counts(loaded.faces)
+    assert counts.max() == 2 and layers_never_touch(loaded)
+    # hem, front and neck are one opening, plus two armholes; a front sewn shut would make 4
+    assert boundary_loop_count(source.faces) == boundary_loop_count(loaded.faces) == 3
+    assert layer_pieces(loaded, 1) == 2 and layer_pieces(loaded, -1) == 1  # two front panels, one back
+    front, back = loaded.vertices[loaded.side == 1], loaded.vertices[loaded.side == -1]
+    assert np.abs(front[:, 0]).min() == pytest.approx(0.5 * FRONT_GAP, abs=1e-3)  # no front across the gap
+    assert np.abs(back[:, 0]).min() < 0.01  # the back runs behind it
+    seams = loaded.vertices[loaded.side == 0]
+    at_shoulders = seams[:, 1] > seams[:, 1].max() - 1e-3
+    assert np.all(np.isclose(np.abs(seams[~at_shoulders, 0]), 0.25, atol=1e-5))  # elsewhere only the side seams
+    assert np.abs(seams[at_shoulders, 0]).min() >= 0.1 - 1e-5  # the shoulders, outside the 20 cm neck
+    assert set(LANDMARKS) <= set(loaded.labels)
+    assert loaded.canonical[loaded.labels["collar"], 1].min() >= 0.5  # the neck end of the front opening
+    for name, sign in (("left_cuff", -1), ("right_cuff", 1)):  # the armholes
+        assert np.all(loaded.vertices[loaded.labels[name], 0] * sign > 0.2)
+
+
+def test_front_panels_that_touch_stay_two(tmp_path: Path) -> None:
+    """Front edges that meet in the flat state, on separate vertices, are cut apart: one
+    opening, two copies of each vertex along it. A clean-up that merges coincident vertices
+    (merge_tolerance, which closes a UV seam) would sew them shut before the loader sees it."""
+    path = write_obj(tmp_path / "touching.obj", *irregular(open_front_top(front_gap=0.0)))
+    loaded = load_garment(path, dataclasses.replace(COARSE_GARMENTS, merge_tolerance=0.0), up_axis="y", scale=0.01)
+    validate_garment(loaded)
+    assert boundary_loop_count(loaded.faces) == 3 and layer_pieces(loaded, 1) == 2
+    front = loaded.vertices[loaded.side == 1]
+    slit = front[np.abs(front[:, 0]) < 1e-3]
+    assert len(slit) >= 10 and np.all(np.sum(np.linalg.norm(slit[:, None, :2] - slit[None, :, :2], axis=2) < 1e-9, axis=1) == 2)
+    merged = load_garment(path, COARSE_GARMENTS, up_axis="y", scale=0.01)
+    assert boundary_loop_count(merged.faces) == 4 and layer_pieces(merged, 1) == 1
+
+
+def test_coverage_of_an_open_front(open_front: tuple[Garment, Garment]) -> None:
+    """Coverage counts the flat state's footprint: with the back behind the gap, that is the
+    closed-front outline. Flat it is 1, crumpled below; front panels pulled out beside the back
+    cover more than that footprint (docs/garments.md)."""
+    from fcbv.sim import primitives as prim
+    from fcbv.sim.coverage import coverage
+    from fcbv.sim.env import GarmentEnv
+
+    _, garment = open_front
+    env = GarmentEnv(coarse_sim_config())
+    env.reset(garment, crumpled=False)
+    assert env.coverage[0] == pytest.approx(1.0, abs=1e-6)
+    env.reset(garment, seed=1)
+    assert env.coverage[0] < 0.8  # 0.67; seed 0 lands with a panel beside the back, at 1.10
+    env.reset(garment, crumpled=False)
+    q = env.sim.positions()
+    front = np.flatnonzero(garment.side == 1)
+    inner_edges = [front[np.argmin(np.hypot(q[front, 0] - x, q[front, 1] + 0.15))] for x in (-0.06, 0.06)]
+
+    def open_out(ctx: prim.ScriptContext):  # grasp both inner front edges, lay them 30 cm outwards
+        yield prim.Grasp(q[inner_edges], (True, True))
+        grip = ctx.grippers().copy()
+        for dx, height in ((0.0, 0.05), (0.3, 0.05), (0.3, 0.02)):
+            target = grip.copy()
+            target[:, 0] += np.array([-dx, dx])
+            target[:, 2] = height
+            yield prim.Move(target, 0.3)
+        yield prim.Release()
+
+    info = prim.execute(env.sim, [open_out(prim.ScriptContext(env.sim, 0))], env.config.primitives)
+    assert info["grasped"][0].min() > 0
+    assert coverage(env.batch, env.sim.particle_q, env.config.coverage)[0] > 1.05  # 1.23

@@ -216,6 +216,7 @@ def evaluate(config: EvalConfig, progress: bool = True) -> dict:
 
     env = GarmentEnv(config.sim, device=config.device) if pending else None
     states = condition_states(env, config) if pending else {}  # every method starts from these
+    check_method_landmarks(pending, states)
     if config.workers <= 1 or len(pending) <= 1:
         for method in pending:
             finished(method, evaluate_method(env, method, config, lambda count, _name=method.name: advance(count, _name), states))
@@ -251,6 +252,26 @@ def check_method_files(methods: list[MethodConfig]) -> None:
                if path and not Path(path).is_file()]
     if missing:
         raise ValueError("no such file for method " + "; ".join(missing))
+
+
+def check_method_landmarks(methods: list[MethodConfig], states: dict[str, CrumpledStarts]) -> None:
+    """Before any rollout: a :class:`~fcbv.sim.garments.GarmentError` naming the method, the mesh
+    and the landmarks, when a method that reads landmarks (the oracle,
+    :func:`fcbv.policy.factory.needed_landmarks`) would act on a loaded mesh that lacks them."""
+    from fcbv.policy.factory import needed_landmarks
+    from fcbv.sim.garments import Garment, GarmentError
+
+    garments = {id(g): g for starts in states.values() for g, _ in starts.starts if isinstance(g, Garment)}
+    for method in methods:
+        needed = needed_landmarks(method.policy)
+        for garment in garments.values():
+            missing = garment.missing_labels(*needed)
+            if missing:
+                raise GarmentError(
+                    f"method {method.name!r} (policy {method.policy}) needs the landmarks {', '.join(missing)}, which mesh "
+                    f"{garment.name!r} lacks: the loader could not read them off its openings (docs/garments.md). "
+                    "Evaluate the meshes without that method; every other policy needs no landmarks"
+                )
 
 
 def prepare_output(out: Path) -> Path:

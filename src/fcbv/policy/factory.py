@@ -15,7 +15,7 @@ from __future__ import annotations
 
 from fcbv.policy.base import Policy
 from fcbv.policy.exploration import EpsilonMixture, RandomPolicy
-from fcbv.policy.oracle import OracleConfig, OraclePolicy
+from fcbv.policy.oracle import NEEDED_LANDMARKS, OracleConfig, OraclePolicy
 from fcbv.policy.select import PolicyConfig
 
 #: The policies :func:`make_policy` builds: the oracle annotator, uniformly random valid actions,
@@ -39,6 +39,14 @@ def canonical_name(name: str, what: str = "policy") -> str:
         known = ", ".join([*POLICY_NAMES, *ALIASES])
         raise ValueError(f"{what}: unknown policy {name!r}; expected one of {known}")
     return resolved
+
+
+def needed_landmarks(name: str) -> tuple[str, ...]:
+    """The landmark labels policy ``name`` reads off every garment it acts on: the oracle's
+    :data:`~fcbv.policy.oracle.NEEDED_LANDMARKS` for ``oracle`` and ``mixture``, none for the
+    others (random actions, the learned policies and UGM's template read no labels of the
+    garment in front of them)."""
+    return NEEDED_LANDMARKS if canonical_name(name) in ("oracle", "mixture") else ()
 
 
 def make_policy(

@@ -37,6 +37,10 @@ FLING_PAIRS: tuple[tuple[str, str], ...] = (
 )
 #: Landmark pairs it drags outwards, in order of preference.
 DRAG_PAIRS: tuple[tuple[str, str], ...] = (("left_hem", "right_hem"), ("left_shoulder", "right_shoulder"))
+#: Every landmark the oracle reads (its first action on a crumpled start, a fling, checks them
+#: all): a garment without one of them (a loaded mesh whose openings the loader cannot read them
+#: off) is refused, naming the missing ones.
+NEEDED_LANDMARKS: tuple[str, ...] = tuple(sorted({name for pair in FLING_PAIRS + DRAG_PAIRS for name in pair}))
 
 
 @dataclass
@@ -111,7 +115,8 @@ class Oracle:
     def _landmark_pair(self, garment, q, visible, pairs) -> tuple[int, int] | None:
         """The first landmark pair whose two landmarks both have a visible vertex (the highest
         visible one of each)."""
-        garment.require_labels(*{name for pair in pairs for name in pair})
+        names = sorted({name for pair in pairs for name in pair})
+        garment.require_labels(*names, needed_by="the oracle (it flings and drags by them)")
         for first, second in pairs:
             chosen = []
             for name in (first, second):

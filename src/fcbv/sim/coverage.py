@@ -225,7 +225,11 @@ def flat_area(garment: Garment, config: CoverageConfig, device: str = "cpu") -> 
 def coverage(
     batch: GarmentBatch, positions: Positions, config: CoverageConfig, device: str = "cpu"
 ) -> np.ndarray:
-    """Projected area of each garment over its flat area, shape ``(B,)`` (1.0 when flat)."""
+    """Projected area of each garment over its flat area, shape ``(B,)`` (1.0 when flat).
+
+    Not clipped: a garment that covers table its flat state does not (an open front's panels
+    beside its back, a little stretch) measures above 1 (docs/simulator.md, "Coverage").
+    """
     flat = np.array([flat_area(g, config, device) for g in batch.garments])
     return projected_area(batch, positions, config, device) / flat
 

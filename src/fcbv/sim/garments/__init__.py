@@ -20,7 +20,9 @@ One module a concept, each name importable from here as well:
   seeded tops;
 * :mod:`~fcbv.sim.garments.loader`: :func:`load_garment` (mesh files, units, flattening), with
   :class:`GarmentScaleError` and :class:`GarmentScaleWarning`;
-* :mod:`~fcbv.sim.garments.remesh`: the loader's re-triangulation of a flattened mesh.
+* :mod:`~fcbv.sim.garments.remesh`: the loader's re-triangulation of a flattened mesh;
+* :mod:`~fcbv.sim.garments.openings`: the openings inside a flattened outline (an open front),
+  along which the re-triangulated layers are cut open.
 """
 
 from fcbv.sim.garments.mesh import LANDMARKS, Garment, GarmentError, validate_garment

@@ -362,6 +362,13 @@ def _boundary_loops(faces: np.ndarray, num_vertices: int) -> list[np.ndarray]:
     return [loop for loop in loops if len(loop) >= 3]
 
 
+def _opens_to_the_neck(xy: np.ndarray, hem: np.ndarray, collar: np.ndarray) -> bool:
+    """Whether the hem loop, not the highest loop, passes nearest the top centre of the garment:
+    an open front joins the hem and the neck into one opening."""
+    top_centre = np.array([0.5 * (xy[:, 0].min() + xy[:, 0].max()), xy[:, 1].max()])
+    return bool(np.linalg.norm(xy[hem] - top_centre, axis=1).min() < np.linalg.norm(xy[collar] - top_centre, axis=1).min())
+
+
 def _derived_labels(flat: np.ndarray, faces: np.ndarray, config: GarmentConfig) -> dict[str, np.ndarray]:
     """Landmarks read off the boundary loops of a loaded garment (see docs/garments.md)."""
     loops = _boundary_loops(faces, len(flat))
@@ -372,8 +379,11 @@ def _derived_labels(flat: np.ndarray, faces: np.ndarray, config: GarmentConfig) 
     centroids = np.array([xy[loop].mean(axis=0) for loop in loops])
     order = list(np.argsort(centroids[:, 1]))  # by height, hem first
     hem, collar = loops[order[0]], loops[order[-1]]
-    labels = {"collar": collar.astype(np.int64)}
     rest = order[1:-1]
+    if _opens_to_the_neck(xy, hem, collar):  # the collar is the upper half of the hem loop
+        collar = hem[xy[hem, 1] >= 0.5 * (xy[hem, 1].min() + xy[hem, 1].max())]
+        rest = order[1:]
+    labels = {"collar": collar.astype(np.int64)}
     if rest:
         by_x = sorted(rest, key=lambda k: centroids[k, 0])  # the lateral extremes are the cuffs
         if centroids[by_x[0], 0] < 0:

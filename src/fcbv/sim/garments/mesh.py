@@ -102,13 +102,20 @@ class Garment:
         """Unique undirected edges, shape ``(E, 2)``, int32, each row sorted."""
         return _unique_edges(self.faces, self.num_vertices)[0].astype(np.int32)
 
-    def require_labels(self, *names: str) -> None:
-        """Raise a clear error when a consumer needs landmarks this garment does not carry."""
-        missing = [n for n in names if n not in self.labels or len(self.labels[n]) == 0]
+    def missing_labels(self, *names: str) -> list[str]:
+        """Which of the landmarks ``names`` this garment does not carry (or carries empty)."""
+        return [n for n in names if n not in self.labels or len(self.labels[n]) == 0]
+
+    def require_labels(self, *names: str, needed_by: str | None = None) -> None:
+        """Raise a clear error when a consumer (``needed_by``, e.g. ``"the oracle"``) needs
+        landmarks this garment does not carry."""
+        missing = self.missing_labels(*names)
         if missing:
+            who = f"{needed_by} needs them" if needed_by else "they are needed here"
             raise GarmentError(
-                f"garment {self.name!r} has no landmark(s) {', '.join(missing)}; they are needed here "
-                "(generated garments carry them; for a loaded mesh pass them with labels=...)"
+                f"garment {self.name!r} has no landmark(s) {', '.join(missing)}; {who} "
+                "(generated garments carry them; the loader derives them from a mesh's openings where it can, "
+                "docs/garments.md; else pass them with load_garment(..., labels=...))"
             )
 
     @property

@@ -1,6 +1,7 @@
 """Re-triangulation of a loaded garment: the outline of the flattened mesh, split into openings and
-seams, resampled and filled as the generator builds a top (:func:`_remesh`), and the map from the
-file's vertices to the new mesh.
+seams, resampled and filled as the generator builds a top (:func:`_remesh`; an open front is cut
+open again by :mod:`~fcbv.sim.garments.openings`), and the map from the file's vertices to the
+new mesh.
 """
 
 from __future__ import annotations
@@ -11,10 +12,12 @@ from pathlib import Path
 import numpy as np
 import shapely
 import shapely.geometry
+import shapely.ops
 import shapely.validation
 from scipy.spatial import cKDTree
 
 from fcbv.sim.garments.mesh import GarmentError, _unique_edges
+from fcbv.sim.garments.openings import inner_openings, inner_pslg, open_layers, outline_ends, split_sides
 from fcbv.sim.garments.params import GarmentConfig
 from fcbv.sim.garments.procedural import (
     _Piece,
@@ -124,13 +127,33 @@ def _corner_split(points: np.ndarray, max_turn_deg: float, min_length: float) ->
     return [points[a : b + 1] for a, b in zip(cuts[:-1], cuts[1:])]
 
 
-def _ring_pieces(ring: np.ndarray, openings, size: float, config: GarmentConfig) -> list[_Piece]:
+def _split_at(points: np.ndarray, marks: np.ndarray, min_length: float) -> list[np.ndarray]:
+    """Split a polyline ``(k, 2)`` where it passes the points ``marks`` ``(M, 2)`` (those within
+    ``min_length`` of it), skipping a split closer than ``min_length`` (along the line) to an end
+    or a split already made."""
+    line = shapely.geometry.LineString(points)
+    if not len(marks):
+        return [points]
+    close = marks[shapely.distance(line, shapely.points(marks)) <= min_length]
+    cuts: list[float] = []
+    for along in sorted(line.project(shapely.geometry.Point(m)) for m in close):
+        if min_length <= along <= line.length - min_length and all(abs(along - c) >= min_length for c in cuts):
+            cuts.append(along)
+    if not cuts:
+        return [points]
+    bounds = [0.0, *cuts, line.length]
+    return [np.asarray(shapely.ops.substring(line, a, b).coords) for a, b in zip(bounds[:-1], bounds[1:])]
+
+
+def _ring_pieces(ring: np.ndarray, openings, size: float, config: GarmentConfig, marks: np.ndarray | None = None) -> list[_Piece]:
     """A closed outline ring ``(N, 2)`` (no closing point) as sewn and open pieces.
 
     A segment lies on an opening when it runs along a boundary edge of the file's mesh
     (``openings``, their projection); seams are the rest of the outline, where the flattened
-    garment folds from front to back.
+    garment folds from front to back. Pieces are also split where they pass one of ``marks``
+    ``(M, 2)`` (where an inner opening meets the outline), so that a vertex sits there.
     """
+    marks = np.zeros((0, 2)) if marks is None else marks
     n = len(ring)
     nxt = np.roll(ring, -1, axis=0)
     lengths = np.linalg.norm(nxt - ring, axis=1)
@@ -140,8 +163,9 @@ def _ring_pieces(ring: np.ndarray, openings, size: float, config: GarmentConfig)
     for first, count, sewn in _runs(~on_opening, lengths, min_length):
         run = ring[np.arange(first, first + count + 1) % n]
         line = shapely.geometry.LineString(run).simplify(config.outline_simplify_ratio * config.edge_length)
-        for part in _corner_split(np.asarray(line.coords), config.outline_corner_deg, min_length):
-            pieces.append(_Piece(part, sewn, "seam" if sewn else "opening"))
+        for corner_part in _corner_split(np.asarray(line.coords), config.outline_corner_deg, min_length):
+            for part in _split_at(corner_part, marks, min_length):
+                pieces.append(_Piece(part, sewn, "seam" if sewn else "opening"))
     return pieces
 
 
@@ -151,6 +175,9 @@ def _remesh(xy: np.ndarray, faces: np.ndarray, side: np.ndarray, config: Garment
     The outline (see :func:`_flat_outline`) is split into openings and seams (see
     :func:`_ring_pieces`) and resampled at the edge length; Triangle fills it, and the two layers
     are built from that one triangulation, sharing the seam vertices (:func:`_two_layers`).
+    Openings of the file that lie inside the outline on a side made of several panels (an open
+    front, :mod:`~fcbv.sim.garments.openings`) are constraint segments of the triangulation, and
+    that layer is cut open along them, so the seams stay where the file has them.
 
     Args:
         xy: Flat positions of the file's (cleaned) vertices, shape ``(V, 2)``, metres.
@@ -162,10 +189,12 @@ def _remesh(xy: np.ndarray, faces: np.ndarray, side: np.ndarray, config: Garment
     rim = unique[counts == 1]
     openings = shapely.geometry.MultiLineString([xy[e] for e in rim]) if len(rim) else shapely.geometry.MultiLineString()
     size = float(np.ptp(xy, axis=0).max())
+    openings_inside = inner_openings(xy, faces, side, region, split_sides(xy, faces, side), config)
+    marks = outline_ends(openings_inside, region, config)
     rings = [region.exterior, *region.interiors]
     chunks, sewn, segments, start = [], [], [], 0
     for ring in rings:
-        pieces = _ring_pieces(np.asarray(ring.coords)[:-1], openings, size, config)
+        pieces = _ring_pieces(np.asarray(ring.coords)[:-1], openings, size, config, marks)
         points, flags, _ = _resample_pieces(pieces, config.edge_length)
         chunks.append(points)
         sewn.append(flags)
@@ -185,11 +214,16 @@ def _remesh(xy: np.ndarray, faces: np.ndarray, side: np.ndarray, config: Garment
             f"{shapely.validation.explain_validity(resampled)}); a smaller --sim.garments.edge_length resolves it"
         )
     holes = np.array([shapely.geometry.Polygon(r).representative_point().coords[0] for r in region.interiors]).reshape(-1, 2)
-    points, tris = _triangulate_pslg(boundary, np.concatenate(segments), holes, config)
+    inner, inner_segments, cuts = inner_pslg(openings_inside, boundary, resampled, config)
+    points, tris = _triangulate_pslg(
+        np.vstack([boundary, inner]), np.concatenate([*segments, inner_segments]), holes, config
+    )
     flags = np.zeros(len(points), dtype=bool)
     flags[: len(boundary)] = np.concatenate(sewn)
     points, tris, flags = _split_sewn_chords(points, tris, flags)
-    return _two_layers(points, tris, flags, config.layer_gap_ratio)
+    if not cuts:
+        return _two_layers(points, tris, flags, config.layer_gap_ratio)
+    return open_layers(points, tris, flags, cuts, xy, faces, side, config.layer_gap_ratio)
 
 
 def _nearest_on_layer(xy: np.ndarray, side: np.ndarray, targets_xy: np.ndarray, target_side: np.ndarray) -> np.ndarray:
