@@ -16,14 +16,17 @@
 #             evaluated with UGM-PolicyTransfer, random and the oracle (configs/eval/relabelled-cpu.yaml)
 #             -> runs/eval-relabelled-cpu. On 2 CPU cores this stage takes hours (the re-labels
 #             replay each state's episode; Sim-SF trains slowly); on one H100 11.4 minutes.
-# Usage: [DEVICE=cpu|cuda:0] [STAGES="features data fit eval round2 round3"] [JOBS=1] bash examples/recipe_cpu.sh
+#   table:    the CPU-scale table (configs/eval/cpu.yaml): the zoo's fcbv-cpu v6 (the round-3
+#             recipe) against Sim-SF fitted on the same transitions in round3, UGM-PolicyTransfer,
+#             random actions and the oracle -> runs/eval-cpu
+# Usage: [DEVICE=cpu|cuda:0] [STAGES="features data fit eval round2 round3 table"] [JOBS=1] bash examples/recipe_cpu.sh
 #   DEVICE=cuda:0 runs the same CPU-scale models on one GPU (simulation and training); JOBS=5 fits
 #   the five models side by side (on a GPU they are launch-bound, so they overlap well).
 #   FEATURE_STAGES=1 stops F_feat after its first (drag-only) stage, for a short GPU window.
 #   POOL_ARGS, PRETRAIN_ARGS, COLLECT_ARGS, FIT_ARGS, EVAL_ARGS (env) are appended to the stage's
 #   commands (e.g. COLLECT_ARGS="--collect.target 200" for a quick run).
 set -euo pipefail
-DEVICE=${DEVICE:-cpu}; FCBV=${FCBV:-fcbv}; STAGES=${STAGES:-features data fit eval round2 round3}; JOBS=${JOBS:-1}
+DEVICE=${DEVICE:-cpu}; FCBV=${FCBV:-fcbv}; STAGES=${STAGES:-features data fit eval round2 round3 table}; JOBS=${JOBS:-1}
 FEATURE_STAGES=${FEATURE_STAGES:-2}
 if [ "$DEVICE" = cpu ]; then
   TRAIN=(--trainer.accelerator cpu); POOL=(); COLLECT=(); EVAL=(); RELABEL=()
@@ -119,4 +122,8 @@ if has round3; then
   fit_all "${models[@]}"
   $FCBV evaluate --config configs/eval/relabelled-cpu.yaml --evaluate.device "$DEVICE" --evaluate.model_device "$DEVICE" \
     "${EVAL[@]}" "${EVAL_ARGS[@]}"
+fi
+
+if has table; then
+  $FCBV evaluate --config configs/eval/cpu.yaml --evaluate.device "$DEVICE" --evaluate.model_device "$DEVICE" "${EVAL[@]}" "${EVAL_ARGS[@]}"
 fi

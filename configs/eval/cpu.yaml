@@ -6,14 +6,14 @@
 # FCBV-Net is fcbv-cpu v6 (configs/fcbv-cpu.yaml + configs/fcbv-cpu-relabelled.yaml: the oracle's
 # 1,300, the round-2 model's 400 and the oracle's re-labels, 8 epochs) with the 0.40 m grasps chosen
 # on validation starts; Sim-SF is configs/sim-sf-cpu.yaml + configs/sim-sf-cpu-relabelled.yaml on
-# those transitions, 8 epochs, its lowest-validation-loss checkpoint and its last (the state an
-# 8-epoch FCBV-Net ships), with its own best grasp rule (the default; 0.40 m lowers it); Sim-SF on
+# those transitions, 8 epochs (its lowest validation loss came after the 8th, so its best
+# checkpoint is also the state an 8-epoch FCBV-Net ships), with its own best grasp rule (the
+# default; 0.40 m lowers it); Sim-SF on
 # the oracle data alone was the strongest Sim-SF before. Unseen garments only at CPU scale (our
 # choice, for time; configs/eval/paper.yaml runs both conditions).
 methods:
   - {name: FCBV-Net (zoo fcbv-cpu v6), policy: fcbv, checkpoint: checkpoints/fcbv-cpu/6/fcbv-cpu.ckpt, selection: {num_points: 1024, min_grasp_width: 0.40}}
   - {name: Sim-SF (same transitions), policy: sim_sf, checkpoint: runs/sim-sf-cpu-relabelled/checkpoints/best.ckpt}
-  - {name: "Sim-SF (same transitions, 8th epoch)", policy: sim_sf, checkpoint: runs/sim-sf-cpu-relabelled/checkpoints/last.ckpt}
   - {name: Sim-SF (oracle data), policy: sim_sf, checkpoint: runs/sim-sf-cpu/best.ckpt}
   - {name: UGM-PolicyTransfer (CPU F_feat), policy: ugm, features: runs/f_feat-cpu.pt, selection: {num_points: 1024}}
   - {name: Random, policy: random}
