@@ -56,7 +56,11 @@ def torch_policy(checkpoint: str | Path, config: PolicyConfig | None = None, dev
 
 
 class ImageTorchBackend(TorchBackend):
-    """Scores observation images with a SimSF in eval mode on ``device``."""
+    """Scores observation images with a SimSF in eval mode on ``device`` (an image network: no
+    point sampling, so no sampling plan)."""
+
+    def __init__(self, model, device: str | torch.device = "cpu") -> None:
+        super().__init__(model, device, sampling_plans=False)
 
     @torch.no_grad()
     def scores_images(self, rgb: np.ndarray, depth: np.ndarray, mask: np.ndarray) -> dict[str, np.ndarray]:
