@@ -130,7 +130,7 @@ def main() -> None:
     parser.add_argument("--sampling-plans", action="store_true",
                         help="the workers draw every item's FPS samples (GarmentDataModule's transitions.sampling_plans)")
     parser.add_argument("--ckpt", help="train this FCBV-Net checkpoint instead of the paper-scale networks (random init)")
-    parser.add_argument("--out", help="also write the JSON line here")
+    parser.add_argument("--out", help="also append the JSON line to this file")
     args = parser.parse_args()
     if args.warmup < 1:
         parser.error("--warmup must be >= 1 (the first step's end starts the clock)")
@@ -162,7 +162,8 @@ def main() -> None:
     }
     print(json.dumps(row), flush=True)
     if args.out:
-        Path(args.out).write_text(json.dumps(row) + "\n")
+        with open(args.out, "a") as f:  # one JSON line per run, appended
+            f.write(json.dumps(row) + "\n")
 
 
 if __name__ == "__main__":
