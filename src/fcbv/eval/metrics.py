@@ -43,11 +43,9 @@ def stopped_at(trajectories: np.ndarray, threshold: float = 0.8) -> np.ndarray:
     coverage ``>= threshold``: that coverage held to the end (unchanged for a trial that never
     gets there). Its FinalCovH5 against the real one says what a perfect Done decision at the
     threshold would be worth, and what acting on past it cost or gained."""
-    steps, ever = steps_to(trajectories, threshold)
-    columns = np.arange(trajectories.shape[1])
-    held = np.minimum(columns[None, :], steps[:, None]).astype(np.int64)
-    return np.where(ever[:, None], np.take_along_axis(trajectories, np.minimum(held, trajectories.shape[1] - 1), axis=1),
-                    trajectories)
+    steps, _ = steps_to(trajectories, threshold)  # a trial that never gets there: A + 1, past every column
+    held = np.minimum(np.arange(trajectories.shape[1])[None, :], steps[:, None]).astype(np.int64)
+    return np.take_along_axis(trajectories, held, axis=1)
 
 
 def mean_ci95(values: np.ndarray) -> tuple[float, float]:

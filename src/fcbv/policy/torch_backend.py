@@ -7,6 +7,7 @@ from pathlib import Path
 
 import numpy as np
 import torch
+from torch.utils.data import default_collate
 
 from fcbv.policy.select import ImageSelectingPolicy, PolicyConfig, SelectingPolicy
 
@@ -38,9 +39,8 @@ class TorchBackend:
     def _samples(self, points: torch.Tensor) -> dict[str, list[torch.Tensor]]:
         """The plan's samples of each cloud of ``points`` ``(B, N, 3)`` (CPU), stacked per level
         and moved to the device: ``{"feature_samples": [(B, S_0), ...], "decoder_samples": ...}``."""
-        items = [self.plan.item({"points": cloud}) for cloud in points]
-        return {key: [torch.stack([item[key][level] for item in items]).to(self.device) for level in range(len(items[0][key]))]
-                for key in items[0]}
+        batch = default_collate([self.plan.item({"points": cloud}) for cloud in points])  # as a DataLoader stacks them
+        return {key: [index.to(self.device) for index in levels] for key, levels in batch.items()}
 
     @torch.no_grad()
     def pair_values(self, first: np.ndarray, second: np.ndarray) -> np.ndarray:
