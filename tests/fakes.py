@@ -124,12 +124,12 @@ def fake_batch(count: int = 4, n: int = 100, seed: int = 0) -> dict[str, torch.T
     }
 
 
-def trained_checkpoint(features_file: Path, path: Path, steps: int = 1, batch_size: int = 4,
-                       net: FCBVConfig | None = None) -> tuple[FCBVNet, Path]:
+def trained_checkpoint(features_file: Path | None, path: Path, steps: int = 1, batch_size: int = 4,
+                       net: FCBVConfig | None = None, **model_args) -> tuple[FCBVNet, Path]:
     """A tiny FCBVNet (default :func:`tiny_net`) trained ``steps`` steps on the fake batch, and
-    its Lightning checkpoint."""
+    its Lightning checkpoint; ``model_args`` go to :class:`FCBVNet`."""
     torch.manual_seed(0)
-    model = FCBVNet(str(features_file), net=net or tiny_net())
+    model = FCBVNet(None if features_file is None else str(features_file), net=net or tiny_net(), **model_args)
     trainer = L.Trainer(max_steps=steps, accelerator="cpu", logger=False, enable_checkpointing=False,
                         enable_progress_bar=False, enable_model_summary=False, limit_val_batches=0)
     items = [{k: v[i] for k, v in fake_batch().items()} for i in range(4)]

@@ -342,6 +342,25 @@ def test_checkpoint_round_trip_gives_identical_outputs(features_fixture: str, re
         FCBVNet.load_checkpoint(tmp_path / "bad.ckpt")
 
 
+def test_features_export_recovers_the_f_feat_inside_a_checkpoint(features_file: Path, tmp_path: Path) -> None:
+    """``fcbv features export --ckpt`` of an FCBVNet checkpoint writes the frozen F_feat it was
+    trained with: same weights, same features; an xyz-input model holds none and is refused."""
+    from fcbv.cli import main
+    from fcbv.models.features import load_frozen_features
+
+    trained_checkpoint(features_file, tmp_path / "m.ckpt")
+    assert main(["features", "export", "--ckpt", str(tmp_path / "m.ckpt"), "--out", str(tmp_path / "f.pt")]) == 0
+    original, recovered = load_frozen_features(features_file), load_frozen_features(tmp_path / "f.pt")
+    assert original.extractor.settings() == recovered.extractor.settings()
+    for (name, a), (_, b) in zip(original.state_dict().items(), recovered.state_dict().items()):
+        torch.testing.assert_close(a, b, rtol=0, atol=0, msg=name)
+    points = torch.rand(1, 64, 3)
+    torch.testing.assert_close(original(points), recovered(points), rtol=0, atol=0)
+    trained_checkpoint(None, tmp_path / "xyz.ckpt", net=tiny_net(feature_dim=3), input_features="xyz")
+    assert main(["features", "export", "--ckpt", str(tmp_path / "xyz.ckpt"), "--out", str(tmp_path / "g.pt")]) == 2
+    assert not (tmp_path / "g.pt").exists()
+
+
 def test_one_training_step_runs_from_the_cpu_yaml_config(tmp_path: Path, monkeypatch) -> None:
     """configs/fcbv-cpu.yaml as shipped, pointed at a small dataset and an F_feat of its size
     (run from tmp_path: the config's relative checkpoint folder lands there)."""

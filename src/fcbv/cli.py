@@ -412,15 +412,28 @@ def run_features_eval(cfg: Namespace) -> int:
 
 
 def _features_export_arguments(parser: ArgumentParser) -> None:
-    parser.add_argument("--ckpt", type=str, required=True, help="A FeaturePretrainer checkpoint (.ckpt) written by fcbv fit")
+    parser.add_argument("--ckpt", type=str, required=True,
+                        help="A FeaturePretrainer checkpoint (.ckpt) written by fcbv fit, or an FCBVNet one (its frozen F_feat)")
     parser.add_argument("--out", type=str, required=True, help="Where to write F_feat alone (.pt)")
 
 
 def run_features_export(cfg: Namespace) -> int:
-    from fcbv.models.features import export_features, load_frozen_features, load_pretrainer
+    """F_feat alone, from a pre-training checkpoint or from the FCBV-Net checkpoint that froze it
+    (so another model, or the UGM baseline, can use the very features a shipped model was
+    trained with)."""
+    from fcbv.models.features import export_features, load_frozen_features, load_pretrainer, read_lightning_checkpoint
 
     try:
-        path = export_features(load_pretrainer(cfg.ckpt), cfg.out)
+        hparams, _ = read_lightning_checkpoint(cfg.ckpt, "FeaturePretrainer or FCBVNet")
+        if "net" in hparams:  # an FCBVNet: the frozen F_feat inside it
+            from fcbv.models.fcbv_net import FCBVNet
+
+            if hparams.get("input_features", "f_feat") == "xyz":
+                raise ValueError(f"{cfg.ckpt}: this FCBVNet takes xyz input and holds no F_feat")
+            source = FCBVNet.load_checkpoint(cfg.ckpt).features.extractor
+        else:
+            source = load_pretrainer(cfg.ckpt)
+        path = export_features(source, cfg.out)
         frozen = load_frozen_features(path)
     except (FileNotFoundError, ValueError) as error:
         raise UsageError(str(error)) from None
