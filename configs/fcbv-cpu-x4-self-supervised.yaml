@@ -1,0 +1,16 @@
+# FCBV-Net at CPU scale on four times the oracle transitions plus a self-supervised round of 1,600 by
+# the zoo's fcbv-cpu v6 (stack after configs/fcbv-cpu.yaml;
+# configs/collect/cpu-{oracle-x4,self-supervised-v6}.yaml).
+#   fcbv fit --config configs/fcbv-cpu.yaml --config configs/fcbv-cpu-x4-self-supervised.yaml
+trainer:
+  default_root_dir: runs/fcbv-cpu-x4-self-supervised
+  callbacks:
+    - class_path: lightning.pytorch.callbacks.ModelCheckpoint
+      init_args: {dirpath: runs/fcbv-cpu-x4-self-supervised/checkpoints, monitor: val/loss, mode: min, filename: best, enable_version_counter: false}   # best.ckpt: lowest validation loss
+    - class_path: lightning.pytorch.callbacks.ModelCheckpoint   # last.ckpt: every epoch, for resuming
+      init_args: {dirpath: runs/fcbv-cpu-x4-self-supervised/checkpoints, filename: last, enable_version_counter: false}
+    - class_path: lightning.pytorch.callbacks.LearningRateMonitor
+data:
+  class_path: fcbv.data.datamodule.GarmentDataModule
+  init_args:
+    roots: [data/cpu/oracle-x4, data/cpu/self_supervised-v6]
