@@ -8,12 +8,14 @@
 #          (configs/sim-sf-cpu-x4-self-supervised.yaml) is fitted apart
 #   eval:  configs/eval/data-scale.yaml on validation starts (seed 1) and on the CPU table's (seed 0)
 # Needs runs/f_feat-cpu.pt, the F_feat of v6: fcbv features export --ckpt checkpoints/fcbv-cpu/6/fcbv-cpu.ckpt --out runs/f_feat-cpu.pt
-# Usage: [DEVICE=cpu|cuda:0] [STAGES="data fit eval"] [JOBS=1] [WORKERS=2] bash examples/data_scale.sh
+# Usage: [DEVICE=cpu|cuda:0] [STAGES="data fit eval"] [JOBS=1] [WORKERS=2] [SELF_SUPERVISED=1] bash examples/data_scale.sh
+#   SELF_SUPERVISED=0 leaves out the self-supervised round and its model (a short GPU window).
 #   On 2 CPU cores this takes days (Sim-SF alone trains for hours); on one H100 or H200 the data and fits take about 10 minutes
 #   (DEVICE=cuda:0 JOBS=3 WORKERS=4 STAGES="data fit"), and the evaluation on 2 CPU cores about 20 (the CPU's
 #   simulator is deterministic, so its starts are the CPU-scale table's).
 set -euo pipefail
 DEVICE=${DEVICE:-cpu}; FCBV=${FCBV:-fcbv}; STAGES=${STAGES:-data fit eval}; JOBS=${JOBS:-1}; WORKERS=${WORKERS:-2}
+SELF_SUPERVISED=${SELF_SUPERVISED:-1}
 if [ "$DEVICE" = cpu ]; then
   TRAIN=(--trainer.accelerator cpu); SIM=(--collect.workers "$WORKERS"); EVAL=()
 else  # a GPU simulates many garments in one batch
@@ -51,16 +53,21 @@ if has data; then
 fi
 if has fit; then later fit fcbv-cpu configs/fcbv-cpu.yaml; fi
 if has data; then
-  later collect oracle-x4 configs/collect/cpu-oracle.yaml configs/collect/cpu-oracle-x4.yaml
-  collect self-supervised-v6 configs/collect/cpu-self-supervised.yaml configs/collect/cpu-self-supervised-v6.yaml
-  if [ "$JOBS" -gt 1 ]; then wait "${pids[-1]}"; unset 'pids[-1]'; fi  # the 5,200
+  if [ "$SELF_SUPERVISED" = 1 ]; then
+    later collect oracle-x4 configs/collect/cpu-oracle.yaml configs/collect/cpu-oracle-x4.yaml
+    collect self-supervised-v6 configs/collect/cpu-self-supervised.yaml configs/collect/cpu-self-supervised-v6.yaml
+    if [ "$JOBS" -gt 1 ]; then wait "${pids[-1]}"; unset 'pids[-1]'; fi  # the 5,200
+  else
+    collect oracle-x4 configs/collect/cpu-oracle.yaml configs/collect/cpu-oracle-x4.yaml
+  fi
 fi
 if has fit; then
   later fit fcbv-cpu-x4 configs/fcbv-cpu.yaml configs/fcbv-cpu-x4.yaml
-  later fit fcbv-cpu-x4-self-supervised configs/fcbv-cpu.yaml configs/fcbv-cpu-x4-self-supervised.yaml
+  [ "$SELF_SUPERVISED" = 1 ] && later fit fcbv-cpu-x4-self-supervised configs/fcbv-cpu.yaml configs/fcbv-cpu-x4-self-supervised.yaml
   for pid in "${pids[@]}"; do wait "$pid"; done
 fi
-if has data; then for d in oracle oracle-x4 self_supervised-v6; do $FCBV data info data/cpu/$d > runs/info-$d.txt; done; fi
+if has data; then for d in data/cpu/oracle data/cpu/oracle-x4 data/cpu/self_supervised-v6; do
+  [ -d $d ] && $FCBV data info $d > runs/info-$(basename $d).txt; done; fi
 
 if has eval; then
   pids=()
