@@ -4,7 +4,8 @@ Crumples a garment, renders it from a camera at another pose than the policy's o
 (a robot's head or wrist camera), writes that view as a robot would hand it to ``fcbv infer``
 (``depth``, ``K``, ``table_from_camera``, ``rgb``), runs ``fcbv infer`` on it and draws the
 decision in both frames: the depth camera's image with the chosen points (``camera.p1_pixel``,
-``camera.p2_pixel``) and the policy's overhead view of the garment cloud (``p1``, ``p2``).
+``camera.p2_pixel``) and the observation the policy's overhead camera would make of the garment
+that view shows, what the policy decided on (``p1``, ``p2``).
 
     python examples/depth_camera.py --out docs/figures/depth-camera.png
 """
@@ -31,8 +32,7 @@ def main() -> int:
     args = parser.parse_args()
 
     from fcbv.cli import parse_subcommand
-    from fcbv.policy.cloud import cloud_observation
-    from fcbv.policy.depth import garment_cloud, load_depth_view
+    from fcbv.policy.depth import load_depth_view, view_observation
     from fcbv.sim import show
     from fcbv.sim.camera import Camera, CameraConfig
     from fcbv.sim.env import GarmentEnv
@@ -58,9 +58,8 @@ def main() -> int:
     side = show.caption(images.rgb[0], f"depth camera: {primitive}",
                         None if primitive == "done" else Action(primitive, decision["camera"]["p1_pixel"], decision["camera"]["p2_pixel"]))
     overhead = Camera(CameraConfig())
-    points, colors = garment_cloud(view)
-    cloud = cloud_observation(points, colors, len(points), overhead)
-    top = show.caption(show.splat(cloud.pixels, cloud.colors, overhead.config.image_size), f"policy's view: {primitive}",
+    seen = view_observation(view, overhead, np.random.default_rng(0))  # what fcbv infer decided on (its --seed 0)
+    top = show.caption(show.splat(seen.pixels, seen.colors, overhead.config.image_size), f"policy's view: {primitive}",
                        None if primitive == "done" else Action(primitive, decision["p1"], decision["p2"]))
     top = np.asarray(show.Image.fromarray(top).resize((320, 320)))
     out = show.save_image(show.strip([side, top]), args.out)

@@ -162,5 +162,5 @@ def test_the_networks_load_without_the_simulator_or_the_data_pipeline(module):
 
 
 def test_the_onnx_policy_needs_neither_torch_nor_the_simulator():
-    loaded = _loaded_after("import fcbv.policy.onnx, fcbv.policy.cloud")
+    loaded = _loaded_after("import fcbv.policy.onnx, fcbv.policy.cloud, fcbv.policy.depth")
     assert not loaded & {"torch", "lightning", "torch_geometric", *SIMULATOR_AND_DATA}, sorted(loaded & {"torch", *SIMULATOR_AND_DATA})

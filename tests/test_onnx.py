@@ -295,15 +295,17 @@ def test_an_export_is_written_whole_with_ordinary_permissions(exported) -> None:
         assert (folder / name).stat().st_mode & 0o777 == ordinary_file_mode(), name
 
 
-def test_infer_on_a_depth_view_acts_as_on_its_garment_cloud_and_answers_in_the_cameras_frame(exported, coarse_config, tmp_path, capsys) -> None:
+def test_infer_on_a_depth_view_acts_on_its_overhead_observation_and_answers_in_the_cameras_frame(exported, coarse_config, tmp_path, capsys) -> None:
     """``fcbv infer view.npz`` (a depth image from a camera beside the table, its K and pose):
-    the action is the one for the same garment points given as a table-frame cloud, and its
-    points come back in the camera's frame and as pixels of its image, where the depth image
-    holds them."""
+    the action is the one for the observation the policy's overhead camera would make of the
+    garment the view shows (``view_observation``, as many points as that camera draws, so no
+    resampling warning), and its points come back in the camera's frame and as pixels of its
+    image, where the depth image sees the garment."""
     import json
 
     from fcbv.cli import main
-    from fcbv.policy.depth import garment_cloud, make_depth_view
+    from fcbv.policy.depth import make_depth_view, view_observation
+    from fcbv.policy.onnx import onnx_policy
     from fcbv.sim.camera import Camera, CameraConfig
     from fcbv.sim.env import GarmentEnv
 
@@ -315,25 +317,23 @@ def test_infer_on_a_depth_view_acts_as_on_its_garment_cloud_and_answers_in_the_c
     K = camera.K.copy()
     K[:2, 2] -= 0.5  # OpenCV: a pixel's centre at its integer coordinates
     np.savez(tmp_path / "view.npz", depth=images.depth[0], K=K, table_from_camera=camera.world_from_camera_pose, rgb=images.rgb[0])
-    points, colors = garment_cloud(make_depth_view(images.depth[0], K, camera.world_from_camera_pose, images.rgb[0]))
-    np.savez(tmp_path / "cloud.npz", points=points, colors=colors)
-    with pytest.warns(UserWarning, match="resampled"):
-        assert main(["infer", str(tmp_path / "view.npz"), "--model", str(folder)]) == 0
+    assert main(["infer", str(tmp_path / "view.npz"), "--model", str(folder)]) == 0
     from_view = json.loads(capsys.readouterr().out)
-    with pytest.warns(UserWarning, match="resampled"):
-        assert main(["infer", str(tmp_path / "cloud.npz"), "--model", str(folder)]) == 0
-    from_cloud = json.loads(capsys.readouterr().out)
-    assert from_view["schema"] == 1 and {k: v for k, v in from_view.items() if k != "camera"} == from_cloud
+    policy = onnx_policy(folder)
+    overhead = Camera(CameraConfig(**policy.backend.spec.get("camera", {})))
+    view = make_depth_view(images.depth[0], K, camera.world_from_camera_pose, images.rgb[0])
+    expected = policy.decide([view_observation(view, overhead, np.random.default_rng(0))])[0]
+    assert from_view["schema"] == 1 and from_view["primitive"] == expected["primitive"]
+    assert all(np.allclose(from_view[k], expected[k]) for k in ("p1", "p2", "p1_xyz", "p2_xyz") if expected[k] is not None)
     if from_view["primitive"] == "done":
         assert from_view["camera"] == {}
         return
     for key in ("p1", "p2"):
-        u, v = from_view["camera"][f"{key}_pixel"]
         if from_view["primitive"] == "pick_place" and key == "p2":
             continue  # a place is a table point, not a depth pixel
-        assert abs(u - round(u)) < 1e-3 and abs(v - round(v)) < 1e-3  # a garment point is a pixel of the view
+        u, v = from_view["camera"][f"{key}_pixel"]
         xyz = np.array(from_view["camera"][f"{key}_xyz"])
-        assert abs(images.depth[0][round(v), round(u)] - xyz[2]) < 1e-4  # at the depth the image holds there
+        assert abs(images.depth[0][round(v), round(u)] - xyz[2]) < 0.01  # on the garment the depth image sees there
 
 
 def test_model_version_picks_one_of_a_zoo_names_versions(exported, tmp_path: Path, monkeypatch, capsys) -> None:

@@ -594,7 +594,8 @@ def _infer_arguments(parser: ArgumentParser) -> None:
                         "colors), or a depth view (.npz with depth, K, table_from_camera and optional rgb, mask, depth_scale)")
     parser.add_argument("--model", type=str, required=True, help="An export folder (fcbv export) or a zoo model name")
     parser.add_argument("--model_version", type=str | None, default=None, help="A zoo model's version (default: its newest)")
-    parser.add_argument("--seed", type=int, default=0, help="Resampling seed")
+    parser.add_argument("--seed", type=int, default=0, help="Seeds the points drawn from a depth view (as the policy's camera draws "
+                        "them) or a cloud's resampling to the model's N")
     parser.add_argument("--plot", type=str | None, default=None,
                         help="Also write a PNG of the decision: the cloud as the policy's camera sees it with the chosen "
                              "points, beside the chosen primitive's Q map")
@@ -605,8 +606,10 @@ INFER_SCHEMA = 1
 
 
 def run_infer(cfg: Namespace) -> int:
-    from fcbv.policy.cloud import CloudError, cloud_observation, load_cloud
-    from fcbv.policy.depth import DepthViewError, garment_cloud, in_camera_frame, is_depth_view, load_depth_view
+    import numpy as np
+
+    from fcbv.policy.cloud import CloudError, check_cloud_in_view, cloud_observation, load_cloud
+    from fcbv.policy.depth import DepthViewError, garment_cloud, in_camera_frame, is_depth_view, load_depth_view, view_observation
     from fcbv.policy.onnx import onnx_policy
     from fcbv.sim.camera import Camera, CameraConfig
 
@@ -614,14 +617,15 @@ def run_infer(cfg: Namespace) -> int:
     frame = None  # the caller's camera: (table_from_camera, K or None)
     try:
         policy = onnx_policy(folder)
+        camera = Camera(CameraConfig(**policy.backend.spec.get("camera", {})))
         if is_depth_view(cfg.cloud):
             view = load_depth_view(cfg.cloud)
-            points, colors = garment_cloud(view)
+            check_cloud_in_view(garment_cloud(view)[0], camera, Path(cfg.cloud).name)
+            obs = view_observation(view, camera, np.random.default_rng(cfg.seed))  # as the policy's camera would see it
             frame = (view.table_from_camera, view.K)
         else:
             points, colors = load_cloud(cfg.cloud)
-        camera = Camera(CameraConfig(**policy.backend.spec.get("camera", {})))
-        obs = cloud_observation(points, colors, policy.backend.num_points, camera, cfg.seed, Path(cfg.cloud).name)
+            obs = cloud_observation(points, colors, policy.backend.num_points, camera, cfg.seed, Path(cfg.cloud).name)
         decision = policy.decide([obs], maps=cfg.plot is not None)[0]
     except (CloudError, DepthViewError, FileNotFoundError, ValueError) as error:
         raise UsageError(str(error)) from None

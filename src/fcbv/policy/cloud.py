@@ -19,6 +19,8 @@ GARMENT_SPAN = (0.1, 3.0)
 #: Our choice: the share of a cloud's points that must project inside the camera's image (a
 #: garment the camera sees; a cloud in another frame projects elsewhere).
 MIN_IN_IMAGE = 0.95
+#: The colour of the points of a cloud without colours: grey, the middle of the networks' range.
+NO_COLOR = 0.5
 
 
 class CloudError(ValueError):
@@ -106,5 +108,5 @@ def cloud_observation(points: np.ndarray, colors: np.ndarray | None, num_points:
         warnings.warn(f"{name}: resampled from {len(points)} to {num_points} points (the model's N)", stacklevel=2)
         points, colors = resample_points(num_points, rng, points, colors)
     if colors is None:
-        colors = np.full_like(points, 0.5)
+        colors = np.full_like(points, NO_COLOR)
     return SimpleNamespace(points=points, colors=colors, pixels=camera.project(points).astype(np.float32))

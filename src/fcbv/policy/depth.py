@@ -12,17 +12,30 @@ Frames (docs/inference.md has the figure):
 
 >>> view = load_depth_view("view.npz")          # depth, K, table_from_camera [, rgb, mask, depth_scale]
 >>> points, colors = garment_cloud(view)          # (M, 3) table frame, the table removed
+>>> obs = view_observation(view, camera, np.random.default_rng(0))  # as the policy's camera observes the garment
 >>> camera_points(view.table_from_camera, points[:2]), image_pixels(view.K, view.table_from_camera, points[:2])
+
+The policy was trained on its overhead camera's observations: points drawn uniformly over the
+garment's pixels of that camera's image, each where the camera's ray through it first meets the
+cloth. A camera at another pose samples the garment differently (denser where it is near, the
+sides of folds, parts the overhead camera does not see), so :func:`view_observation` observes
+the view's garment surface (:func:`garment_surface`: each garment pixel a patch of the tangent
+plane it sees) with the overhead camera's rays (:func:`surface_hits`: the topmost patch a ray
+meets), drawn by the simulator camera's own rule.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
+from types import SimpleNamespace
+from typing import Any, Callable, Protocol, Sequence
 
 import numpy as np
 
 from fcbv.config import check_ranges
+from fcbv.policy.cloud import NO_COLOR
+from fcbv.policy.select import pixel_centres
 
 
 class DepthViewError(ValueError):
@@ -120,7 +133,7 @@ def load_depth_view(path: str | Path) -> DepthView:
 
 
 def to_table(table_from_camera: np.ndarray, points: np.ndarray) -> np.ndarray:
-    """Camera-frame points ``(N, 3)`` in the table frame."""
+    """Camera-frame points ``(..., 3)`` in the table frame."""
     return np.asarray(points, np.float64) @ table_from_camera[:3, :3].T + table_from_camera[:3, 3]
 
 
@@ -140,36 +153,269 @@ def image_pixels(K: np.ndarray, table_from_camera: np.ndarray, points: np.ndarra
     return uvw[:, :2] / uvw[:, 2:3]
 
 
+def unit_depth_rays(K: np.ndarray, uv: np.ndarray) -> np.ndarray:
+    """Camera-frame rays ``(..., 3)`` through continuous pixels ``uv`` ``(..., 2)`` (``K``'s
+    convention), scaled to unit depth: the point at depth ``z`` is ``z`` times the ray."""
+    uv = np.asarray(uv, np.float64)
+    return np.concatenate([uv, np.ones((*uv.shape[:-1], 1))], axis=-1) @ np.linalg.inv(K).T
+
+
+def pixel_rays(view: DepthView, uv: np.ndarray) -> np.ndarray:
+    """:func:`unit_depth_rays` as table-frame directions ``(..., 3)``: the point at depth ``z``
+    is ``camera centre + z * direction``."""
+    return unit_depth_rays(view.K, uv) @ view.table_from_camera[:3, :3].T
+
+
+def pixel_points(view: DepthView) -> np.ndarray:
+    """The table-frame point behind every pixel, ``(H, W, 3)`` (NaN where there is no reading)."""
+    height, width = view.depth.shape
+    v, u = np.mgrid[0:height, 0:width]
+    depth = np.where(np.isfinite(view.depth) & (view.depth > 0), view.depth, np.nan)[..., None]
+    return to_table(view.table_from_camera, depth * unit_depth_rays(view.K, np.stack([u, v], axis=-1)))
+
+
 def depth_points(view: DepthView) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
     """Every pixel with a reading as a table-frame point: ``points (M, 3)``, their ``pixels``
     ``(M, 2)`` and ``colors`` ``(M, 3)`` in [0, 1] (``None`` without ``rgb``)."""
-    height, width = view.depth.shape
-    v, u = np.mgrid[0:height, 0:width]
-    valid = np.isfinite(view.depth) & (view.depth > 0)
-    pixels = np.column_stack([u[valid], v[valid]]).astype(np.float64)
-    z = view.depth[valid]
-    rays = np.column_stack([pixels, np.ones(len(pixels))]) @ np.linalg.inv(view.K).T  # unit depth
-    points = to_table(view.table_from_camera, rays * z[:, None])
-    colors = None if view.rgb is None else view.rgb[valid]
+    points = pixel_points(view)
+    valid = np.isfinite(points[..., 2]) if view.mask is None else np.isfinite(points[..., 2]) & view.mask
+    v, u = np.nonzero(valid)
+    return points[valid], np.column_stack([u, v]).astype(np.float64), None if view.rgb is None else view.rgb[valid]
+
+
+def garment_pixels(view: DepthView, points: np.ndarray, config: SegmentationConfig | None = None) -> np.ndarray:
+    """``(H, W)`` bool: the pixels that show the garment, of the view's ``points``
+    (:func:`pixel_points`): its ``mask`` when it has one, else the points between
+    ``min_height`` and ``max_height`` above the table."""
+    config = config or SegmentationConfig()
+    valid = np.isfinite(points[..., 2])
     if view.mask is not None:
-        keep = view.mask[valid]
-        return points[keep], pixels[keep], None if colors is None else colors[keep]
-    return points, pixels, colors
+        return valid & view.mask
+    with np.errstate(invalid="ignore"):
+        return valid & (points[..., 2] > config.min_height) & (points[..., 2] < config.max_height)
+
+
+def _no_garment(config: SegmentationConfig | None) -> DepthViewError:
+    return DepthViewError("no garment in the depth view: no pixel lies above the table "
+                          f"(min_height {(config or SegmentationConfig()).min_height} m); check table_from_camera and depth_scale")
 
 
 def garment_cloud(view: DepthView, config: SegmentationConfig | None = None) -> tuple[np.ndarray, np.ndarray | None]:
     """The garment's table-frame points ``(M, 3)`` float32 and colours (or ``None``): the
-    view's ``mask`` when it has one, else the points between ``min_height`` and
-    ``max_height`` above the table."""
-    config = config or SegmentationConfig()
-    points, _, colors = depth_points(view)
-    if view.mask is None:
-        keep = (points[:, 2] > config.min_height) & (points[:, 2] < config.max_height)
-        points, colors = points[keep], None if colors is None else colors[keep]
-    if not len(points):
-        raise DepthViewError("no garment in the depth view: no pixel lies above the table "
-                             f"(min_height {config.min_height} m); check table_from_camera and depth_scale")
-    return points.astype(np.float32), None if colors is None else colors.astype(np.float32)
+    points of :func:`garment_pixels`, in the view's row-major pixel order."""
+    points = pixel_points(view)
+    garment = garment_pixels(view, points, config)
+    if not garment.any():
+        raise _no_garment(config)
+    return points[garment].astype(np.float32), None if view.rgb is None else view.rgb[garment].astype(np.float32)
+
+
+#: Our choice: neighbouring pixels of a view whose points lie farther apart than this (metres)
+#: are not one surface but a fold's edge before what lies behind it: 2 cm, two of the policy
+#: camera's pixels on the table, several times the spacing of a depth camera's pixels there.
+MAX_EDGE = 0.02
+#: Our choice: the side of a pixel's patch of surface (:func:`garment_surface`) in the view's
+#: pixels: 1.2 overlaps each neighbour by a tenth of a pixel, so a crease, where two tangent
+#: planes meet, leaves no crack for the policy camera's rays to slip through (measured: a third
+#: fewer garment pixels unseen than with 1.0, the points' 90th-percentile height error 0.1 mm
+#: higher).
+PATCH_SIDE = 1.2
+
+
+def surface_normals(view: DepthView, points: np.ndarray, garment: np.ndarray) -> np.ndarray:
+    """Unit normals ``(H, W, 3)`` of the garment's surface at the view's pixels, from the
+    differences to the neighbouring garment pixels on the same surface (at most
+    :data:`MAX_EDGE` away; central where both sides are, else one-sided); where a pixel has no
+    such neighbour across or down, the view's optical axis (the surface taken as facing the
+    camera)."""
+    tangents = []
+    for axis in (1, 0):  # across (u), then down (v)
+        count = garment.shape[axis]
+        step = np.diff(points, axis=axis)  # from each pixel to the next
+        same_surface = np.take(garment, range(count - 1), axis=axis) & np.take(garment, range(1, count), axis=axis)
+        same_surface &= np.linalg.norm(step, axis=-1) <= MAX_EDGE
+        step = np.where(same_surface[..., None], step, np.nan)
+        before, after = (np.pad(step, [(0, 0)] * axis + [pad] + [(0, 0)] * (2 - axis), constant_values=np.nan)
+                         for pad in ((1, 0), (0, 1)))  # the step into each pixel, and out of it
+        tangents.append(np.where(np.isnan(before), after, np.where(np.isnan(after), before, 0.5 * (before + after))))
+    normal = np.cross(tangents[0], tangents[1])
+    length = np.linalg.norm(normal, axis=-1, keepdims=True)
+    facing = view.table_from_camera[:3, 2]  # the optical axis
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return np.where(np.isfinite(length) & (length > 0), normal / length, facing)
+
+
+def garment_surface(view: DepthView, config: SegmentationConfig | None = None) -> tuple[np.ndarray, np.ndarray | None]:
+    """The garment's surface as the view sees it: each garment pixel (:func:`garment_pixels`)
+    as the patch of its surface's tangent plane (:func:`surface_normals`) that the pixel's
+    square of rays meets, two triangles; a patch whose corners would lie more than
+    :data:`MAX_EDGE` from its point (a surface seen edge-on) faces the camera instead.
+    Neighbouring patches of one plane meet edge to edge, the patches end at the garment's
+    outline in the view, and nothing spans the gap behind a fold's edge.
+
+    Returns:
+        ``corners`` ``(T, 3, 3)`` table frame, metres, and their ``colors`` ``(T, 3, 3)`` in
+        [0, 1] (each patch its pixel's colour), or ``None`` without ``rgb``.
+    """
+    points = pixel_points(view)
+    garment = garment_pixels(view, points, config)
+    if not garment.any():
+        raise _no_garment(config)
+    normal = surface_normals(view, points, garment)[garment]  # (M, 3)
+    centre = points[garment]
+    v, u = np.nonzero(garment)
+    square = 0.5 * PATCH_SIDE * np.array([[-1.0, -1.0], [1.0, -1.0], [1.0, 1.0], [-1.0, 1.0]])  # round the pixel's centre
+    rays = pixel_rays(view, np.column_stack([u, v])[:, None, :] + square)  # (M, 4, 3)
+    origin = view.table_from_camera[:3, 3]
+    along = ((centre - origin) * normal).sum(axis=-1, keepdims=True)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        corners = origin + rays * (along / (rays * normal[:, None, :]).sum(axis=-1))[..., None]
+    edge_on = ~(np.linalg.norm(corners - centre[:, None, :], axis=-1) <= MAX_EDGE).all(axis=1)
+    depth = view.depth[garment][edge_on]
+    corners[edge_on] = origin + rays[edge_on] * depth[:, None, None]  # the patch facing the camera at its depth
+    triangles = np.concatenate([corners[:, [0, 1, 2]], corners[:, [0, 2, 3]]])
+    if view.rgb is None:
+        return triangles, None
+    colors = np.repeat(view.rgb[garment][:, None, :], 3, axis=1).astype(np.float32)  # each corner its pixel's colour
+    return triangles, np.concatenate([colors, colors])
+
+
+class PolicyCamera(Protocol):
+    """What the depth path needs of the policy's overhead camera (the simulator's ``Camera``
+    built from an export's ``policy.json`` camera is one), so that it imports no simulator."""
+
+    config: Any  # image_size (pixels a side), num_points (an observation's), max_resample_rounds
+    world_from_camera_pose: np.ndarray  # (4, 4): camera frame (OpenCV axes) to the table frame
+
+    def project(self, points: np.ndarray) -> np.ndarray:
+        """Table-frame points ``(N, 3)`` as continuous pixels ``(N, 2)`` (pixel ``(i, j)`` spans
+        ``[i, i + 1) x [j, j + 1)``)."""
+
+    def unproject(self, uv: np.ndarray, depth: np.ndarray) -> np.ndarray:
+        """The table-frame points ``(N, 3)`` at ``depth`` ``(N,)`` along the optical axis behind
+        continuous pixels ``uv`` ``(N, 2)``."""
+
+    def draw_hits(self, masks: np.ndarray, count: int, rngs: Sequence[np.random.Generator], cast: Callable,
+                  rounds: int) -> tuple[np.ndarray, np.ndarray]:
+        """The rule the camera draws its observations by: ``count`` continuous pixels per mask
+        ``(B, H, W)``, uniformly over its pixels, misses of ``cast`` drawn again ``rounds``
+        times, then replaced by hits -> ``pixels`` ``(B, count, 2)`` and what ``cast`` found."""
+
+
+#: Queries whose candidate triangles :func:`surface_hits` tests at once (memory: about 200 bytes each).
+_CANDIDATES_AT_ONCE = 1 << 20
+
+
+def surface_hits(corners: np.ndarray, camera: PolicyCamera, pixels: np.ndarray,
+                 colors: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
+    """Where the camera's rays through continuous pixels first meet a surface of triangles:
+    of the triangles whose projection holds a pixel, the nearest one along the ray.
+
+    Args:
+        corners: ``(T, 3, 3)`` the triangles' corners, table frame, below the camera.
+        camera: The policy's camera.
+        pixels: ``(R, 2)`` continuous pixels inside its image.
+        colors: ``(T, 3, 3)`` the corners' colours, or ``None``.
+
+    Returns:
+        ``hit`` ``(R,)`` bool, ``depth`` ``(R,)`` along the optical axis (NaN where missed) and
+        ``colors`` ``(R, 3)`` there (0 where missed; ``None`` without ``colors``), depth and
+        colours interpolated perspective-correctly on the triangle hit.
+    """
+    pixels = np.asarray(pixels, np.float64).reshape(-1, 2)
+    size, count = camera.config.image_size, len(corners)
+    uv = camera.project(corners.reshape(-1, 3)).reshape(count, 3, 2)
+    inverse_depth = 1.0 / camera_points(camera.world_from_camera_pose, corners.reshape(-1, 3))[:, 2].reshape(count, 3)
+    cells, owners = _triangle_cells(uv, size)
+    query_cell = (np.floor(pixels[:, 1]) * size + np.floor(pixels[:, 0])).astype(np.int64)
+    start, stop = np.searchsorted(cells, query_cell, "left"), np.searchsorted(cells, query_cell, "right")
+    hit, depth = np.zeros(len(pixels), bool), np.full(len(pixels), np.nan)
+    out_colors = None if colors is None else np.zeros((len(pixels), 3), np.float32)
+    per_chunk = max(1, int(_CANDIDATES_AT_ONCE / max(1.0, float(np.mean(stop - start)) if len(pixels) else 1.0)))
+    for first in range(0, len(pixels), per_chunk):
+        chunk = slice(first, first + per_chunk)
+        n = stop[chunk] - start[chunk]
+        query = np.repeat(np.arange(first, first + len(n)), n)
+        triangle = owners[np.repeat(start[chunk], n) + np.arange(n.sum()) - np.repeat(np.cumsum(n) - n, n)]
+        weights = _barycentric(uv[triangle], pixels[query])
+        inside = (weights >= 0).all(axis=1)
+        query, triangle, weights = query[inside], triangle[inside], weights[inside]
+        perspective = weights * inverse_depth[triangle]  # 1 / depth is linear in the image
+        along = 1.0 / perspective.sum(axis=1)
+        order = np.lexsort((along, query))  # per query, the nearest first
+        nearest = order[np.r_[True, query[order][1:] != query[order][:-1]]] if len(order) else order
+        hit[query[nearest]], depth[query[nearest]] = True, along[nearest]
+        if colors is not None:
+            blend = perspective[nearest] * along[nearest, None]
+            out_colors[query[nearest]] = np.einsum("rk,rkc->rc", blend, colors[triangle[nearest]])
+    return hit, depth, out_colors
+
+
+def _triangle_cells(uv: np.ndarray, size: int) -> tuple[np.ndarray, np.ndarray]:
+    """The image pixels each projected triangle ``(T, 3, 2)`` may cover (those its bounding
+    box spans): flat pixel indices, sorted, and the triangle of each."""
+    low, high = np.floor(uv.min(axis=1)).astype(np.int64), np.floor(uv.max(axis=1)).astype(np.int64)
+    span = high - low + 1
+    cells, owners = [np.zeros(0, np.int64)], [np.zeros(0, np.int64)]
+    for dv in range(int(span[:, 1].max(initial=0))):
+        for du in range(int(span[:, 0].max(initial=0))):
+            owner = np.flatnonzero((du < span[:, 0]) & (dv < span[:, 1]))
+            u, v = low[owner, 0] + du, low[owner, 1] + dv
+            inside = (u >= 0) & (u < size) & (v >= 0) & (v < size)
+            cells.append((v * size + u)[inside])
+            owners.append(owner[inside])
+    cells, owners = np.concatenate(cells), np.concatenate(owners)
+    order = np.argsort(cells, kind="stable")
+    return cells[order], owners[order]
+
+
+def _barycentric(triangles: np.ndarray, points: np.ndarray) -> np.ndarray:
+    """Barycentric weights ``(R, 3)`` of 2D ``points`` ``(R, 2)`` in ``triangles``
+    ``(R, 3, 2)``; -1 for triangles seen edge-on (no area)."""
+    a, b, c = triangles[:, 0], triangles[:, 1], triangles[:, 2]
+    e1, e2, p = b - a, c - a, points - a
+    area = e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0]
+    flat = np.abs(area) < 1e-12
+    area = np.where(flat, 1.0, area)
+    w1 = (p[:, 0] * e2[:, 1] - p[:, 1] * e2[:, 0]) / area
+    w2 = (e1[:, 0] * p[:, 1] - e1[:, 1] * p[:, 0]) / area
+    weights = np.column_stack([1.0 - w1 - w2, w1, w2])
+    weights[flat] = -1.0
+    return weights
+
+
+def view_observation(view: DepthView, camera: PolicyCamera, rng: np.random.Generator,
+                     config: SegmentationConfig | None = None) -> SimpleNamespace:
+    """The observation the policy's camera would make of the garment a depth view shows.
+
+    As the simulator's camera observes its cloth, with the view's garment surface
+    (:func:`garment_surface`) for the cloth: the garment's pixels are those whose centre ray
+    meets the surface (:func:`surface_hits`), ``camera.config.num_points`` continuous pixels
+    are drawn uniformly over them, rays that slip past the surface's outline drawn again
+    (``camera.draw_hits``, the camera's own rule), and each becomes the point where its ray
+    meets the surface. What the view did not see of the garment's top (behind a fold, outside
+    its image) the policy's camera does not see either: those pixels stay empty.
+
+    Returns:
+        ``points`` ``(N, 3)`` float32 (table frame), ``colors`` ``(N, 3)`` float32 in [0, 1]
+        (grey without ``rgb``), ``pixels`` ``(N, 2)`` float32 (the camera's projection of the
+        points) and ``mask`` ``(S, S)`` bool (the garment's pixels), ``N = camera.config.num_points``.
+    """
+    corners, colors = garment_surface(view, config)
+    size = camera.config.image_size
+    mask = surface_hits(corners, camera, pixel_centres(size))[0].reshape(size, size)
+    if not mask.any():
+        raise DepthViewError("the garment the depth view shows covers no pixel of the policy camera's image "
+                             "(check table_from_camera: the table frame's origin lies under that camera)")
+
+    def cast(_: np.ndarray, pixels: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        hit, depth, rgb = surface_hits(corners, camera, pixels, colors)
+        points = camera.unproject(pixels, np.where(hit, depth, 0.0))
+        return hit, np.column_stack([points, np.full_like(points, NO_COLOR) if rgb is None else rgb])
+
+    pixels, found = camera.draw_hits(mask[None], camera.config.num_points, [rng], cast, camera.config.max_resample_rounds)
+    return SimpleNamespace(points=np.ascontiguousarray(found[0, :, :3]), colors=np.ascontiguousarray(found[0, :, 3:]),
+                           pixels=pixels[0], mask=mask)
 
 
 def is_depth_view(path: str | Path) -> bool:

@@ -23,7 +23,8 @@ Conventions:
 One module a concept, each name importable from here as well:
 
 * :mod:`~fcbv.sim.camera.renderer`: :class:`CameraConfig`, :class:`Camera`, :class:`Observation`,
-  :class:`RenderedImages`, :class:`EmptyViewError`, :func:`garment_colors`, :func:`sample_mask_pixels`;
+  :class:`RenderedImages`, :class:`EmptyViewError`, :func:`garment_colors`, :func:`sample_mask_pixels` and
+  :func:`draw_hits` (how an observation's points are drawn);
 * :mod:`~fcbv.sim.camera.pinhole`: :func:`look_at_rotation` and :class:`PinholeGeometry` (intrinsics,
   pose, projection), which :class:`Camera` inherits;
 * :mod:`~fcbv.sim.camera.scene`: the batch's device arrays that coverage borrows too (:func:`batch_arrays`,
@@ -55,7 +56,9 @@ from fcbv.sim.camera.renderer import (
     CameraConfig,
     EmptyViewError,
     Observation,
+    RayCast,
     RenderedImages,
+    draw_hits,
     garment_colors,
     sample_mask_pixels,
 )
@@ -70,12 +73,14 @@ __all__ = [
     "Observation",
     "PinholeGeometry",
     "Positions",
+    "RayCast",
     "RenderedImages",
     "accumulate_env_bounds",
     "batch_arrays",
     "build_env_scene",
     "cast_camera_rays",
     "device_positions",
+    "draw_hits",
     "env_bounds",
     "env_grid_offsets",
     "fill_pixel_centre_rays",

@@ -8,7 +8,7 @@ from __future__ import annotations
 import math
 import zlib
 from dataclasses import dataclass
-from typing import Sequence
+from typing import Callable, Sequence
 
 import numpy as np
 import warp as wp
@@ -163,6 +163,78 @@ def garment_colors(garment: Garment, config: CameraConfig) -> tuple[np.ndarray, 
     return outside, inside.astype(np.float32)
 
 
+def sample_mask_pixels(mask: np.ndarray, count: int, rng: np.random.Generator) -> np.ndarray:
+    """Continuous ``(u, v)`` drawn uniformly over the area of the True pixels of ``mask``.
+
+    Args:
+        mask: Shape ``(H, W)``, bool, at least one True pixel.
+        count: Number of samples.
+
+    Returns:
+        Shape ``(count, 2)``, float32; every sample lies inside its pixel's ``[i, i+1)`` square.
+    """
+    rows, columns = np.nonzero(mask)
+    pick = rng.integers(0, rows.size, size=count)
+    corner = np.stack([columns[pick], rows[pick]], axis=1).astype(np.float32)
+    samples = (corner + rng.random((count, 2))).astype(np.float32)
+    # float32 rounding could push corner + 0.99999999 onto the next pixel's edge
+    return np.minimum(samples, np.nextafter(corner + 1.0, np.float32(0.0)))
+
+
+#: A batched ray cast for :func:`draw_hits`: environment indices ``(R,)`` and continuous pixels
+#: ``(R, 2)`` -> whether each ray hits the garment ``(R,)`` and what it finds there ``(R, C)``.
+RayCast = Callable[[np.ndarray, np.ndarray], tuple[np.ndarray, np.ndarray]]
+
+
+def draw_hits(masks: np.ndarray, count: int, rngs: Sequence[np.random.Generator], cast: RayCast,
+              rounds: int) -> tuple[np.ndarray, np.ndarray]:
+    """Exactly ``count`` hits per environment, drawn as the camera draws every observation:
+    continuous pixels uniformly over the mask's pixels (:func:`sample_mask_pixels`), the rays
+    that slip past a silhouette edge drawn again for ``rounds`` rounds, and those that still
+    miss replaced by hits drawn with replacement (without a single hit: pixel centres of the
+    mask, which hit by the mask's definition).
+
+    Args:
+        masks: ``(B, H, W)`` bool, each with a True pixel (pixel centre rays that hit).
+        count: Hits per environment.
+        rngs: One generator per environment.
+        cast: Casts rays (all environments' of a round in one call).
+        rounds: How often misses are drawn again.
+
+    Returns:
+        ``pixels`` ``(B, count, 2)`` and what ``cast`` found there, ``(B, count, C)``, float32.
+    """
+    num_envs = len(masks)
+    pixels = np.zeros((num_envs, count, 2), np.float32)
+    found = np.zeros((num_envs, count, 0), np.float32)
+    hit = np.zeros((num_envs, count), bool)
+    for _ in range(1 + rounds):
+        todo = ~hit
+        if not todo.any():
+            break
+        for b in range(num_envs):
+            pixels[b, todo[b]] = sample_mask_pixels(masks[b], int(todo[b].sum()), rngs[b])
+        env, index = np.nonzero(todo)  # all environments' rays in one cast
+        hit[env, index], values = cast(env, pixels[env, index])
+        if not found.shape[-1]:
+            found = np.zeros((num_envs, count, values.shape[-1]), np.float32)
+        found[env, index] = values
+    for b in range(num_envs):
+        missed = np.flatnonzero(~hit[b])
+        if missed.size == 0:
+            continue
+        pool = np.flatnonzero(hit[b])
+        if pool.size > 0:
+            source = rngs[b].choice(pool, size=missed.size, replace=True)
+            pixels[b, missed], found[b, missed] = pixels[b, source], found[b, source]
+            continue
+        rows, columns = np.nonzero(masks[b])
+        pick = rngs[b].integers(0, rows.size, size=missed.size)
+        pixels[b, missed] = np.stack([columns[pick], rows[pick]], axis=1) + 0.5
+        _, found[b, missed] = cast(np.full(missed.size, b, np.int32), pixels[b, missed])
+    return pixels, found
+
+
 # ----------------------------------------------------------------------------------------------
 # Camera
 # ----------------------------------------------------------------------------------------------
@@ -189,6 +261,10 @@ class Camera(PinholeGeometry):
         config: Geometry, appearance and sampling settings.
         device: Warp device the ray casting runs on (``"cpu"``, ``"cuda:0"``, ...).
     """
+
+    #: The rule the camera draws its observations by, reachable through a camera by code that
+    #: must not import the simulator (``fcbv infer`` draws a depth view's observation with it).
+    draw_hits = staticmethod(draw_hits)
 
     def __init__(self, config: CameraConfig | None = None, device: str = "cpu") -> None:
         self.config = config or CameraConfig()
@@ -411,67 +487,19 @@ class Camera(PinholeGeometry):
     def _sample_cloud(
         self, batch: GarmentBatch, scene: EnvScene, mask: np.ndarray, rngs: Sequence[np.random.Generator]
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Exactly N hits per environment.
+        """Exactly N hits per environment (:func:`draw_hits`).
 
         Returns:
             points ``(B, N, 3)``, attributes ``(B, N, 6)`` (colour, then canonical coordinates)
             and pixels ``(B, N, 2)``, float32.
         """
-        shape = (batch.num_envs, self.config.num_points)
-        pixels = np.zeros((*shape, 2), np.float32)
-        points = np.zeros((*shape, 3), np.float32)
-        colors = np.zeros((*shape, 6), np.float32)
-        hit = np.zeros(shape, bool)
-        for _ in range(1 + self.config.max_resample_rounds):
-            todo = ~hit
-            if not todo.any():
-                break
-            for b in range(batch.num_envs):
-                pixels[b, todo[b]] = sample_mask_pixels(mask[b], int(todo[b].sum()), rngs[b])
-            env, index = np.nonzero(todo)  # all environments' rays in one launch
-            hit[env, index], points[env, index], colors[env, index] = self._cast_and_shade(
-                batch, scene, env, pixels[env, index]
-            )
-        for b in range(batch.num_envs):
-            self._fill_misses(
-                batch, scene, b, mask[b], rngs[b], hit[b], pixels[b], points[b], colors[b]
-            )
-        return points, colors, pixels
 
-    def _fill_misses(
-        self,
-        batch: GarmentBatch,
-        scene: EnvScene,
-        env: int,
-        mask: np.ndarray,
-        rng: np.random.Generator,
-        hit: np.ndarray,
-        pixels: np.ndarray,
-        points: np.ndarray,
-        colors: np.ndarray,
-    ) -> None:
-        """Replace one environment's remaining misses, in place, by its hits drawn with replacement.
+        def cast(ray_env: np.ndarray, pixels: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+            hit, points, attributes = self._cast_and_shade(batch, scene, ray_env, pixels)
+            return hit, np.concatenate([points, attributes], axis=1)
 
-        Without a single sub-pixel hit it falls back to pixel centres of the mask, which hit by
-        definition of the mask. ``hit (N,)``, ``pixels (N, 2)``, ``points (N, 3)``, ``colors (N, 6)``
-        (colour and canonical coordinates).
-        """
-        missed = np.flatnonzero(~hit)
-        if missed.size == 0:
-            return
-        pool = np.flatnonzero(hit)
-        if pool.size > 0:
-            source = rng.choice(pool, size=missed.size, replace=True)
-            pixels[missed], points[missed] = pixels[source], points[source]
-            colors[missed] = colors[source]
-            return
-        rows, columns = np.nonzero(mask)
-        pick = rng.integers(0, rows.size, size=missed.size)
-        pixels[missed] = np.stack([columns[pick], rows[pick]], axis=1) + 0.5
-        ray_env = np.full(missed.size, env, np.int32)
-        _, points[missed], colors[missed] = self._cast_and_shade(
-            batch, scene, ray_env, pixels[missed]
-        )
+        pixels, found = draw_hits(mask, self.config.num_points, rngs, cast, self.config.max_resample_rounds)
+        return np.ascontiguousarray(found[..., :3]), np.ascontiguousarray(found[..., 3:]), pixels
 
     def _cast_and_shade(
         self, batch: GarmentBatch, scene: EnvScene, ray_env: np.ndarray, pixels: np.ndarray
@@ -500,21 +528,3 @@ class Camera(PinholeGeometry):
                     f"pixel {tuple(env_pixels[env, index].tolist())} (environment {env}, "
                     f"index {index}) {reason}; the image is {size}x{size} pixels"
                 )
-
-
-def sample_mask_pixels(mask: np.ndarray, count: int, rng: np.random.Generator) -> np.ndarray:
-    """Continuous ``(u, v)`` drawn uniformly over the area of the True pixels of ``mask``.
-
-    Args:
-        mask: Shape ``(H, W)``, bool, at least one True pixel.
-        count: Number of samples.
-
-    Returns:
-        Shape ``(count, 2)``, float32; every sample lies inside its pixel's ``[i, i+1)`` square.
-    """
-    rows, columns = np.nonzero(mask)
-    pick = rng.integers(0, rows.size, size=count)
-    corner = np.stack([columns[pick], rows[pick]], axis=1).astype(np.float32)
-    samples = (corner + rng.random((count, 2))).astype(np.float32)
-    # float32 rounding could push corner + 0.99999999 onto the next pixel's edge
-    return np.minimum(samples, np.nextafter(corner + 1.0, np.float32(0.0)))
