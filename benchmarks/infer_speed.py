@@ -8,7 +8,9 @@ A paper-scale FCBV-Net (random weights: speed does not depend on them) is saved,
 F_feat, value decoder, primitive head, candidates and NN_Q over all candidate pairs. ``--repeat``
 decisions after ``--warmup`` are timed, the back ends taking turns decision by decision, so a
 load that comes and goes on a shared machine weighs on both alike; prints one JSON line per back
-end (mean and median) and the speed-up of the medians.
+end (mean and median) and the speed-up of the medians, and appends the lines to ``--out``
+(default ``benchmarks/results/infer_speed.jsonl``) with the machine, the code measured and the
+settings.
 """
 
 from __future__ import annotations
@@ -30,11 +32,16 @@ def main() -> None:
     parser.add_argument("--repeat", type=int, default=10)
     parser.add_argument("--warmup", type=int, default=2)
     parser.add_argument("--threads", type=int, default=0, help="torch and ORT intra-op threads (0: library default)")
-    parser.add_argument("--out")
+    parser.add_argument("--out", default=str(Path(__file__).parent / "results" / "infer_speed.jsonl"),
+                        help="JSON lines file the rows are appended to ('' writes none)")
     args = parser.parse_args()
+
+    import os
+    import platform
 
     import lightning as L
     import torch
+    from train_speed import provenance
 
     from fcbv.models.features import FeatureExtractor, export_features
     from fcbv.models.fcbv_net import FCBVNet
@@ -76,16 +83,21 @@ def main() -> None:
                     torch.cuda.synchronize()
                 times[name].append(time.perf_counter() - t)
         device = torch.cuda.get_device_name(0) if args.device.startswith("cuda") else "cpu"
+        cpu = f"{platform.machine()} CPU, {os.cpu_count()} cores, {torch.get_num_threads()} torch threads"
         for name, backend in backends.items():
             extra = {"providers": backend.sessions["scores"].get_providers()} if name == "onnxruntime" else {}
-            row = {"backend": name, "device": device, "points": args.points, "ms_mean": round(1000 * float(np.mean(times[name])), 1),
+            row = {"backend": name, "device": device, "machine": device if device != "cpu" else cpu, **provenance(),
+                   "points": args.points, "repeat": args.repeat, "warmup": args.warmup, "threads": args.threads,
+                   "ms_mean": round(1000 * float(np.mean(times[name])), 1),
                    "ms_median": round(1000 * float(np.median(times[name])), 1), "export_s": round(export_s, 1), **extra}
             rows.append(row)
             print(json.dumps(row), flush=True)
     if len(rows) == 2:
         print(json.dumps({"speedup_onnx_over_torch": round(rows[0]["ms_median"] / rows[1]["ms_median"], 2)}))
     if args.out:
-        Path(args.out).write_text("".join(json.dumps(r) + "\n" for r in rows))
+        Path(args.out).parent.mkdir(parents=True, exist_ok=True)
+        with open(args.out, "a") as f:  # one JSON line per back end and run, appended
+            f.write("".join(json.dumps(r) + "\n" for r in rows))
 
 
 if __name__ == "__main__":
