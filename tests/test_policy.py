@@ -285,3 +285,65 @@ def test_primitives_outside_the_allowed_set_are_never_chosen() -> None:
     assert fling["primitive"] == "fling" and fling["index"] == (0, 5)
     with pytest.raises(ValueError, match="primitives must be"):
         PolicyConfig(primitives=("fling", "fold"))
+
+
+class CountingBackend(FixedBackend):
+    """:class:`FixedBackend` whose every call adds ``10 * k`` (``k``: the call's index) to its
+    logits and Q, so an average over draws is visible."""
+
+    calls = 0
+
+    def scores(self, points, colors, pixels):
+        out = super().scores(points, colors, pixels)
+        offset = 10.0 * self.calls
+        self.calls += 1
+        return {"logits": out["logits"] + offset, "q": out["q"] + offset, "descriptors": out["descriptors"] + offset}
+
+
+def test_draws_average_the_scores_of_several_clouds_on_the_first_draws_locations() -> None:
+    q = np.arange(24, dtype=np.float32).reshape(4, 6)
+    obs = observation()
+    policy = SelectingPolicy(CountingBackend([0, 0, 0, 5], q), PolicyConfig(num_points=6, draws=4))
+    decision = policy.decide([obs], maps=True)[0]
+    assert policy.backend.calls == 4  # one network call a draw
+    np.testing.assert_allclose(decision["q"], q + 15.0)  # mean of the offsets 0, 10, 20, 30 (6 of 6 points: the same cloud each draw)
+    with pytest.raises(ValueError, match="draws must be >= 1"):
+        PolicyConfig(draws=0)
+    with pytest.raises(ValueError, match="set num_points"):
+        PolicyConfig(draws=2)
+
+
+class NoisyBumpBackend:
+    """PickPlace, its pick Q a bump at pixel u = 100 under noise drawn afresh for every point of
+    every call (a network whose argmax a random subset moves); NN_Q = the two Q values summed."""
+
+    def __init__(self, seed: int) -> None:
+        self.rng = np.random.default_rng(seed)
+
+    def scores(self, points, colors, pixels):
+        b, n = points.shape[:2]
+        q = np.zeros((b, 4, n), np.float32)
+        q[:, 1] = -np.abs(pixels[..., 0] - 100.0) / 20.0 + self.rng.normal(0.0, 1.0, (b, n))
+        d = np.zeros((b, 4, n, 11), np.float32)
+        d[..., 0] = q
+        return {"logits": np.tile(np.array([0, 0, 5, 0], np.float32), (b, 1)), "q": q, "descriptors": d}
+
+    def pair_values(self, first, second):
+        return first[:, 0] + second[:, 0]
+
+
+def test_more_draws_put_the_choice_nearer_the_value_under_the_noise() -> None:
+    """Where Q is a smooth bump under per-point noise, one subset's argmax strays from the bump;
+    the average of several subsets strays less."""
+    rng = np.random.default_rng(0)
+    errors = {1: [], 8: []}
+    for trial in range(30):
+        u = rng.uniform(0, 200, 400).astype(np.float32)
+        pixels = np.column_stack([u, np.full(400, 50.0, np.float32)])
+        obs = SimpleNamespace(points=np.column_stack([pixels / 100.0, np.zeros(400)]).astype(np.float32),
+                              colors=np.zeros((400, 3), np.float32), pixels=pixels)
+        for draws in errors:
+            config = PolicyConfig(num_points=100, draws=draws, candidates=1, sampling="topk")
+            decision = SelectingPolicy(NoisyBumpBackend(trial), config).decide([obs])[0]
+            errors[draws].append(abs(decision["p1"][0] - 100.0))
+    assert np.mean(errors[8]) < 0.6 * np.mean(errors[1])

@@ -42,6 +42,7 @@ class PolicyConfig:
     seed: int = 0  # our choice: seeds resampling and stochastic candidates
     place: str = "point"  # our choice: point (lay it on the place head's point) | mirror (the pick mirrored through that point)
     primitives: tuple[str, ...] = PRIMITIVE_NAMES  # the primitives it may choose (the most likely of these); an ablation switch
+    draws: int = 1  # our choice: 1 (one resampled cloud, as the paper); K > 1 averages the scores of K resampled clouds (average_draws)
 
     def __post_init__(self) -> None:
         if self.sampling not in SAMPLING_MODES:
@@ -54,6 +55,10 @@ class PolicyConfig:
             raise ValueError(f"min_grasp_width must be >= 0 (metres), got {self.min_grasp_width}")
         if self.place not in PLACE_RULES:
             raise ValueError(f"place must be one of {', '.join(map(repr, PLACE_RULES))}, got {self.place!r}")
+        if self.draws < 1:
+            raise ValueError(f"draws must be >= 1, got {self.draws}")
+        if self.draws > 1 and self.num_points is None:
+            raise ValueError("draws > 1 averages over resampled clouds: set num_points")
         self.primitives = tuple(self.primitives)
         unknown = [p for p in self.primitives if p not in PRIMITIVE_NAMES]
         if unknown or not self.primitives:
@@ -331,6 +336,12 @@ class SelectingPolicy:
         rngs = [self.rng(obs) for obs in observations]
         points, colors, pixels = self._inputs(observations, rngs)
         scores = self.backend.scores(points, colors, pixels)
+        if self.config.draws > 1:
+            more = []
+            for _ in range(self.config.draws - 1):  # the generators go on: each draw another subset
+                inputs = self._inputs(observations, rngs)
+                more.append((inputs[2], self.backend.scores(*inputs)))
+            scores = average_draws(scores, pixels, more)
         out = []
         for b in range(len(points)):
             decision = select_action(scores["logits"][b], scores["q"][b], scores["descriptors"][b], points[b], self.backend,
@@ -374,6 +385,38 @@ class SelectingPolicy:
         if len({len(p) for p in points}) != 1:
             raise ValueError("observations of one batch must have equal point counts; set PolicyConfig.num_points")
         return np.stack(points), np.stack(colors), np.stack(pixels)
+
+
+def average_draws(scores: dict[str, np.ndarray], pixels: np.ndarray,
+                  more: Sequence[tuple[np.ndarray, dict[str, np.ndarray]]]) -> dict[str, np.ndarray]:
+    """The scores of one resampled cloud averaged with those of other draws of the same
+    observations, on the first draw's locations.
+
+    A decision reads one random subset of the observed points, and its argmax moves with the
+    subset; averaging ``K`` subsets smooths that draw noise. Each other draw's per-location
+    values are carried to the first draw's locations by the nearest pixel
+    (:func:`nearest_indices`), then ``logits``, ``q`` and ``descriptors`` are averaged:
+
+    .. math::
+        \bar q_h(i) = \frac{1}{K} \sum_{k=0}^{K-1} q^{(k)}_h\big(\mathrm{nn}_k(u_i)\big)
+
+    Args:
+        scores: The first draw's ``logits (B, 4)``, ``q (B, 4, N)``, ``descriptors (B, 4, N, 11)``.
+        pixels: ``(B, N, 2)`` the first draw's pixels.
+        more: ``(pixels (B, N', 2), scores)`` of each other draw.
+    """
+    logits = np.asarray(scores["logits"], np.float64).copy()
+    q = np.asarray(scores["q"], np.float64).copy()
+    descriptors = np.asarray(scores["descriptors"], np.float64).copy()
+    for other_pixels, other in more:
+        logits += np.asarray(other["logits"], np.float64)
+        for b in range(len(pixels)):
+            index = nearest_indices(pixels[b], other_pixels[b])
+            q[b] += np.asarray(other["q"][b], np.float64)[:, index]
+            descriptors[b] += np.asarray(other["descriptors"][b], np.float64)[:, index]
+    k = 1 + len(more)
+    return {"logits": (logits / k).astype(np.float32), "q": (q / k).astype(np.float32),
+            "descriptors": (descriptors / k).astype(np.float32)}
 
 
 class ImageScoringBackend(Protocol):
