@@ -4,7 +4,7 @@ that make a policy's randomness a function of its episode and observation alone.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Iterator, Protocol, Sequence
+from typing import Callable, Iterator, Protocol, Sequence
 
 import numpy as np
 
@@ -73,17 +73,20 @@ class Step:
     next_observations: Sequence[Observation]
 
 
-def run_steps(env: GarmentEnv, policy: Policy, observations: Sequence[Observation], max_steps: int) -> Iterator[Step]:
-    """The one loop every rollout runs (collection, evaluation, deformation pools): ``policy`` acts on the
-    observations of a reset ``env`` until every environment is done (an episode ends with its
-    Done, which is a step too) or ``max_steps`` steps; one :class:`Step` per executed step."""
+def run_steps(env: GarmentEnv, policy: Policy, observations: Sequence[Observation], max_steps: int,
+              on_frame: Callable[[GarmentEnv], None] | None = None) -> Iterator[Step]:
+    """The one loop every rollout runs (collection, evaluation, deformation pools, the demo):
+    ``policy`` acts on the observations of a reset ``env`` until every environment is done (an
+    episode ends with its Done, which is a step too) or ``max_steps`` steps; one :class:`Step`
+    per executed step. ``on_frame`` is ``env.step``'s hook, run after every simulated frame
+    (the demo's video); without it ``env.step`` is called with the actions alone."""
     for index in range(max_steps):
         if env.done.all():
             return
         active = ~env.done
         actions = policy.act(env, observations)
         before = env.coverage.copy()
-        next_observations, rewards, after, infos = env.step(actions)
+        next_observations, rewards, after, infos = env.step(actions) if on_frame is None else env.step(actions, on_frame=on_frame)
         yield Step(index, active, observations, actions, before, np.asarray(rewards), np.asarray(after), infos,
                    next_observations)
         observations = next_observations
