@@ -6,7 +6,8 @@
 Each batch size: B training garments are crumpled (not timed), then every environment executes
 one Fling grasping its shoulders (timed: the primitive and the settling that follows, not the
 observation). The crumple compiles the kernels and records the CUDA graph, so the Fling is
-timed warm. Prints one JSON line per batch size; ``--out`` also writes them to a file.
+timed warm. Prints one JSON line per batch size and appends them to ``--out`` (default
+``benchmarks/results/sim_speed.jsonl``) with the machine, the code measured and Warp's version.
 """
 
 from __future__ import annotations
@@ -16,6 +17,7 @@ import json
 import os
 import platform
 import time
+from pathlib import Path
 
 import numpy as np
 
@@ -82,7 +84,8 @@ def main() -> None:
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--no-graph", action="store_true", help="step without CUDA graphs")
     parser.add_argument("--profile", action="store_true", help="print where the host spends the timed fling")
-    parser.add_argument("--out", default=None, help="also append the JSON lines to this file")
+    parser.add_argument("--out", default=str(Path(__file__).parent / "results" / "sim_speed.jsonl"),
+                        help="JSON lines file the rows are appended to ('' writes none)")
     parser.add_argument("--cloth", nargs="*", default=[], metavar="FIELD=VALUE", help="ClothConfig overrides")
     args = parser.parse_args()
 
@@ -90,6 +93,7 @@ def main() -> None:
 
     from fcbv.sim import primitives as prim
     from fcbv.sim.env import GarmentEnv, SimConfig
+    from train_speed import provenance
 
     wp.config.quiet = True
     config = SimConfig()
@@ -103,11 +107,13 @@ def main() -> None:
     machine = device.name if device.is_cuda else f"{platform.processor() or platform.machine()} x{os.cpu_count()} cores"
     for batch in args.batch:
         env = GarmentEnv(config, device=args.device)
-        row = {"device": args.device, "machine": machine, "cuda_graph": bool(device.is_cuda and not args.no_graph), **overrides}
+        row = {"device": args.device, "machine": machine, **provenance(), "warp": wp.__version__,
+               "cuda_graph": bool(device.is_cuda and not args.no_graph), **overrides}
         row.update(time_fling(env, prim, batch, args.seed, args.profile))
         line = json.dumps(row)
         print(line, flush=True)
         if args.out:
+            Path(args.out).parent.mkdir(parents=True, exist_ok=True)
             with open(args.out, "a") as f:
                 f.write(line + "\n")
 
