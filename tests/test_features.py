@@ -250,3 +250,87 @@ def test_pretrainer_checkpoint_exports_through_the_cli(tmp_path: Path) -> None:
     model.eval()
     torch.testing.assert_close(frozen(pts), model(pts))
     assert main(["features", "export", "--ckpt", str(tmp_path / "nope.ckpt"), "--out", str(tmp_path / "g.pt")]) == 2
+
+
+def _folded_sheet_clouds(points: int = 3000) -> tuple[torch.Tensor, torch.Tensor]:
+    """Canonical coordinates ``(1, N, 3)`` of what the camera sees of a hand-made sheet flat
+    (state A) and with its right third (u > 2/3) folded over onto the middle third (state B):
+    in B the middle third (1/3 < u < 2/3) is hidden under the flap, the rest is visible."""
+    from cloth_fixtures import SIDE, single_sheet
+    from fcbv.sim.batch import GarmentBatch
+    from fcbv.sim.camera import Camera, CameraConfig
+
+    sheet = single_sheet(cells=30, garment_id=0)
+    hinge = (2.0 / 3.0 - 0.5) * SIDE
+    folded = sheet.vertices.copy()
+    flap = folded[:, 0] > hinge + 1e-6
+    folded[flap, 0] = 2.0 * hinge - folded[flap, 0]  # mirrored about the fold line
+    folded[flap, 2] = 0.01  # lying on the middle third
+    camera = Camera(CameraConfig(num_points=points), device="cpu")
+    batch = GarmentBatch.from_garments([sheet, sheet])
+    obs = camera.observe(batch, np.concatenate([sheet.vertices, folded]), [np.random.default_rng(s) for s in (0, 1)])
+    return tuple(torch.from_numpy(o.canonical)[None] for o in obs)
+
+
+def test_tolerant_matching_keeps_exact_matches_and_maps_hidden_points_to_the_nearest_visible_one() -> None:
+    flat, folded = _folded_sheet_clouds()
+    u_seen = folded[0, :, 0]
+    assert not ((u_seen > 0.36) & (u_seen < 0.64)).any()  # the middle third is hidden in B
+    tolerance = 0.1
+    args = dict(anchors=4000, negatives=None, match_max_distance=0.03, negative_min_distance=0.1, side_weight=1.0)
+    strict = sample_correspondences(flat, folded, generator=torch.Generator().manual_seed(0), **args)
+    tolerant = sample_correspondences(flat, folded, generator=torch.Generator().manual_seed(0), match_tolerance=tolerance, **args)
+    u = flat[0, tolerant["anchor"][0], 0]
+    visible, hidden = (u < 0.30) | (u > 0.70), (u > 0.36) & (u < 0.64)
+    # exact matches stay exact: the same positives, flagged exact and trained on either way
+    assert tolerant["anchor_exact"][0, visible].all() and tolerant["anchor_valid"][0, visible].all()
+    assert torch.equal(tolerant["anchor_exact"], strict["anchor_exact"]) and torch.equal(tolerant["positive"], strict["positive"])
+    assert torch.equal(strict["anchor_valid"], strict["anchor_exact"])  # without tolerance hidden points are dropped
+    assert not strict["anchor_valid"][0, hidden].any()
+    # a hidden point's stand-in is the nearest point B shows (brute force), within the cap
+    anchor_canonical = flat[0, tolerant["anchor"][0]]
+    gap = torch.cdist(anchor_canonical, folded[0])
+    stand_in = tolerant["anchor_valid"][0] & ~tolerant["anchor_exact"][0]
+    assert (stand_in & hidden).sum() > 100
+    chosen = gap.gather(1, tolerant["positive"][0][:, None])[:, 0]
+    torch.testing.assert_close(chosen[stand_in], gap.min(1).values[stand_in])
+    assert (chosen[stand_in] <= tolerance).all() and (chosen[stand_in] > 0.03).all()
+    # stand-ins sit at the hidden band's edges: the seen left third or the flap's fold line
+    seen_u = folded[0, tolerant["positive"][0][stand_in & hidden], 0]
+    assert ((seen_u < 0.36) | (seen_u > 0.64)).all()
+    # nothing beyond the cap is matched: the middle of the hidden band stays unmatched
+    far = (u > 1 / 3 + tolerance + 0.02) & (u < 2 / 3 - tolerance - 0.02)
+    assert far.sum() > 50 and not tolerant["anchor_valid"][0, far].any()
+    # no negative of a stand-in lies near it: neither within the exclusion radius of the anchor nor of the stand-in
+    near_stand_in = torch.cdist(folded[0, tolerant["positive"][0]], folded[0]) <= 0.1
+    assert not (tolerant["negative_valid"][0] & near_stand_in).any()
+    assert not (tolerant["negative_valid"][0] & (gap <= 0.1)).any()
+
+
+def test_tolerant_matching_with_sampled_negatives_and_its_bounds() -> None:
+    flat, folded = _folded_sheet_clouds(points=1500)
+    c = sample_correspondences(flat, folded, anchors=500, negatives=64, match_max_distance=0.03, negative_min_distance=0.1,
+                               side_weight=1.0, generator=torch.Generator().manual_seed(2), match_tolerance=0.1)
+    from_positive = (folded[0, c["negative"][0]] - folded[0, c["positive"][0]][:, None]).norm(dim=-1)
+    assert not (c["negative_valid"][0] & (from_positive <= 0.1)).any() and c["negative_valid"].any()
+    assert (c["anchor_valid"] & ~c["anchor_exact"]).any()
+    with pytest.raises(ValueError, match="match_tolerance"):
+        FeaturePretrainer(network=tiny_network(), match_max_distance=0.03, match_tolerance=0.01)
+
+
+@pytest.mark.parametrize("negatives", [8, None])
+def test_pretrainer_trains_on_stand_ins_only_when_tolerant(negatives: int | None) -> None:
+    """With ``match_tolerance`` the loss also counts the anchors hidden in B (another loss than
+    the exact-match one), and a training step runs with sampled or dense negatives."""
+    flat, folded = _folded_sheet_clouds(points=600)
+    batch = {"points_a": flat * 0.4, "points_b": folded * 0.4, "colors_a": torch.zeros_like(flat),
+             "colors_b": torch.zeros_like(folded), "canonical_a": flat, "canonical_b": folded,
+             "same_garment": torch.tensor([True])}
+    losses = {}
+    for tolerance in (None, 0.1):
+        torch.manual_seed(0)
+        model = FeaturePretrainer(network=tiny_network(), anchors=128, negatives=negatives, match_tolerance=tolerance)
+        losses[tolerance] = model._losses(batch, "train")
+        losses[tolerance].backward()
+        assert torch.isfinite(losses[tolerance])
+    assert losses[None].item() != pytest.approx(losses[0.1].item())

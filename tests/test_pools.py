@@ -308,3 +308,82 @@ def test_ctrl_c_in_fcbv_data_pools_says_what_is_stored_and_exits_130(tmp_path: P
     monkeypatch.undo()
     assert main(["data", "pools", "--config", str(config)]) == 0
     assert len(json.loads((out / "pool.json").read_text())["garments"]) == 2
+
+
+def test_linear_schedule_rises_from_first_to_last_and_stays() -> None:
+    from fcbv.data.datamodule import linear_schedule
+
+    assert [linear_schedule(2, 30, 4, e) for e in range(7)] == [2, 9, 16, 23, 30, 30, 30]
+    assert [linear_schedule(1, 7, 8, e) for e in (0, 1, 4, 8, 20)] == [1, 2, 4, 7, 7]  # rounded to the nearest
+    assert [linear_schedule(5, 5, 1, e) for e in (0, 3)] == [5, 5]
+
+
+class _RecordingPool(_FakePool):
+    """Renders nothing: records the ``(garment, state)`` pairs asked for."""
+
+    def __init__(self) -> None:
+        self.asked: list[tuple[int, int]] = []
+
+    def observe(self, pairs, rng):
+        from types import SimpleNamespace
+
+        self.asked += pairs
+        cloud = np.zeros((4, 3), np.float32)
+        return [SimpleNamespace(points=cloud, colors=cloud, canonical=cloud) for _ in pairs]
+
+
+def test_deformation_level_curriculum_draws_states_up_to_the_epochs_level() -> None:
+    from fcbv.data.datamodule import DeformationPairDataset
+
+    pool = _RecordingPool()
+    dataset = DeformationPairDataset(pool, pairs=300, cross_garment_probability=0.5, deformation_level=(2, 9),
+                                     deformation_level_epochs=7)
+    highest = {}
+    for epoch, level in ((0, 2), (1, 3), (4, 6), (7, 9), (12, 9)):
+        dataset.epoch, pool.asked = epoch, []
+        assert dataset.max_level == level
+        items = [dataset[i] for i in range(len(dataset))]
+        highest[epoch] = max(state for _, state in pool.asked)
+        same = [items[i]["same_garment"].item() for i in range(len(items))]
+        states = list(zip(pool.asked[::2], pool.asked[1::2]))
+        assert all(a[1] != b[1] for (a, b), s in zip(states, same) if s)  # one garment: two different states
+    assert highest == {0: 2, 1: 3, 4: 6, 7: 9, 12: 9}
+    # with a state gap both bounds hold
+    both = DeformationPairDataset(_FakePool(), pairs=1, cross_garment_probability=0.5, state_gap=(1, 1),
+                                  deformation_level=(4, 4))
+    rng = np.random.default_rng(0)
+    pairs = [both._states(rng, 10, 10, cross=bool(i % 2)) for i in range(300)]
+    assert max(max(p) for p in pairs) == 4 and max(abs(a - b) for a, b in pairs) == 1
+    assert DeformationPairDataset(_FakePool(), pairs=1).max_level is None
+    with pytest.raises(ValueError, match="deformation_level"):
+        DeformationPairDataset(_FakePool(), pairs=1, deformation_level=(0, 3))
+    with pytest.raises(ValueError, match="deformation_level_epochs"):
+        DeformationPairDataset(_FakePool(), pairs=1, deformation_level=(1, 3), deformation_level_epochs=0)
+
+
+def test_deformation_level_rises_with_the_epoch_in_a_lightning_run(pool: DeformationPool, monkeypatch) -> None:
+    """With ``reload_dataloaders_every_n_epochs: 1`` the level reaches the training pairs each
+    epoch (states 0..1 first, then 0..2), and the tolerant pre-trainer trains on them."""
+    import lightning as L
+
+    from fcbv.data.datamodule import DeformationPairDataset, GarmentDataModule
+    from fcbv.models.features import FeaturePretrainer
+
+    drawn: list[tuple[int, int, int]] = []
+    original = DeformationPairDataset._states
+
+    def recording(self, rng, count_a, count_b, cross):
+        a, b = original(self, rng, count_a, count_b, cross)
+        if self.deformation_level is not None:  # training pairs only
+            drawn.append((self.epoch, a, b))
+        return a, b
+
+    monkeypatch.setattr(DeformationPairDataset, "_states", recording)
+    data = GarmentDataModule([str(pool.root)], mode="deformations", pairs_per_epoch=24, batch_size=8, augment=None,
+                             sim=pool.env.config, deformation_level=(1, 2), deformation_level_epochs=1)
+    model = FeaturePretrainer(network=tiny_network(), anchors=16, negatives=8, match_tolerance=0.06)
+    trainer = L.Trainer(max_epochs=2, accelerator="cpu", logger=False, enable_checkpointing=False, enable_progress_bar=False,
+                        enable_model_summary=False, limit_val_batches=1, reload_dataloaders_every_n_epochs=1)
+    trainer.fit(model, datamodule=data)
+    highest = {epoch: max(max(a, b) for e, a, b in drawn if e == epoch) for epoch in (0, 1)}
+    assert highest == {0: 1, 1: 2}

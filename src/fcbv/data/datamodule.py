@@ -253,6 +253,12 @@ class OnlineTransitionDataset(IterableDataset):
             produced += len(records)
 
 
+def linear_schedule(first: int, last: int, epochs: int, epoch: int) -> int:
+    """The value of a curriculum at ``epoch``: ``first`` at epoch 0, rising (or falling) linearly
+    to ``last`` at ``epochs``, and ``last`` after that, rounded to an integer."""
+    return int(round(first + (last - first) * min(1.0, epoch / epochs)))
+
+
 class DeformationPairDataset(Dataset):
     """``pairs`` random pairs per epoch from a deformation pool, rendered on load.
 
@@ -270,6 +276,13 @@ class DeformationPairDataset(Dataset):
             (a curriculum over a ``chain`` pool, whose neighbouring states differ by one action).
             ``None``: any two states.
         state_gap_epochs: Epochs over which the gap grows.
+        deformation_level: ``(first, last)``: both states of a pair are drawn from states
+            ``0 .. level`` of their garments' chains (in a ``chain`` pool a state's index is its
+            number of random actions from flat), the level growing linearly from ``first`` at
+            epoch 0 to ``last`` at ``deformation_level_epochs`` (:func:`linear_schedule`), so
+            training starts on mildly deformed garments. ``None``: every state. Applies
+            together with ``state_gap``.
+        deformation_level_epochs: Epochs over which the level grows.
         exact_gap: Pairs of one garment exactly this many states apart (0: one state rendered
             twice), for evaluation by distance along a chain; needs ``cross_garment_probability``
             0 and overrides ``state_gap``.
@@ -277,13 +290,18 @@ class DeformationPairDataset(Dataset):
 
     def __init__(self, pool, pairs: int, cross_garment_probability: float = 0.5, seed: int = 0,
                  augment: AugmentConfig | None = None, state_gap: tuple[int, int] | None = None,
-                 state_gap_epochs: int = 1, exact_gap: int | None = None) -> None:
+                 state_gap_epochs: int = 1, exact_gap: int | None = None,
+                 deformation_level: tuple[int, int] | None = None, deformation_level_epochs: int = 1) -> None:
         if len(pool.garment_ids) < 2 and cross_garment_probability > 0:
             raise ValueError("cross-garment pairs need a pool of at least two garments")
         if state_gap is not None and (len(state_gap) != 2 or min(state_gap) < 1):
             raise ValueError(f"state_gap must be two gaps >= 1 (first, last), got {state_gap}")
         if state_gap_epochs < 1:
             raise ValueError(f"state_gap_epochs must be >= 1, got {state_gap_epochs}")
+        if deformation_level is not None and (len(deformation_level) != 2 or min(deformation_level) < 1):
+            raise ValueError(f"deformation_level must be two levels >= 1 (first, last), got {deformation_level}")
+        if deformation_level_epochs < 1:
+            raise ValueError(f"deformation_level_epochs must be >= 1, got {deformation_level_epochs}")
         if exact_gap is not None:
             if cross_garment_probability > 0:
                 raise ValueError("exact_gap pairs two states of one garment: set cross_garment_probability to 0")
@@ -294,20 +312,37 @@ class DeformationPairDataset(Dataset):
         self.exact_gap = exact_gap
         self.pool, self.pairs, self.cross, self.seed, self.augment = pool, pairs, cross_garment_probability, seed, augment
         self.state_gap, self.state_gap_epochs = state_gap, state_gap_epochs
+        self.deformation_level, self.deformation_level_epochs = deformation_level, deformation_level_epochs
         self.epoch = 0
+
+    @property
+    def has_curriculum(self) -> bool:
+        """Whether the pairs drawn depend on the epoch's curriculum (``state_gap`` or
+        ``deformation_level``), which reaches the dataset when the loader is rebuilt."""
+        return self.state_gap is not None or self.deformation_level is not None
 
     @property
     def max_gap(self) -> int | None:
         """The largest state gap of a pair in the current epoch (``None``: unlimited)."""
         if self.state_gap is None:
             return None
-        first, last = self.state_gap
-        return int(round(first + (last - first) * min(1.0, self.epoch / self.state_gap_epochs)))
+        return linear_schedule(*self.state_gap, self.state_gap_epochs, self.epoch)
+
+    @property
+    def max_level(self) -> int | None:
+        """The highest state index (number of random actions from flat) of a pair in the current
+        epoch (``None``: unlimited)."""
+        if self.deformation_level is None:
+            return None
+        return linear_schedule(*self.deformation_level, self.deformation_level_epochs, self.epoch)
 
     def _states(self, rng: np.random.Generator, count_a: int, count_b: int, cross: bool) -> tuple[int, int]:
         if self.exact_gap is not None:
             a = int(rng.integers(count_a - self.exact_gap))
             return a, a + self.exact_gap
+        level = self.max_level
+        if level is not None:  # states 0 .. level only
+            count_a, count_b = min(count_a, level + 1), min(count_b, level + 1)
         gap = self.max_gap
         if gap is None:
             a = int(rng.integers(count_a))
@@ -357,6 +392,8 @@ class GarmentDataModule(L.LightningDataModule):
         cross_garment_probability: ``deformations``: share of two-garment pairs.
         state_gap, state_gap_epochs: ``deformations``: the pair curriculum of
             :class:`DeformationPairDataset` (training pairs; validation pairs take any states).
+        deformation_level, deformation_level_epochs: ``deformations``: the deformation-level
+            curriculum of :class:`DeformationPairDataset` (training pairs only, as ``state_gap``).
         sim: ``deformations``: simulator/camera settings that render the pool states.
         batch_size: Paper: 8.
         val_fraction: Paper: 20 % of the 1,300 actions for validation.
@@ -393,11 +430,14 @@ class GarmentDataModule(L.LightningDataModule):
         online_val_transitions: int = 64,
         state_gap: tuple[int, int] | None = None,
         state_gap_epochs: int = 1,
+        deformation_level: tuple[int, int] | None = None,
+        deformation_level_epochs: int = 1,
     ) -> None:
         super().__init__()
         self.online, self.collect = online, collect
         self.online_transitions, self.online_val_transitions = online_transitions, online_val_transitions
         self.state_gap, self.state_gap_epochs = state_gap, state_gap_epochs
+        self.deformation_level, self.deformation_level_epochs = deformation_level, deformation_level_epochs
         self.policy = None  # a policy object for the online collector (set by the recipe)
         if mode not in ("transitions", "deformations"):
             raise ValueError(f"mode must be 'transitions' or 'deformations', got {mode!r}")
@@ -484,18 +524,21 @@ class GarmentDataModule(L.LightningDataModule):
         train_pool = DeformationPool(self.roots[0], env)
         val_pool = DeformationPool(self.roots[1], env) if len(self.roots) > 1 else train_pool
         self.train_set = DeformationPairDataset(train_pool, self.pairs_per_epoch, self.cross_garment_probability, self.seed,
-                                                self.augment, self.state_gap, self.state_gap_epochs)
+                                                self.augment, self.state_gap, self.state_gap_epochs,
+                                                deformation_level=self.deformation_level,
+                                                deformation_level_epochs=self.deformation_level_epochs)
         self.val_set = DeformationPairDataset(val_pool, max(1, self.pairs_per_epoch // 4), self.cross_garment_probability, self.seed + 1)
 
     def train_dataloader(self) -> DataLoader:
         if self.trainer is not None:
             self.train_set.epoch = self.trainer.current_epoch
-            if self.trainer.reload_dataloaders_every_n_epochs != 1 and (self.augment is not None or self.online):
+            curriculum = getattr(self.train_set, "has_curriculum", False)
+            if self.trainer.reload_dataloaders_every_n_epochs != 1 and (self.augment is not None or self.online or curriculum):
                 from lightning.pytorch.utilities import rank_zero_warn
 
                 rank_zero_warn(
-                    "GarmentDataModule seeds augmentation and online episodes by epoch, which reaches the "
-                    "datasets when the loader is rebuilt: set trainer.reload_dataloaders_every_n_epochs: 1 "
+                    "GarmentDataModule seeds augmentation and online episodes, and sets the pair curriculum, by epoch, "
+                    "which reaches the datasets when the loader is rebuilt: set trainer.reload_dataloaders_every_n_epochs: 1 "
                     "or every epoch repeats the first one's draws"
                 )
         if isinstance(self.train_set, IterableDataset):

@@ -119,17 +119,38 @@ def canonical_distances(a: Tensor, b: Tensor, side_weight: float) -> Tensor:
     return torch.cdist(a * scale, b * scale)
 
 
+def matched_anchors(distance: Tensor, match_max_distance: float, match_tolerance: float | None) -> tuple[Tensor, Tensor]:
+    """``(exact, matched)`` bool masks of anchors from ``distance`` (any shape), each anchor's
+    canonical distance to its nearest point of the other cloud.
+
+    ``exact``: the anchor's own part is visible in the other cloud (within
+    ``match_max_distance``). ``matched``: the anchor is trained on; with ``match_tolerance``
+    (canonical radius, at least ``match_max_distance``) an anchor whose part is hidden there is
+    matched to its stand-in, the nearest visible point of the flat garment, within that radius.
+    ``None``: only exact matches.
+    """
+    exact = distance <= match_max_distance
+    if match_tolerance is None:
+        return exact, exact
+    return exact, distance <= max(match_tolerance, match_max_distance)
+
+
 def sample_correspondences(
     canonical_a: Tensor, canonical_b: Tensor, anchors: int, negatives: int | None, match_max_distance: float,
     negative_min_distance: float, side_weight: float, generator: torch.Generator | None = None,
+    match_tolerance: float | None = None,
 ) -> dict[str, Tensor]:
     """Anchors in cloud A, their correspondences and negatives in cloud B.
 
     Returns ``anchor`` ``(B, Q)`` indices into A, ``positive`` ``(B, Q)`` into B (nearest in
-    canonical coordinates), ``anchor_valid`` ``(B, Q)`` (the correspondence lies within
-    ``match_max_distance``: the anchor's part is visible in B), ``negative`` ``(B, Q, M)`` into B
-    and ``negative_valid`` ``(B, Q, M)`` (farther than ``negative_min_distance`` from the
-    anchor's canonical coordinates). With ``negatives=None`` every point of B is a candidate
+    canonical coordinates: the nearest point of the flat garment that B shows),
+    ``anchor_exact`` ``(B, Q)`` (the correspondence lies within ``match_max_distance``: the
+    anchor's part is visible in B), ``anchor_valid`` ``(B, Q)`` (the anchor is trained on:
+    ``anchor_exact``, or with ``match_tolerance`` a stand-in within that canonical radius,
+    :func:`matched_anchors`), ``negative`` ``(B, Q, M)`` into B and ``negative_valid``
+    ``(B, Q, M)`` (farther than ``negative_min_distance`` from the anchor's canonical
+    coordinates, and with ``match_tolerance`` from the positive's too, so a stand-in's
+    neighbours are not pushed away). With ``negatives=None`` every point of B is a candidate
     negative: no ``negative`` is drawn and ``negative_valid`` is ``(B, Q, N)``.
     """
     batch, count_a, _ = canonical_a.shape
@@ -139,18 +160,20 @@ def sample_correspondences(
     anchor_canonical = gather_points(canonical_a, anchor)
     distances = canonical_distances(anchor_canonical, canonical_b, side_weight)
     distance, positive = distances.min(dim=-1)
+    exact, valid = matched_anchors(distance, match_max_distance, match_tolerance)
+    out = {"anchor": anchor, "positive": positive, "anchor_exact": exact, "anchor_valid": valid}
     if negatives is None:  # every point of B
-        return {"anchor": anchor, "positive": positive, "anchor_valid": distance <= match_max_distance,
-                "negative_valid": distances > negative_min_distance}
+        apart = distances > negative_min_distance
+        if match_tolerance is not None:
+            apart &= canonical_distances(gather_points(canonical_b, positive), canonical_b, side_weight) > negative_min_distance
+        return out | {"negative_valid": apart}
     negative = torch.randint(count_b, (batch, anchors, negatives), generator=generator, device="cpu").to(device)
-    apart = distances.gather(-1, negative)  # the anchor-to-B distances are already at hand
-    return {
-        "anchor": anchor,
-        "positive": positive,
-        "anchor_valid": distance <= match_max_distance,
-        "negative": negative,
-        "negative_valid": apart > negative_min_distance,
-    }
+    apart = distances.gather(-1, negative) > negative_min_distance  # the anchor-to-B distances are already at hand
+    if match_tolerance is not None:
+        scale = canonical_b.new_tensor([1.0, 1.0, side_weight])
+        from_positive = (gather_points(canonical_b, negative) - gather_points(canonical_b, positive)[:, :, None]) * scale
+        apart &= from_positive.norm(dim=-1) > negative_min_distance
+    return out | {"negative": negative, "negative_valid": apart}
 
 
 def nearest_by_features(features_a: Tensor, features_b: Tensor, query: Tensor) -> Tensor:
@@ -191,6 +214,12 @@ class FeaturePretrainer(L.LightningModule):
         lambda_cd, lambda_co: Weights of L_CD and L_CO; our choice 1, 1.
         match_max_distance: Canonical distance within which a correspondence counts as visible
             in the other cloud (u, v are in [0, 1] over the flat pattern); our choice 0.03.
+        match_tolerance: Canonical radius of tolerant matching (:func:`matched_anchors`): an
+            anchor whose part is hidden in the other cloud is matched to the nearest visible
+            point of the flat garment within it instead of being dropped (as UniGarmentManip's
+            cross-deformation pairs), and negatives are also kept that far from that stand-in.
+            ``None`` (default): hidden anchors are dropped. Validation accuracy counts exact
+            matches only either way, so it compares across settings.
         negative_min_distance: Negatives nearer than this (canonical) are left out; our choice 0.1.
         side_weight: Scale of the front/back canonical axis; 1 keeps the layers apart.
         accuracy_distance: Validation: a match within this many metres is correct (issue: 3 cm).
@@ -211,6 +240,7 @@ class FeaturePretrainer(L.LightningModule):
         lambda_cd: float = 1.0,
         lambda_co: float = 1.0,
         match_max_distance: float = 0.03,
+        match_tolerance: float | None = None,
         negative_min_distance: float = 0.1,
         side_weight: float = 1.0,
         accuracy_distance: float = 0.03,
@@ -219,6 +249,8 @@ class FeaturePretrainer(L.LightningModule):
         init_features: str | None = None,
     ) -> None:
         super().__init__()
+        if match_tolerance is not None and match_tolerance < match_max_distance:
+            raise ValueError(f"match_tolerance ({match_tolerance}) must be at least match_max_distance ({match_max_distance}) or null")
         # the network config is stored as plain data so that checkpoints load with weights_only
         self.save_hyperparameters(ignore=["network"])
         self.hparams["network"] = asdict(network)
@@ -244,7 +276,7 @@ class FeaturePretrainer(L.LightningModule):
         fa, fb = self._pair_features(batch)
         c = sample_correspondences(
             batch["canonical_a"], batch["canonical_b"], h.anchors, h.negatives, h.match_max_distance,
-            h.negative_min_distance, h.side_weight,
+            h.negative_min_distance, h.side_weight, match_tolerance=h.match_tolerance,
         )
         anchor = gather_points(fa, c["anchor"])
         size = batch["points_a"].shape[0]
@@ -266,9 +298,11 @@ class FeaturePretrainer(L.LightningModule):
         loss = h.lambda_cd * terms["lcd"] + h.lambda_co * terms["lco"]
         self.log_dict({f"{stage}/{k}": v for k, v in terms.items()}, batch_size=size)
         self.log(f"{stage}/loss", loss, prog_bar=True, batch_size=size)
+        if h.match_tolerance is not None:  # share of trained anchors that are stand-ins
+            self.log(f"{stage}/stand_ins", (valid & ~c["anchor_exact"]).sum() / valid.sum().clamp_min(1), batch_size=size)
         if stage == "val":
             threshold = batch["points_b"].new_full((size, 1), h.accuracy_distance)
-            acc = match_accuracy(fa, fb, batch["points_b"], c["anchor"], c["positive"], valid, threshold)[:, 0]
+            acc = match_accuracy(fa, fb, batch["points_b"], c["anchor"], c["positive"], c["anchor_exact"], threshold)[:, 0]
             for name, rows in (("acc_same", same), ("acc_cross", ~same)):
                 if rows.any():
                     self.log(f"val/{name}", acc[rows].mean(), batch_size=int(rows.sum()))
