@@ -269,3 +269,20 @@ def test_a_command_of_the_training_extras_says_how_to_install_them(command, tmp_
     assert "Traceback" not in result.stderr
     ok = subprocess.run([sys.executable, "-c", code.replace(repr(command), repr(["--version"]))], capture_output=True, text=True)
     assert ok.returncode == 0 and ok.stdout.startswith("fcbv ")
+
+
+@pytest.mark.parametrize("base, overlay, level", [("pretrain-cpu", "pretrain-cpu-curriculum", [2, 7]),
+                                                   ("pretrain", "pretrain-curriculum", [2, 30])])
+def test_curriculum_overlays_turn_on_levels_and_tolerant_matching_only(base: str, overlay: str, level: list[int], capsys) -> None:
+    root = Path(__file__).resolve().parents[1] / "configs"
+    assert main(["fit", "--config", str(root / f"{base}.yaml"), "--print_config"]) == 0
+    alone = yaml.safe_load(capsys.readouterr().out)
+    assert alone["model"]["init_args"]["match_tolerance"] is None and alone["data"]["init_args"]["deformation_level"] is None
+    assert main(["fit", "--config", str(root / f"{base}.yaml"), "--config", str(root / f"{overlay}.yaml"), "--print_config"]) == 0
+    both = yaml.safe_load(capsys.readouterr().out)
+    assert both["model"]["init_args"].pop("match_tolerance") == 0.1 and alone["model"]["init_args"].pop("match_tolerance") is None
+    assert both["model"] == alone["model"]
+    data = both["data"]["init_args"]
+    assert data.pop("deformation_level") == level and data.pop("deformation_level_epochs") > 1
+    assert data == {k: v for k, v in alone["data"]["init_args"].items() if not k.startswith("deformation_level")}
+    assert both["trainer"]["reload_dataloaders_every_n_epochs"] == 1

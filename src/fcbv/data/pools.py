@@ -12,7 +12,8 @@ random primitives, so a pool mixes crumpled and partly smoothed configurations. 
 deformations. With ``chain: true`` (and ``crumpled: false``) state k is state k - 1 after
 ``random_actions`` random primitives: a self-play trajectory from the flat garment, as
 UniGarmentManip's deformation sequences, so neighbouring states differ by one action and far
-apart ones by many (the pre-trainer's curriculum draws pairs by their distance along it).
+apart ones by many (the pre-trainer's curricula draw pairs by their distance along it,
+``state_gap``, and by their index in it, the number of actions from flat, ``deformation_level``).
 ``actions.primitive_weights`` sets the mix of random primitives (e.g. drags only: no flips).
 """
 
