@@ -118,6 +118,24 @@ def test_the_best_pair_respects_the_grasp_width_in_metres() -> None:
     assert (i, j) == (1, 1)  # no width rule (PickPlace: one gripper's two moments)
 
 
+def test_a_maximum_grasp_width_keeps_the_best_pair_narrower_where_one_fits() -> None:
+    q = np.zeros((4, 6), np.float32)
+    q[0] = [0, 5, 4.9, 0, 0, 3]  # points 0.1 m apart; the best pair at least 0.15 m apart is 1-5, 0.4 m
+    backend = FixedBackend([5, 0, 0, 0], q)
+    obs = observation()
+    d = backend.scores(obs.points[None], obs.colors[None], obs.pixels[None])["descriptors"][0]
+    i, j, value = best_pair(np.arange(6), np.arange(6), d, obs.points, (0, 0), backend, min_width=0.15, max_width=0.35)
+    assert {i, j} == {2, 5} and value == pytest.approx(7.9)  # 0.3 m: the best between the two widths
+    i, j, _ = best_pair(np.arange(6), np.arange(6), d, obs.points, (0, 0), backend, min_width=0.45, max_width=0.48)
+    assert {i, j} == {0, 5}  # no pair in [0.45, 0.48]: the minimum alone (0.5 m)
+    fling = SelectingPolicy(backend, PolicyConfig(candidates=6, max_grasp_width=0.35)).decide([obs])[0]
+    assert set(fling["index"]) == {2, 5}
+    pick = SelectingPolicy(FixedBackend([0, 0, 5, 0], q), PolicyConfig(candidates=6, max_grasp_width=0.15)).decide([obs])[0]
+    assert pick["primitive"] == "pick_place"  # one gripper: no width rule either way
+    with pytest.raises(ValueError, match="max_grasp_width"):
+        PolicyConfig(min_grasp_width=0.4, max_grasp_width=0.3)
+
+
 def blob_observation(n: int = 40) -> SimpleNamespace:
     """``n`` points on a line 1.07 cm apart (1 px apart on the image): 14 steps are 0.1498 m."""
     pixels = np.array([[50.0 + i, 50.0] for i in range(n)], np.float32)

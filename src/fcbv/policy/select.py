@@ -38,6 +38,7 @@ class PolicyConfig:
     spread: float = 0.05  # metres, our choice: spread candidates at least this far apart, 2 x the sim's 2.5 cm grasp radius
     temperature: float = 1.0  # our choice: stochastic sampling only; Q logits as they are
     min_grasp_width: float = 0.15  # metres, our choice: Fling/Drag grasps at least this far apart in 3D (the fling's narrowest width)
+    max_grasp_width: float | None = None  # metres, our choice: no upper bound; else Fling/Drag pairs at most this far apart where any candidate pair fits
     num_points: int | None = None  # our choice: resample clouds to this many points (None: as observed; ONNX sets its graphs' N)
     seed: int = 0  # our choice: seeds resampling and stochastic candidates
     place: str = "point"  # our choice: point (lay it on the place head's point) | mirror (the pick mirrored through that point)
@@ -55,6 +56,8 @@ class PolicyConfig:
             raise ValueError(f"min_grasp_width must be >= 0 (metres), got {self.min_grasp_width}")
         if self.place not in PLACE_RULES:
             raise ValueError(f"place must be one of {', '.join(map(repr, PLACE_RULES))}, got {self.place!r}")
+        if self.max_grasp_width is not None and self.max_grasp_width < self.min_grasp_width:
+            raise ValueError(f"max_grasp_width ({self.max_grasp_width}) must be >= min_grasp_width ({self.min_grasp_width})")
         if self.draws < 1:
             raise ValueError(f"draws must be >= 1, got {self.draws}")
         if self.draws > 1 and self.num_points is None:
@@ -186,7 +189,8 @@ def spread_candidates(q: np.ndarray, points: np.ndarray, count: int, spread: flo
 
 
 def best_pair(first: np.ndarray, second: np.ndarray, descriptors: np.ndarray, points: np.ndarray, heads: tuple[int, int],
-              backend: ScoringBackend, min_width: float | None, garment: np.ndarray | None = None) -> tuple[int, int, float]:
+              backend: ScoringBackend, min_width: float | None, garment: np.ndarray | None = None,
+              max_width: float | None = None) -> tuple[int, int, float]:
     """Score every (first, second) candidate pair with NN_Q; the argmax ``(i, j, value)``.
 
     For two grippers (``min_width`` given: Fling, Drag) only pairs of two locations at least
@@ -206,6 +210,8 @@ def best_pair(first: np.ndarray, second: np.ndarray, descriptors: np.ndarray, po
             gripper's two moments): no rule.
         garment: ``(M,)`` the garment's location indices, where the fallback looks (default:
             all ``N``).
+        max_width: With ``min_width``: pairs at most this far apart are preferred; when no
+            candidate pair lies between the two widths, the ``min_width`` rule alone applies.
     """
     i, j = np.meshgrid(first, second, indexing="ij")
     i, j = i.ravel(), j.ravel()
@@ -214,8 +220,11 @@ def best_pair(first: np.ndarray, second: np.ndarray, descriptors: np.ndarray, po
         best = int(np.argmax(values))
         return int(i[best]), int(j[best]), float(values[best])
     width = np.where(i != j, np.linalg.norm(points[i] - points[j], axis=-1), -1.0)  # one location: never a pair
-    if (width >= min_width).any():
-        best = int(np.argmax(np.where(width >= min_width, values, -np.inf)))
+    wide = width >= min_width
+    if max_width is not None and (wide & (width <= max_width)).any():
+        wide &= width <= max_width
+    if wide.any():
+        best = int(np.argmax(np.where(wide, values, -np.inf)))
         return int(i[best]), int(j[best]), float(values[best])
     garment = np.arange(len(points)) if garment is None else np.asarray(garment)
     if len(garment) < 2:
@@ -301,9 +310,11 @@ def select_action(logits: np.ndarray, q: np.ndarray, descriptors: np.ndarray, po
         heads = PAIR_HEADS[primitive]
         first = choose_candidates(q[heads[0]], config, rng, valid, points)
         second = choose_candidates(q[heads[1]], config, rng, valid, points)
-        min_width = config.min_grasp_width if primitive in TWO_GRIPPER_PRIMITIVES else None
+        two_grippers = primitive in TWO_GRIPPER_PRIMITIVES
+        min_width = config.min_grasp_width if two_grippers else None
+        max_width = config.max_grasp_width if two_grippers else None
         garment = None if valid is None or not valid.any() else np.flatnonzero(valid)
-        i, j, value = best_pair(first, second, descriptors, points, heads, backend, min_width, garment)
+        i, j, value = best_pair(first, second, descriptors, points, heads, backend, min_width, garment, max_width)
         decision.update(index=(i, j), value=value)
     return decision
 
