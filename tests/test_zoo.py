@@ -68,8 +68,10 @@ class ZooHandler(http.server.BaseHTTPRequestHandler):
             self.server.cut -= 1
             body = body[: len(body) // 2]
             self.close_connection = True
-        self.wfile.write(body)
+        # counted before the write: the client can read the last byte, and the test go on,
+        # before write() returns in this thread
         record["sent"] = len(body)
+        self.wfile.write(body)
 
     def log_message(self, *args) -> None:
         pass
