@@ -41,7 +41,7 @@ def main() -> None:
 
     import lightning as L
     import torch
-    from train_speed import provenance
+    from provenance import provenance
 
     from fcbv.models.features import FeatureExtractor, export_features
     from fcbv.models.fcbv_net import FCBVNet

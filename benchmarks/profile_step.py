@@ -31,7 +31,8 @@ import numpy as np
 import torch
 from torch.profiler import ProfilerActivity, profile, record_function
 
-from train_speed import SyntheticTransitions, provenance
+from provenance import provenance
+from train_speed import SyntheticTransitions
 
 REPO = Path(__file__).resolve().parents[1]
 SHIPPED = REPO / "checkpoints" / "fcbv-cpu" / "5" / "fcbv-cpu.ckpt"

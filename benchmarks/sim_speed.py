@@ -93,7 +93,7 @@ def main() -> None:
 
     from fcbv.sim import primitives as prim
     from fcbv.sim.env import GarmentEnv, SimConfig
-    from train_speed import provenance
+    from provenance import provenance
 
     wp.config.quiet = True
     config = SimConfig()

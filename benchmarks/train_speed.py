@@ -24,16 +24,13 @@ import argparse
 import json
 import os
 import platform
-import subprocess
 import tempfile
 import time
 from pathlib import Path
 
 import numpy as np
 import torch
-
-
-REPO = Path(__file__).resolve().parents[1]
+from provenance import provenance
 
 
 class SyntheticTransitions(torch.utils.data.Dataset):
@@ -92,20 +89,6 @@ def machine(accelerator: str) -> str:
     if accelerator == "gpu":
         return torch.cuda.get_device_name(0)
     return f"{platform.machine()} CPU, {os.cpu_count()} cores, {torch.get_num_threads()} torch threads"
-
-
-def commit() -> str:
-    return subprocess.run(["git", "-C", str(REPO), "rev-parse", "--short", "HEAD"], capture_output=True, text=True).stdout.strip()
-
-
-def provenance() -> dict[str, str]:
-    """What code a benchmark line measured: the checkout's commit (``git rev-parse``; a copied
-    tree can carry older git metadata than its files) and the sha256 of fcbv's Python sources
-    (``source_sha256``, the first 12 hex digits of the fingerprint ``fcbv evaluate`` keys its
-    rows by), which is what the files themselves say."""
-    from fcbv.eval.evaluate import code_fingerprint
-
-    return {"commit": commit(), "source_sha256": code_fingerprint()[:12]}
 
 
 def model_for(ckpt: str | None, tmp: Path):
