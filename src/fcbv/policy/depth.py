@@ -195,18 +195,21 @@ def garment_pixels(view: DepthView, points: np.ndarray, config: SegmentationConf
         return valid & (points[..., 2] > config.min_height) & (points[..., 2] < config.max_height)
 
 
-def _no_garment(config: SegmentationConfig | None) -> DepthViewError:
-    return DepthViewError("no garment in the depth view: no pixel lies above the table "
-                          f"(min_height {(config or SegmentationConfig()).min_height} m); check table_from_camera and depth_scale")
+def garment_points(view: DepthView, config: SegmentationConfig | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """The view's :func:`pixel_points` ``(H, W, 3)`` and its :func:`garment_pixels` ``(H, W)``;
+    a view without a garment pixel is refused, named."""
+    points = pixel_points(view)
+    garment = garment_pixels(view, points, config)
+    if not garment.any():
+        raise DepthViewError("no garment in the depth view: no pixel lies above the table "
+                             f"(min_height {(config or SegmentationConfig()).min_height} m); check table_from_camera and depth_scale")
+    return points, garment
 
 
 def garment_cloud(view: DepthView, config: SegmentationConfig | None = None) -> tuple[np.ndarray, np.ndarray | None]:
     """The garment's table-frame points ``(M, 3)`` float32 and colours (or ``None``): the
     points of :func:`garment_pixels`, in the view's row-major pixel order."""
-    points = pixel_points(view)
-    garment = garment_pixels(view, points, config)
-    if not garment.any():
-        raise _no_garment(config)
+    points, garment = garment_points(view, config)
     return points[garment].astype(np.float32), None if view.rgb is None else view.rgb[garment].astype(np.float32)
 
 
@@ -257,10 +260,7 @@ def garment_surface(view: DepthView, config: SegmentationConfig | None = None) -
         ``corners`` ``(T, 3, 3)`` table frame, metres, and their ``colors`` ``(T, 3, 3)`` in
         [0, 1] (each patch its pixel's colour), or ``None`` without ``rgb``.
     """
-    points = pixel_points(view)
-    garment = garment_pixels(view, points, config)
-    if not garment.any():
-        raise _no_garment(config)
+    points, garment = garment_points(view, config)
     normal = surface_normals(view, points, garment)[garment]  # (M, 3)
     centre = points[garment]
     v, u = np.nonzero(garment)
