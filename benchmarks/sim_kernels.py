@@ -2,15 +2,21 @@
 
     python benchmarks/sim_kernels.py --device cuda:0 --batch 64 [--grid-dim 32 128]
 
-Garments lie flat and are lifted by their shoulders first, so contacts and tethers are live.
-Prints microseconds per launch of every kernel and per frame (graph replay where CUDA).
+Garments lie flat (or, with ``--crumpled``, are crumpled as an episode's reset does) and are
+lifted by their shoulders first, so contacts and tethers are live. Prints microseconds per
+launch of every kernel and per frame (graph replay where CUDA), one JSON line per grid size,
+and appends them to ``--out`` (default ``benchmarks/results/sim_kernels.jsonl``) with the
+machine, the code measured and Warp's version.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import os
+import platform
 import time
+from pathlib import Path
 
 import numpy as np
 
@@ -34,6 +40,8 @@ def main() -> None:
     parser.add_argument("--grid-dim", type=int, nargs="+", default=[32])
     parser.add_argument("--repeats", type=int, default=50)
     parser.add_argument("--crumpled", action="store_true", help="profile crumpled garments (dense contacts) instead of lifted flat ones")
+    parser.add_argument("--out", default=str(Path(__file__).parent / "results" / "sim_kernels.jsonl"),
+                        help="JSON lines file the rows are appended to ('' writes none)")
     args = parser.parse_args()
 
     import warp as wp
@@ -42,6 +50,11 @@ def main() -> None:
     from fcbv.sim.batch import GarmentBatch
     from fcbv.sim.cloth import ClothConfig, ClothSim
     from fcbv.sim.garments import GarmentRegistry
+    from provenance import provenance
+
+    wp.config.quiet = True
+    device = wp.get_device(args.device)
+    machine = device.name if device.is_cuda else f"{platform.processor() or platform.machine()} x{os.cpu_count()} cores"
 
     registry = GarmentRegistry()
     batch = GarmentBatch.from_garments([registry[i] for i in range(args.batch)])
@@ -74,11 +87,17 @@ def main() -> None:
             "project_particles": lambda: wp.launch(kernels.project_particles, dim=P, inputs=[sim._delta, sim._delta_count, 0.0, sim.particle_q_prev, sim._inv_mass, sim._grasp_gripper, cfg.table_thickness, cfg.table_static_friction, cfg.table_kinetic_friction, sim._tether_anchor, sim._tether_length], outputs=[sim.particle_q], device=dev),
             "frame": lambda: sim.step(sim.gripper_positions),
         }
-        row = {"device": args.device, "batch": args.batch, "particles": P, "grid_dim": dim, "crumpled": args.crumpled}
+        row = {"device": args.device, "machine": machine, **provenance(), "warp": wp.__version__,
+               "batch": args.batch, "particles": P, "grid_dim": dim, "crumpled": args.crumpled}
         for name, fn in launches.items():
             row[name + "_us"] = round(timed(fn, args.repeats if name != "frame" else max(5, args.repeats // 5)), 1)
-        row["mean_contacts"] = float(sim._contact_count.numpy().mean())
-        print(json.dumps(row), flush=True)
+        row["mean_contacts"] = round(float(sim._contact_count.numpy().mean()), 2)
+        line = json.dumps(row)
+        print(line, flush=True)
+        if args.out:
+            Path(args.out).parent.mkdir(parents=True, exist_ok=True)
+            with open(args.out, "a") as f:
+                f.write(line + "\n")
 
 
 if __name__ == "__main__":

@@ -145,6 +145,19 @@ def test_batched_environments_evolve_independently(coarse_registry) -> None:
     assert np.abs(together[1] - ClothSim(GarmentBatch.from_garments([b])).rest_state()).max() > 0.02  # it did move
 
 
+def test_max_speed_is_each_environments_fastest_particle(coarse_registry) -> None:
+    sim = ClothSim(GarmentBatch.from_garments([coarse_registry[0], coarse_registry[2]]))
+    q = sim.rest_state()
+    q[sim.batch.env_slice(1), 2] += 0.2  # only the second garment falls
+    sim.reset(q)
+    for _ in range(5):
+        sim.step()
+    speed = np.linalg.norm(sim.velocities(), axis=1)
+    expected = [speed[sim.batch.env_slice(b)].max() for b in range(sim.num_envs)]
+    np.testing.assert_allclose(sim.max_speed(), expected, rtol=1e-6, atol=1e-9)
+    assert sim.max_speed()[1] > 0.5 > sim.max_speed()[0]  # falling for 5 frames against lying still
+
+
 def test_nan_makes_check_raise_naming_the_garment(coarse_registry) -> None:
     garments = [coarse_registry[0], coarse_registry[2]]
     sim = ClothSim(GarmentBatch.from_garments(garments))

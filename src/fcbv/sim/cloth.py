@@ -245,6 +245,7 @@ class ClothSim:
         self._gripper_end = wp.zeros(num_grippers, dtype=wp.vec3, device=dev)
         self._env_flags = wp.zeros(batch.num_envs, dtype=wp.int32, device=dev)
         self._env_energy = wp.zeros(batch.num_envs, dtype=float, device=dev)
+        self._env_speed = wp.zeros(batch.num_envs, dtype=float, device=dev)
         search_radius = topo.contact_distance * (1.0 + cfg.contact_margin_ratio)
         self._search_radius = wp.array(search_radius, dtype=float, device=dev)
         self._grid = wp.HashGrid(cfg.hash_grid_dim, cfg.hash_grid_dim, cfg.hash_grid_dim, device=dev)
@@ -296,6 +297,19 @@ class ClothSim:
     def velocities(self) -> np.ndarray:
         """Particle velocities, ``(P, 3)`` float32 (a host copy)."""
         return self.particle_v.numpy().copy()
+
+    def max_speed(self) -> np.ndarray:
+        """Largest particle speed per environment in m/s, ``(B,)``: reduced on the device, so
+        only ``B`` numbers cross to the host (a settling check reads it every few frames)."""
+        self._env_speed.zero_()
+        wp.launch(
+            kernels.max_speed_per_env,
+            dim=self.batch.num_particles,
+            inputs=[self.particle_v, self._particle_env],
+            outputs=[self._env_speed],
+            device=self.device,
+        )
+        return self._env_speed.numpy().astype(np.float64)
 
     def kinetic_energy(self) -> np.ndarray:
         """Kinetic energy per environment in joules, ``(B,)``."""

@@ -397,6 +397,20 @@ def flag_overstretched_constraints(
 
 
 @wp.kernel
+def max_speed_per_env(
+    # input
+    particle_v: wp.array(dtype=wp.vec3),
+    particle_env: wp.array(dtype=wp.int32),
+    # output
+    env_speed: wp.array(dtype=float),
+):
+    """Per-environment largest particle speed max_i |v_i| (m/s), into a zeroed output.
+    Shapes: ``(P,)`` in, ``(B,)`` out."""
+    i = wp.tid()
+    wp.atomic_max(env_speed, particle_env[i], wp.length(particle_v[i]))
+
+
+@wp.kernel
 def accumulate_kinetic_energy(
     # input
     particle_v: wp.array(dtype=wp.vec3),

@@ -382,9 +382,7 @@ class _LockStep:
         self.settle_frames += settling
         due = settling & ((self.settle_frames % self.check_every == 0) | (self.settle_frames >= self.settle_total))
         if due.any():
-            speed = np.linalg.norm(self.sim.velocities(), axis=1)
-            env_speed = np.zeros(self.sim.num_envs)
-            np.maximum.at(env_speed, self.sim.batch.vertex_env, speed)
+            env_speed = self.sim.max_speed()
             self.to_freeze |= due & ((env_speed < self.cfg.settle_speed) | (self.settle_frames >= self.settle_total))
         self.freeze_due()
 
