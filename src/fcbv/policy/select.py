@@ -400,7 +400,7 @@ class SelectingPolicy:
 
 def average_draws(scores: dict[str, np.ndarray], pixels: np.ndarray,
                   more: Sequence[tuple[np.ndarray, dict[str, np.ndarray]]]) -> dict[str, np.ndarray]:
-    """The scores of one resampled cloud averaged with those of other draws of the same
+    r"""The scores of one resampled cloud averaged with those of other draws of the same
     observations, on the first draw's locations.
 
     A decision reads one random subset of the observed points, and its argmax moves with the
