@@ -8,14 +8,19 @@
 #          (configs/sim-sf-cpu-x4-self-supervised.yaml) is fitted apart
 #   eval:  configs/eval/data-scale.yaml on validation starts (seed 1) and on the CPU table's (seed 0)
 # Needs runs/f_feat-cpu.pt, the F_feat of v6: fcbv features export --ckpt checkpoints/fcbv-cpu/6/fcbv-cpu.ckpt --out runs/f_feat-cpu.pt
-# Usage: [DEVICE=cpu|cuda:0] [STAGES="data fit eval"] [JOBS=1] [WORKERS=2] [SELF_SUPERVISED=1] bash examples/data_scale.sh
+# Usage: [DEVICE=cpu|cuda:0] [STAGES="data fit eval"] [JOBS=1] [WORKERS=2] [SELF_SUPERVISED=1] [X8=0] bash examples/data_scale.sh
 #   SELF_SUPERVISED=0 leaves out the self-supervised round and its model (a short GPU window).
+#   X8=1 also extends the 5,200 to 10,400 (configs/collect/cpu-oracle-x8.yaml) and fits FCBV-Net on
+#   them (configs/fcbv-cpu-x8.yaml) and Sim-SF on the 5,200 (configs/sim-sf-cpu-x4.yaml); the
+#   evaluation is then configs/eval/data-scale-x8.yaml (about 20 minutes of GPU work with SELF_SUPERVISED=0).
 #   On 2 CPU cores this takes days (Sim-SF alone trains for hours); on one H100 or H200 the data and fits take about 10 minutes
 #   (DEVICE=cuda:0 JOBS=3 WORKERS=4 STAGES="data fit"), and the evaluation on 2 CPU cores about 20 (the CPU's
 #   simulator is deterministic, so its starts are the CPU-scale table's).
 set -euo pipefail
 DEVICE=${DEVICE:-cpu}; FCBV=${FCBV:-fcbv}; STAGES=${STAGES:-data fit eval}; JOBS=${JOBS:-1}; WORKERS=${WORKERS:-2}
-SELF_SUPERVISED=${SELF_SUPERVISED:-1}
+SELF_SUPERVISED=${SELF_SUPERVISED:-1}; X8=${X8:-0}
+EVAL_CONFIG=configs/eval/data-scale.yaml; [ "$X8" = 1 ] && EVAL_CONFIG=configs/eval/data-scale-x8.yaml
+EVAL_OUT=runs/eval-$(basename "$EVAL_CONFIG" .yaml)   # the config's own out
 if [ "$DEVICE" = cpu ]; then
   TRAIN=(--trainer.accelerator cpu); SIM=(--collect.workers "$WORKERS"); EVAL=()
 else  # a GPU simulates many garments in one batch
@@ -49,7 +54,7 @@ later() { if [ "$JOBS" -gt 1 ]; then "$@" & pids+=($!); else "$@"; fi; }
 if has data; then
   # the first collection compiles the simulator's kernels alone
   WORKERS=1 collect oracle configs/collect/cpu-oracle.yaml
-  [ -d data/cpu/oracle-x4 ] || cp -r data/cpu/oracle data/cpu/oracle-x4
+  [ -d data/cpu/oracle-x4 ] || { cp -r data/cpu/oracle data/cpu/oracle-x4.tmp && mv data/cpu/oracle-x4.tmp data/cpu/oracle-x4; }
 fi
 if has fit; then later fit fcbv-cpu configs/fcbv-cpu.yaml; fi
 if has data; then
@@ -64,16 +69,24 @@ fi
 if has fit; then
   later fit fcbv-cpu-x4 configs/fcbv-cpu.yaml configs/fcbv-cpu-x4.yaml
   [ "$SELF_SUPERVISED" = 1 ] && later fit fcbv-cpu-x4-self-supervised configs/fcbv-cpu.yaml configs/fcbv-cpu-x4-self-supervised.yaml
-  for pid in "${pids[@]}"; do wait "$pid"; done
+  [ "$X8" = 1 ] && later fit sim-sf-cpu-x4 configs/sim-sf-cpu.yaml configs/sim-sf-cpu-x4.yaml
 fi
-if has data; then for d in data/cpu/oracle data/cpu/oracle-x4 data/cpu/self_supervised-v6; do
+if [ "$X8" = 1 ]; then  # the 10,400 are collected while the fits above train
+  if has data; then
+    [ -d data/cpu/oracle-x8 ] || { cp -r data/cpu/oracle-x4 data/cpu/oracle-x8.tmp && mv data/cpu/oracle-x8.tmp data/cpu/oracle-x8; }
+    collect oracle-x8 configs/collect/cpu-oracle.yaml configs/collect/cpu-oracle-x8.yaml
+  fi
+  if has fit; then later fit fcbv-cpu-x8 configs/fcbv-cpu.yaml configs/fcbv-cpu-x8.yaml; fi
+fi
+if has fit; then for pid in "${pids[@]}"; do wait "$pid"; done; fi
+if has data; then for d in data/cpu/oracle data/cpu/oracle-x4 data/cpu/oracle-x8 data/cpu/self_supervised-v6; do
   [ -d $d ] && $FCBV data info $d > runs/info-$(basename $d).txt; done; fi
 
 if has eval; then
   pids=()
-  later $FCBV evaluate --config configs/eval/data-scale.yaml --evaluate.seed 1 --evaluate.out runs/eval-data-scale-validation \
+  later $FCBV evaluate --config "$EVAL_CONFIG" --evaluate.seed 1 --evaluate.out "$EVAL_OUT-validation" \
     "${EVAL[@]}" > runs/eval-validation.log 2>&1
-  $FCBV evaluate --config configs/eval/data-scale.yaml "${EVAL[@]}" > runs/eval.log 2>&1
+  $FCBV evaluate --config "$EVAL_CONFIG" --evaluate.out "$EVAL_OUT" "${EVAL[@]}" > runs/eval.log 2>&1
   for pid in "${pids[@]}"; do wait "$pid"; done
   stamp eval
 fi
