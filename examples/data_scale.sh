@@ -12,14 +12,20 @@
 #   SELF_SUPERVISED=0 leaves out the self-supervised round and its model (a short GPU window).
 #   X8=1 also extends the 5,200 to 10,400 (configs/collect/cpu-oracle-x8.yaml) and fits FCBV-Net on
 #   them (configs/fcbv-cpu-x8.yaml) and Sim-SF on the 5,200 (configs/sim-sf-cpu-x4.yaml); the
-#   evaluation is then configs/eval/data-scale-x8.yaml (about 20 minutes of GPU work with SELF_SUPERVISED=0).
+#   evaluation is then configs/eval/data-scale-x8.yaml.
+#   SEEDS="1 2" also fits FCBV-Net on the 1,300 and on the 5,200 with those seeds
+#   (configs/fcbv-cpu-seed<k>.yaml, fcbv-cpu-x4-seed<k>.yaml): the spread of training beside the
+#   gain of data; evaluate them with EVAL_CONFIG=configs/eval/data-scale-seeds.yaml.
+#   EVAL_CONFIG=... evaluates another config in the eval stage (both seeds, as above); TRIALS=60
+#   runs that many trials per method instead of the config's 20.
 #   On 2 CPU cores this takes days (Sim-SF alone trains for hours); on one H100 or H200 the data and fits take about 10 minutes
 #   (DEVICE=cuda:0 JOBS=3 WORKERS=4 STAGES="data fit"), and the evaluation on 2 CPU cores about 20 (the CPU's
 #   simulator is deterministic, so its starts are the CPU-scale table's).
 set -euo pipefail
 DEVICE=${DEVICE:-cpu}; FCBV=${FCBV:-fcbv}; STAGES=${STAGES:-data fit eval}; JOBS=${JOBS:-1}; WORKERS=${WORKERS:-2}
-SELF_SUPERVISED=${SELF_SUPERVISED:-1}; X8=${X8:-0}
-EVAL_CONFIG=configs/eval/data-scale.yaml; [ "$X8" = 1 ] && EVAL_CONFIG=configs/eval/data-scale-x8.yaml
+SELF_SUPERVISED=${SELF_SUPERVISED:-1}; X8=${X8:-0}; SEEDS=${SEEDS:-}
+DEFAULT_EVAL=configs/eval/data-scale.yaml; [ "$X8" = 1 ] && DEFAULT_EVAL=configs/eval/data-scale-x8.yaml
+EVAL_CONFIG=${EVAL_CONFIG:-$DEFAULT_EVAL}; TRIALS=${TRIALS:-}
 EVAL_OUT=runs/eval-$(basename "$EVAL_CONFIG" .yaml)   # the config's own out
 if [ "$DEVICE" = cpu ]; then
   TRAIN=(--trainer.accelerator cpu); SIM=(--collect.workers "$WORKERS"); EVAL=()
@@ -70,6 +76,10 @@ if has fit; then
   later fit fcbv-cpu-x4 configs/fcbv-cpu.yaml configs/fcbv-cpu-x4.yaml
   [ "$SELF_SUPERVISED" = 1 ] && later fit fcbv-cpu-x4-self-supervised configs/fcbv-cpu.yaml configs/fcbv-cpu-x4-self-supervised.yaml
   [ "$X8" = 1 ] && later fit sim-sf-cpu-x4 configs/sim-sf-cpu.yaml configs/sim-sf-cpu-x4.yaml
+  for k in $SEEDS; do
+    later fit fcbv-cpu-s$k configs/fcbv-cpu.yaml configs/fcbv-cpu-seed$k.yaml
+    later fit fcbv-cpu-x4-s$k configs/fcbv-cpu.yaml configs/fcbv-cpu-x4.yaml configs/fcbv-cpu-x4-seed$k.yaml
+  done
 fi
 if [ "$X8" = 1 ]; then  # the 10,400 are collected while the fits above train
   if has data; then
@@ -83,7 +93,7 @@ if has data; then for d in data/cpu/oracle data/cpu/oracle-x4 data/cpu/oracle-x8
   [ -d $d ] && $FCBV data info $d > runs/info-$(basename $d).txt; done; fi
 
 if has eval; then
-  pids=()
+  pids=(); [ -n "$TRIALS" ] && EVAL+=(--evaluate.trials "$TRIALS")
   later $FCBV evaluate --config "$EVAL_CONFIG" --evaluate.seed 1 --evaluate.out "$EVAL_OUT-validation" \
     "${EVAL[@]}" > runs/eval-validation.log 2>&1
   $FCBV evaluate --config "$EVAL_CONFIG" --evaluate.out "$EVAL_OUT" "${EVAL[@]}" > runs/eval.log 2>&1
