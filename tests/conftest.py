@@ -65,11 +65,11 @@ class InterruptedPolicy(RandomPolicy):
         super().__init__(seed=0)
         self.calls, self.interrupt_at = 0, interrupt_at
 
-    def act(self, env, observations):
+    def act(self, observations):
         self.calls += 1
         if self.calls == self.interrupt_at:
             raise KeyboardInterrupt("interrupted")
-        return super().act(env, observations)
+        return super().act(observations)
 
 
 @pytest.fixture(scope="module")

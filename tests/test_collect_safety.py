@@ -59,10 +59,10 @@ class BlockingPolicy(RandomPolicy):
         super().__init__(seed=0)
         self.acting, self.go = threading.Event(), threading.Event()
 
-    def act(self, env, observations):
+    def act(self, observations):
         self.acting.set()
         assert self.go.wait(timeout=120)
-        return super().act(env, observations)
+        return super().act(observations)
 
 
 # ------------------------------------------------------------------ one collector per folder

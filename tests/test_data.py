@@ -218,12 +218,12 @@ class FailingOracle(OraclePolicy):
         super().__init__()
         self.seed, self.exit_code = episode_seed(CollectConfig(), episode), exit_code
 
-    def act(self, env, observations):
-        if self.seed in env.seeds and env.steps.max() == 0:
+    def act(self, observations):
+        if self.seed in self.env.seeds and self.env.steps.max() == 0:
             if self.exit_code is not None:
                 os._exit(self.exit_code)
             raise ValueError("the oracle broke")
-        return super().act(env, observations)
+        return super().act(observations)
 
 
 @pytest.mark.timeout(300)

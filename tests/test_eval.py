@@ -274,7 +274,8 @@ def test_ugm_policy_transfer_flings_by_the_template_matches(tmp_path: Path) -> N
     policy = UGMPolicyTransfer(str(features), template_garment=0)
     env = GarmentEnv(sim)
     obs = env.reset(0, seed=0, crumpled=False)
-    action = policy.act(env, [obs])[0]
+    policy.reset(env)
+    action = policy.act([obs])[0]
     assert action.primitive is Primitive.FLING
     garment, rest = env.batch.garments[0], env.sim.positions()
     for pixel, name in ((action.p1, "left_shoulder"), (action.p2, "right_shoulder")):
@@ -350,10 +351,15 @@ class ScriptedActions:
     (environment 0) or on the garment (environment 1), placed 38 px / 30 px to the right; a Drag
     of the garment's leftmost and rightmost observed points (kept in ``meant``); Done."""
 
+    name, source = "scripted-actions", "self_supervised"
+
     def __init__(self) -> None:
         self.step, self.meant = 0, []
 
-    def act(self, env, observations):
+    def reset(self, env) -> None:
+        self.step = 0
+
+    def act(self, observations):
         from fcbv.vocabulary import Action
 
         step, self.step = self.step, self.step + 1

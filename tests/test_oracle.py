@@ -78,7 +78,9 @@ def test_the_oracle_confined_to_garment_points_places_on_the_fold_or_mirrors_acr
     obs = env.observe()
     places = {}
     for rule in (None, "point", "mirror"):
-        action = OraclePolicy(place=rule).act(env, obs)[0]
+        policy = OraclePolicy(place=rule)
+        policy.reset(env)
+        action = policy.act(obs)[0]
         assert action.primitive.value == "pick_place"
         places[rule] = np.asarray(action.p2)
     mask = obs[0].mask
@@ -128,14 +130,18 @@ def test_a_garment_without_landmarks_runs_with_every_policy_but_the_oracle(env, 
     bare = dataclasses.replace(coarse_registry[3], name="bare", labels={}, garment_id=None, split="external")
     obs = env.reset([bare], seed=1)
     assert env.coverage[0] < OracleConfig().fling_below  # so the oracle would fling
+    oracle = make_policy("oracle")
+    oracle.reset(env)
     with pytest.raises(GarmentError) as info:
-        make_policy("oracle").act(env, obs)
+        oracle.act(obs)
     message = str(info.value)
     assert "garment 'bare' has no landmark(s) left_cuff, left_hem, left_shoulder, right_cuff, right_hem, right_shoulder" in message
     assert "the oracle (it flings and drags by them) needs them" in message
     assert needed_landmarks("oracle") == needed_landmarks("mixture") == NEEDED_LANDMARKS
     for name in ("random", "fcbv", "sim_sf", "ugm"):  # the learned policies act on observations alone
         assert needed_landmarks(name) == ()
-    obs, _, _, info = env.step(make_policy("random", seed=0).act(env, obs))
+    random = make_policy("random", seed=0)
+    random.reset(env)
+    obs, _, _, info = env.step(random.act(obs))
     obs, _, _, info = env.step([ScriptedPolicy().act(obs[0])])
     assert env.steps[0] == 2

@@ -13,8 +13,7 @@ from fcbv.eval.evaluate import EvalConfig, MethodConfig, make_method
 from fcbv.policy.exploration import EpsilonMixture, RandomPolicy
 from fcbv.policy.factory import ALIASES, NEEDS, POLICY_NAMES, canonical_name, make_policy
 from fcbv.policy.oracle import OracleConfig, OraclePolicy
-from fcbv.policy.select import PolicyConfig
-from fcbv.policy.torch_backend import ModelCollectPolicy
+from fcbv.policy.select import PolicyConfig, SelectingPolicy
 
 
 def test_the_privileged_and_random_policies_need_nothing() -> None:
@@ -38,9 +37,9 @@ def test_names_aliases_and_what_each_learned_policy_needs() -> None:
 def test_a_checkpoint_builds_the_model_policy_with_its_selection_and_random_share(features_file: Path, tmp_path: Path) -> None:
     _, checkpoint = trained_checkpoint(features_file, tmp_path / "m.ckpt")
     plain = make_policy("model", checkpoint=str(checkpoint), selection=PolicyConfig(min_grasp_width=0.3))
-    assert isinstance(plain, ModelCollectPolicy) and plain.policy.config.min_grasp_width == 0.3
+    assert isinstance(plain, SelectingPolicy) and plain.config.min_grasp_width == 0.3
     mixed = make_policy("fcbv", checkpoint=str(checkpoint), epsilon=0.5, seed=2)
-    assert isinstance(mixed, EpsilonMixture) and isinstance(mixed.base, ModelCollectPolicy) and mixed.epsilon == 0.5
+    assert isinstance(mixed, EpsilonMixture) and isinstance(mixed.base, SelectingPolicy) and mixed.epsilon == 0.5
 
 
 def test_collection_and_evaluation_build_the_same_policy_for_a_name(features_file: Path, tmp_path: Path) -> None:

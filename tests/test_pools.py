@@ -289,11 +289,11 @@ def test_ctrl_c_in_fcbv_data_pools_says_what_is_stored_and_exits_130(tmp_path: P
     class InterruptedInTheSecondGarment(pools.RandomPolicy):
         calls = 0
 
-        def act(self, env, observations):
+        def act(self, observations):
             type(self).calls += 1
             if type(self).calls == 2:
                 raise KeyboardInterrupt
-            return super().act(env, observations)
+            return super().act(observations)
 
     out = tmp_path / "pool"
     config = tmp_path / "pools.yaml"

@@ -112,11 +112,12 @@ def run_demo(cfg: Namespace) -> int:
 
 
 class DemoDecisions:
-    """The demo's policy for :func:`~fcbv.policy.base.run_steps` (one environment): ``policy``'s
-    action for each observation, shown before it is simulated: the observation captioned with
-    the step, coverage and action (a panel of the strip and a still of the video), the chosen
-    primitive's Q map (:attr:`heatmaps`), the video's frames captioned with the step
-    (:meth:`on_frame`) and a spinner until :meth:`simulated`."""
+    """The demo's :class:`~fcbv.policy.base.Policy` for :func:`~fcbv.policy.base.run_steps` (one
+    environment): ``policy``'s action for each observation, shown before it is simulated: the
+    observation captioned with the step, coverage and action (a panel of the strip and a still of
+    the video), the chosen primitive's Q map (:attr:`heatmaps`), the video's frames captioned with
+    the step (:meth:`on_frame`) and a spinner until :meth:`simulated`. The captions' coverage is
+    read off the environment of :meth:`reset`; the decisions read the observation alone."""
 
     name, source = "demo", "self_supervised"
 
@@ -126,14 +127,21 @@ class DemoDecisions:
         self.heatmaps: list = []
         self._hook = self._status = None
         self._tick = 0.0
+        self.env = None
 
-    def act(self, env, observations) -> list:
+    def reset(self, env) -> None:
+        """Caption with ``env``'s coverage and start the wrapped policy's episode afresh (the
+        scripted policy forgets the areas it saw)."""
+        self.env = env
+        self.policy.reset()
+
+    def act(self, observations) -> list:
         from fcbv.sim import show
 
         step, obs = len(self.frames) + 1, observations[0]
         action, heatmap = demo_decision(self.policy, obs)
         label = action.primitive.value
-        self.frames.append(show.caption(obs.rgb, f"{step - 1}: cov {float(env.coverage[0]):.2f} -> {label}", action))
+        self.frames.append(show.caption(obs.rgb, f"{step - 1}: cov {float(self.env.coverage[0]):.2f} -> {label}", action))
         if heatmap is not None:
             self.heatmaps.append(heatmap)
         self.video.still(self.frames[-1])

@@ -17,7 +17,8 @@ With ``workers > 1`` the batches are simulated by that many spawned processes (b
 worker ``j mod workers``) while this process alone writes the shards, in batch order: the
 dataset is the same as with one worker, and a killed run loses at most the batches in flight.
 
-Policies implement ``act(env, observations) -> list[Action]`` and name the ``source`` of their
+Policies implement :class:`fcbv.policy.base.Policy` (``reset(env)``, then ``act(observations) ->
+list[Action]``, run by :func:`fcbv.policy.base.run_steps`) and name the ``source`` of their
 labels: the oracle's are ``"annotated"`` (the paper's human weights apply), every other policy's
 ``"self_supervised"``.
 """
@@ -523,7 +524,8 @@ def _relabel_batch(env: GarmentEnv, policy: OraclePolicy, data: dict, indices: S
         observations, _, _, _ = env.step(actions)
         env.done[:] = False
     coverage_before = env.coverage.copy()
-    actions = policy.act(env, observations)
+    policy.reset(env)
+    actions = policy.act(observations)
     next_observations, rewards, coverage_after, _ = env.step(actions)
     return [
         transition_record(

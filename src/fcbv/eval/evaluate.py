@@ -93,7 +93,7 @@ class EvalConfig:
 
 
 def make_method(method: MethodConfig, config: EvalConfig):
-    """The collector-style policy (``act(env, observations)``) of a method
+    """The :class:`~fcbv.policy.base.Policy` of a method
     (:func:`fcbv.policy.factory.make_policy`, no random actions mixed in)."""
     from fcbv.policy.factory import make_policy
 

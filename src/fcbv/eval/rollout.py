@@ -88,7 +88,8 @@ def crumpled_starts(env: GarmentEnv, starts: Sequence[tuple], batch_size: int = 
 def rollout(env: GarmentEnv, policy, starts: Sequence[tuple], max_actions: int, batch_size: int = 8,
             on_trial=None, positions: Sequence[np.ndarray] | None = None) -> list[list[float]]:
     """Coverage trajectories (before the first action, then after each action until Done or
-    ``max_actions``), one per start. ``policy.act(env, observations) -> list[Action]``;
+    ``max_actions``), one per start. ``policy`` is a :class:`fcbv.policy.base.Policy`
+    (``reset(env)``, ``act(observations) -> list[Action]``);
     ``on_trial(k)`` is called as trials finish (progress bars); ``positions`` (one per start,
     :func:`start_positions`) start the trials from those states instead of crumpling them.
     :func:`rollout_with_log` also returns what each action did."""

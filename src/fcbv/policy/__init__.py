@@ -6,8 +6,9 @@ in numpy (the same code for torch and ONNX Runtime): the most likely primitive, 
 from the Q maps of its two heads (spread over the garment by non-maximum suppression, top-k or
 sampled), every candidate pair scored by NN_Q, and the best pair (deterministic argmax; Fling
 and Drag grippers at least ``PolicyConfig.min_grasp_width`` apart in 3D).
-``Policy.act(observation) -> Action``. The Sim-SF baseline's :class:`ImageSelectingPolicy` does
-the same over the pixels of the garment mask.
+``SelectingPolicy.act(observation) -> Action``, or ``act(observations) -> list[Action]`` for a
+list: the :class:`fcbv.policy.base.Policy` call every rollout makes. The Sim-SF baseline's
+:class:`ImageSelectingPolicy` does the same over the pixels of the garment mask.
 """
 
 from fcbv.policy.select import ImageScoringBackend, ImageSelectingPolicy, PolicyConfig, ScoringBackend, SelectingPolicy

@@ -8,7 +8,7 @@ from typing import Sequence
 
 import numpy as np
 
-from fcbv.policy.base import Policy, episode_rng
+from fcbv.policy.base import Policy, PrivilegedPolicy, episode_rng
 from fcbv.sim.camera import Observation
 from fcbv.sim.env import GarmentEnv
 from fcbv.vocabulary import Action, Primitive
@@ -21,9 +21,10 @@ class RandomPolicyConfig:
     primitive_weights: tuple[float, float, float, float] = (0.4, 0.3, 0.3, 0.0)  # fling, drag, pick_place, done
 
 
-class RandomPolicy:
+class RandomPolicy(PrivilegedPolicy):
     """A random primitive with two random pixels of the garment mask (PickPlace places at a
-    random pixel of the image), drawn from :func:`episode_rng`."""
+    random pixel of the image), drawn from :func:`episode_rng`: it keeps the environment of
+    :meth:`reset` for its crumple seeds and step counts, and reads nothing else of it."""
 
     name = "random"
     source = "self_supervised"
@@ -32,12 +33,12 @@ class RandomPolicy:
     def __init__(self, seed: int = 0, config: RandomPolicyConfig | None = None) -> None:
         self.seed, self.config = seed, config or RandomPolicyConfig()
 
-    def act(self, env: GarmentEnv, observations: Sequence[Observation]) -> list[Action]:
-        return [self.action(env, b, obs) for b, obs in enumerate(observations)]
+    def act(self, observations: Sequence[Observation]) -> list[Action]:
+        return [self.action(b, obs) for b, obs in enumerate(observations)]
 
-    def action(self, env: GarmentEnv, index: int, obs: Observation) -> Action:
+    def action(self, index: int, obs: Observation) -> Action:
         """The random action of environment ``index``, whose observation is ``obs``."""
-        rng = episode_rng(self.seed, self.salt, env, index, obs.points)
+        rng = episode_rng(self.seed, self.salt, self.env, index, obs.points)
         weights = np.asarray(self.config.primitive_weights, dtype=np.float64)
         rows, cols = np.nonzero(obs.mask)
         pick = rng.integers(len(rows), size=2)
@@ -48,9 +49,10 @@ class RandomPolicy:
         return Action(primitive, p1, p2)
 
 
-class EpsilonMixture:
+class EpsilonMixture(PrivilegedPolicy):
     """With probability ``epsilon`` per environment a random action, else the base policy's;
-    the coin is drawn from :func:`episode_rng`, like the random action."""
+    the coin is drawn from :func:`episode_rng`, like the random action. :meth:`reset` resets
+    the base policy and the random one with it."""
 
     source = "self_supervised"
     salt = 11
@@ -62,10 +64,15 @@ class EpsilonMixture:
         self.random = RandomPolicy(seed)
         self.name = f"{base.name}+eps{epsilon:g}"
 
-    def act(self, env: GarmentEnv, observations: Sequence[Observation]) -> list[Action]:
-        base = self.base.act(env, observations)
-        return [self.random.action(env, b, obs) if self._explores(env, b, obs) else action
+    def reset(self, env: GarmentEnv) -> None:
+        super().reset(env)
+        self.base.reset(env)
+        self.random.reset(env)
+
+    def act(self, observations: Sequence[Observation]) -> list[Action]:
+        base = self.base.act(observations)
+        return [self.random.action(b, obs) if self._explores(b, obs) else action
                 for b, (action, obs) in enumerate(zip(base, observations))]
 
-    def _explores(self, env: GarmentEnv, index: int, obs: Observation) -> bool:
-        return bool(episode_rng(self.seed, self.salt, env, index, obs.points).random() < self.epsilon)
+    def _explores(self, index: int, obs: Observation) -> bool:
+        return bool(episode_rng(self.seed, self.salt, self.env, index, obs.points).random() < self.epsilon)

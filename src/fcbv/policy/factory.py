@@ -6,9 +6,10 @@ name means the same policy in both.
 >>> make_policy("fcbv", checkpoint="runs/fcbv-cpu/best.ckpt", epsilon=0.5, seed=2)  # + random actions
 >>> make_policy("sim_sf", checkpoint="runs/sim-sf-cpu/best.ckpt", selection=PolicyConfig(min_grasp_width=0.4))
 
-Each returns a collector-style policy, ``act(env, observations) -> list[Action]``
-(:class:`fcbv.policy.base.Policy`); networks are imported only when a learned policy is built,
-so the oracle and random actions need no torch.
+Each returns a :class:`fcbv.policy.base.Policy`: ``reset(env)``, then ``act(observations) ->
+list[Action]`` (what :func:`fcbv.policy.base.run_steps` calls); the learned ones are their
+:class:`~fcbv.policy.select.SelectingPolicy` itself. Networks are imported only when a learned
+policy is built, so the oracle and random actions need no torch.
 """
 
 from __future__ import annotations
@@ -95,8 +96,8 @@ def make_policy(
         from fcbv.policy.ugm import UGMPolicyTransfer
 
         return UGMPolicyTransfer(features, template_garment, selection.num_points, device, seed)
-    from fcbv.policy.torch_backend import ModelCollectPolicy, sim_sf_policy, torch_policy
+    from fcbv.policy.torch_backend import sim_sf_policy, torch_policy
 
     build = torch_policy if name == "fcbv" else sim_sf_policy
-    model = ModelCollectPolicy(build(checkpoint, selection, device))
+    model = build(checkpoint, selection, device)
     return EpsilonMixture(model, epsilon, seed) if epsilon > 0 else model

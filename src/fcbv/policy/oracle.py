@@ -25,6 +25,7 @@ from typing import Sequence
 
 import numpy as np
 
+from fcbv.policy.base import PrivilegedPolicy
 from fcbv.sim.camera import Observation
 from fcbv.sim.env import GarmentEnv
 from fcbv.vocabulary import Action, Primitive
@@ -206,8 +207,9 @@ def _rigid_fit_2d(source: np.ndarray, target: np.ndarray, mirrored: bool = False
     return rotation, ct - rotation @ cs
 
 
-class OraclePolicy:
-    """The oracle's actions. With ``place`` (a rule of :data:`fcbv.policy.select.PLACE_RULES`)
+class OraclePolicy(PrivilegedPolicy):
+    """The oracle's actions in the environment of :meth:`reset` (privileged: it reads that
+    environment's simulator state). With ``place`` (a rule of :data:`fcbv.policy.select.PLACE_RULES`)
     a PickPlace's place is first moved to the observed garment point nearest to it on the image,
     all that a place head scoring the cloud's points can choose, and then laid by that rule
     (:func:`fcbv.policy.select.place_pixel`): the oracle confined to a learned policy's action
@@ -223,8 +225,8 @@ class OraclePolicy:
             raise ValueError(f"oracle place must be None or one of {', '.join(map(repr, PLACE_RULES))}, got {place!r}")
         self.config, self.place = config or OracleConfig(), place
 
-    def act(self, env: GarmentEnv, observations: Sequence[Observation]) -> list[Action]:
-        actions = Oracle(env, self.config).act()
+    def act(self, observations: Sequence[Observation]) -> list[Action]:
+        actions = Oracle(self.env, self.config).act()
         if self.place is None:
             return actions
         from fcbv.policy.select import nearest_indices, place_pixel

@@ -320,7 +320,11 @@ def select_action(logits: np.ndarray, q: np.ndarray, descriptors: np.ndarray, po
 
 
 class SelectingPolicy:
-    """``act(observation) -> Action`` over any :class:`ScoringBackend`.
+    """``act(observation) -> Action`` over any :class:`ScoringBackend`; given a list of
+    observations, ``act(observations) -> list[Action]``, one per observation, decided as one
+    batch: the :class:`fcbv.policy.base.Policy` call every rollout makes. A decision depends on
+    its observation alone (:meth:`rng`), so :meth:`reset` has nothing to forget and the policy
+    never reads the environment.
 
     Args:
         backend: Scores clouds (torch model, ONNX Runtime session).
@@ -379,11 +383,18 @@ class SelectingPolicy:
         (x1, y1, _), (x2, y2, _) = decision["p1_xyz"], decision["p2_xyz"]
         decision["p2_xyz"] = (2.0 * x2 - x1, 2.0 * y2 - y1, 0.0)
 
-    def act(self, observation):
-        """The action for one observation."""
-        return self.act_batch([observation])[0]
+    def reset(self, env=None) -> None:
+        """Nothing to forget between episodes (:class:`fcbv.policy.base.Policy`); ``env`` is not read."""
+
+    def act(self, observations):
+        """The action for one observation, or the list of actions for a list (or tuple) of
+        observations (:meth:`act_batch`)."""
+        if isinstance(observations, (list, tuple)):
+            return self.act_batch(observations)
+        return self.act_batch([observations])[0]
 
     def act_batch(self, observations: Sequence) -> list[Action]:
+        """One action per observation, the observations scored as one batch."""
         return [Action(d["primitive"], d["p1"], d["p2"]) for d in self.decide(observations)]
 
     def _inputs(self, observations: Sequence, rngs: Sequence[np.random.Generator]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -471,8 +482,9 @@ def nearest_indices(queries: np.ndarray, targets: np.ndarray, chunk: int = 1 << 
 
 
 class ImageSelectingPolicy(SelectingPolicy):
-    """``act(observation) -> Action`` for a network that scores the observation's images pixel by
-    pixel (Sim-SF): the same primitive choice, candidates and NN_Q argmax as
+    """``act(observation) -> Action`` (a list of actions for a list, as :class:`SelectingPolicy`)
+    for a network that scores the observation's images pixel by pixel (Sim-SF): the same
+    primitive choice, candidates and NN_Q argmax as
     :class:`SelectingPolicy`, candidates only on the garment mask's pixels. A pixel's 3D point
     is the observed cloud's point nearest to it on the image (the cloud is the observation's ray
     hits, so this is the surface the pixel sees); the grasp width is measured between these.

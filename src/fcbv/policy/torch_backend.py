@@ -78,17 +78,3 @@ def sim_sf_policy(checkpoint: str | Path, config: PolicyConfig | None = None, de
 
     return ImageSelectingPolicy(ImageTorchBackend(SimSF.load_checkpoint(checkpoint), device), config)
 
-
-class ModelCollectPolicy:
-    """A policy as the collector runs it (``act(env, observations)``), for the self-supervised
-    rounds of the iterative recipe."""
-
-    name = "fcbv"
-    source = "self_supervised"
-
-    def __init__(self, policy: SelectingPolicy) -> None:
-        self.policy = policy
-        self.name = policy.name
-
-    def act(self, env, observations):
-        return self.policy.act_batch(observations)

@@ -12,6 +12,7 @@ import numpy as np
 import torch
 
 from fcbv.models.features import load_frozen_features
+from fcbv.policy.base import PrivilegedPolicy
 from fcbv.policy.select import observation_rng, resample_points
 from fcbv.vocabulary import Action, Primitive
 
@@ -19,8 +20,12 @@ from fcbv.vocabulary import Action, Primitive
 TEMPLATE_LANDMARKS: tuple[str, str] = ("left_shoulder", "right_shoulder")
 
 
-class UGMPolicyTransfer:
-    """``act(env, observations) -> list[Action]``: Fling by the two points matching the template.
+class UGMPolicyTransfer(PrivilegedPolicy):
+    """``act(observations) -> list[Action]``: Fling by the two points matching the template.
+
+    Privileged only for the template: on its first action it renders the template garment with
+    the settings of the environment of :meth:`reset` (:meth:`make_template`); its grasps read the
+    observations alone.
 
     Args:
         features: Path of the frozen F_feat export.
@@ -64,9 +69,9 @@ class UGMPolicyTransfer:
         return torch.stack(rows)
 
     @torch.no_grad()
-    def act(self, env, observations):
+    def act(self, observations):
         if self.template is None:
-            self.template = self.make_template(env)
+            self.template = self.make_template(self.env)
         actions = []
         for obs in observations:
             points, colors, pixels = self._resample(obs)
