@@ -1,6 +1,7 @@
 """Small fakes the tests share: tiny network configs, fake transitions and batches, a trained
-tiny checkpoint, the fast demo flags. The fixtures built on them (``features_file``,
-``framed_features_file``) are in conftest.py."""
+tiny checkpoint, the fast demo flags, pairs of a deformed sheet for the F_feat pre-trainer (as a
+Dataset and a DataModule), and callbacks for ``fcbv fit`` resume tests. The fixtures built on
+them (``features_file``, ``framed_features_file``) are in conftest.py."""
 
 from __future__ import annotations
 
@@ -9,6 +10,7 @@ from pathlib import Path
 import lightning as L
 import numpy as np
 import torch
+from torch.utils.data import Dataset
 
 from conftest import coarse_sim_config
 from fcbv.config import REPO_ROOT
@@ -138,6 +140,63 @@ def trained_checkpoint(features_file: Path | None, path: Path, steps: int = 1, b
     return model, path
 
 
+def l_sheet(count: int, rng: np.random.Generator) -> np.ndarray:
+    """Canonical (u, v, 0) samples of an L-shaped sheet with unequal arms (no rotation maps it
+    onto itself)."""
+    out = []
+    while len(out) < count:
+        u, v = rng.random(2)
+        if u < 0.35 or v < 0.2:
+            out.append((u, v, 0.0))
+    return np.asarray(out, np.float32)
+
+
+def deform(canonical: np.ndarray, state: int) -> np.ndarray:
+    """A deterministic smooth deformation of the sheet (0.5 m across): a bend and a small turn."""
+    angle = [0.0, 0.3, -0.3][state]
+    x, y = 0.5 * canonical[:, 0] - 0.25, 0.5 * canonical[:, 1] - 0.25
+    z = 0.05 * np.sin(3.0 * x + state)
+    c, s = np.cos(angle), np.sin(angle)
+    return np.column_stack([c * x - s * y, s * x + c * y, z]).astype(np.float32)
+
+
+class SheetPairs(Dataset):
+    """Two fixed deformations of one L sheet, each seen as its own point sample."""
+
+    def __init__(self, count: int = 128, items: int = 8) -> None:
+        rng = np.random.default_rng(0)
+        self.canonical = [l_sheet(count, rng) for _ in range(3)]
+        self.items = items
+
+    def __len__(self) -> int:
+        return self.items
+
+    def __getitem__(self, i: int) -> dict:
+        a, b = i % 2, 1 + i % 2
+        ca, cb = self.canonical[a], self.canonical[b]
+        out = {"same_garment": torch.tensor(True), "garment_ids": torch.tensor([0, 0])}
+        for key, c, state in (("a", ca, a), ("b", cb, b)):
+            out[f"points_{key}"] = torch.from_numpy(deform(c, state))
+            out[f"colors_{key}"] = torch.zeros(len(c), 3)
+            out[f"canonical_{key}"] = torch.from_numpy(c)
+        return out
+
+
+class SheetPairsData(L.LightningDataModule):
+    """:class:`SheetPairs` as a DataModule (training and validation pairs alike), for ``fcbv fit``
+    runs of the F_feat pre-trainer that need no simulator or pool."""
+
+    def __init__(self, count: int = 64, items: int = 4, batch_size: int = 2) -> None:
+        super().__init__()
+        self.count, self.items, self.batch_size = count, items, batch_size
+
+    def train_dataloader(self):
+        return torch.utils.data.DataLoader(SheetPairs(self.count, self.items), batch_size=self.batch_size, shuffle=True)
+
+    def val_dataloader(self):
+        return torch.utils.data.DataLoader(SheetPairs(self.count, self.items), batch_size=self.batch_size)
+
+
 def tiny_sim_sf_net(size: int = SIM_SF_SIZE, separate: bool = True) -> SimSFConfig:
     return SimSFConfig(decoder_widths=[16, 8, 8, 8, 8], separate_decoders=separate, head_mlp=[8], primitive_mlp=[16],
                        pair_mlp=[16], image_size=size)
@@ -157,3 +216,26 @@ class DieAtEpoch(L.Callback):
             log.write(f"{trainer.current_epoch}\n")
         if os.environ.get("FCBV_TEST_DIE_AT") == str(trainer.current_epoch):
             os.kill(os.getpid(), signal.SIGKILL)
+
+
+class RecordFitStart(L.Callback):
+    """Saves, as the first training batch of a fit begins (after any resume, before its first
+    optimiser step), the trainer's ``global_step`` and ``current_epoch`` and the optimisers'
+    states to the file ``$FCBV_TEST_FIT_START`` (``torch.save``), and the ``global_step`` and
+    ``current_epoch`` a fit ends at under ``"end"``: what a resumed run started and ended from."""
+
+    def __init__(self) -> None:
+        self.record: dict | None = None
+
+    def on_train_batch_start(self, trainer: L.Trainer, pl_module: L.LightningModule, batch, batch_idx: int) -> None:
+        import copy
+
+        if self.record is None:
+            self.record = {"global_step": trainer.global_step, "epoch": trainer.current_epoch,
+                           "optimizer_states": [copy.deepcopy(o.state_dict()) for o in trainer.optimizers]}
+
+    def on_train_end(self, trainer: L.Trainer, pl_module: L.LightningModule) -> None:
+        import os
+
+        record = {**(self.record or {}), "end": {"global_step": trainer.global_step, "epoch": trainer.current_epoch}}
+        torch.save(record, os.environ["FCBV_TEST_FIT_START"])

@@ -9,14 +9,14 @@ import lightning as L
 import numpy as np
 import pytest
 import torch
-from torch.utils.data import DataLoader, Dataset
+from torch.utils.data import DataLoader
 
 from fcbv.models.pointnet2 import PointNet2Config
 from fcbv.models.features import (
     FeatureExtractor, FeaturePretrainer, export_features, info_nce, info_nce_dense, load_frozen_features, match_accuracy,
     sample_correspondences,
 )
-from fakes import tiny_network, turn_about_z
+from fakes import SheetPairs, tiny_network, turn_about_z
 
 
 def test_info_nce_equals_its_closed_form() -> None:
@@ -104,48 +104,6 @@ def test_principal_frame_features_ignore_the_garment_s_turn(tmp_path: Path) -> N
     del payload["principal_frame"]  # an export from before the option
     torch.save(payload, tmp_path / "old.pt")
     assert not load_frozen_features(tmp_path / "old.pt").extractor.principal_frame
-
-
-def l_sheet(count: int, rng: np.random.Generator) -> np.ndarray:
-    """Canonical (u, v, 0) samples of an L-shaped sheet with unequal arms (no rotation maps it
-    onto itself)."""
-    out = []
-    while len(out) < count:
-        u, v = rng.random(2)
-        if u < 0.35 or v < 0.2:
-            out.append((u, v, 0.0))
-    return np.asarray(out, np.float32)
-
-
-def deform(canonical: np.ndarray, state: int) -> np.ndarray:
-    """A deterministic smooth deformation of the sheet (0.5 m across): a bend and a small turn."""
-    angle = [0.0, 0.3, -0.3][state]
-    x, y = 0.5 * canonical[:, 0] - 0.25, 0.5 * canonical[:, 1] - 0.25
-    z = 0.05 * np.sin(3.0 * x + state)
-    c, s = np.cos(angle), np.sin(angle)
-    return np.column_stack([c * x - s * y, s * x + c * y, z]).astype(np.float32)
-
-
-class SheetPairs(Dataset):
-    """Two fixed deformations of one L sheet, each seen as its own point sample."""
-
-    def __init__(self, count: int = 128, items: int = 8) -> None:
-        rng = np.random.default_rng(0)
-        self.canonical = [l_sheet(count, rng) for _ in range(3)]
-        self.items = items
-
-    def __len__(self) -> int:
-        return self.items
-
-    def __getitem__(self, i: int) -> dict:
-        a, b = i % 2, 1 + i % 2
-        ca, cb = self.canonical[a], self.canonical[b]
-        out = {"same_garment": torch.tensor(True), "garment_ids": torch.tensor([0, 0])}
-        for key, c, state in (("a", ca, a), ("b", cb, b)):
-            out[f"points_{key}"] = torch.from_numpy(deform(c, state))
-            out[f"colors_{key}"] = torch.zeros(len(c), 3)
-            out[f"canonical_{key}"] = torch.from_numpy(c)
-        return out
 
 
 @pytest.mark.parametrize("negatives", [32, None], ids=["sampled", "every-point"])

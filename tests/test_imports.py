@@ -15,7 +15,8 @@ SRC = Path(__file__).resolve().parents[1] / "src"
 #: Each layer of ``fcbv`` and the layers it may import (docs/architecture.md). The shared words
 #: (vocabulary, config, io, wandb_run) are below everything; the simulator knows nothing of learning;
 #: the networks need only the label semantics of the data; policies wrap networks and produce
-#: the simulator's actions; data collection runs policies; eval, zoo and the CLI sit on top.
+#: the simulator's actions; data collection runs policies; eval, zoo and the CLI sit on top (the
+#: trainer reads the zoo for ``--ckpt_path zoo:NAME``).
 LAYERS: dict[str, set[str]] = {
     "vocabulary": set(),
     "io": set(),
@@ -26,9 +27,9 @@ LAYERS: dict[str, set[str]] = {
     "models": {"vocabulary", "io", "config", "wandb_run", "data.labels"},
     "policy": {"vocabulary", "io", "config", "wandb_run", "sim", "models"},
     "data": {"vocabulary", "io", "config", "wandb_run", "sim", "models", "policy"},
-    "trainer": {"vocabulary", "io", "config", "wandb_run", "sim", "models", "policy", "data"},
     "eval": {"vocabulary", "io", "config", "wandb_run", "sim", "models", "policy", "data"},
     "zoo": {"vocabulary", "io", "config", "wandb_run", "sim", "models", "policy", "data"},
+    "trainer": {"vocabulary", "io", "config", "wandb_run", "sim", "models", "policy", "data", "zoo"},
     "cli": {"vocabulary", "io", "config", "wandb_run", "sim", "models", "policy", "data", "trainer", "eval", "zoo"},
 }
 

@@ -6,6 +6,13 @@ A config names its model and data by ``class_path`` (``fcbv.models.features.Feat
 and everything else is Lightning's own: ``--print_config``, ``--ckpt_path last`` to resume,
 ``--trainer.devices 4 --trainer.strategy ddp`` to scale out.
 
+``--ckpt_path zoo:NAME`` (or ``zoo:NAME@VERSION``) resumes from a zoo entry's training
+checkpoint (``fcbv zoo add-features``), downloaded and verified into the zoo's cache first
+(:func:`fcbv.zoo.training_checkpoint`; ``$FCBV_ZOO_MANIFEST``, ``$FCBV_ZOO_URL``,
+``$FCBV_HOME`` and ``$FCBV_OFFLINE`` say which zoo and cache): the run goes on from its global
+step, epoch, optimiser and loop states, as from a local ``last.ckpt``. The run's saved config
+records the pinned reference (``zoo:NAME@VERSION``) rather than the cache path.
+
 Logging: unless the config names a logger, a run logs to W&B in offline mode (``WANDB_MODE=online``
 logs live, ``wandb sync`` uploads an offline run later, ``WANDB_MODE=disabled`` or no wandb
 installed leaves it out) and always to ``metrics.csv`` under ``default_root_dir/csv/``. The W&B
@@ -63,20 +70,70 @@ def remote_checkpoint_error(ckpt_path) -> str | None:
             f"read with weights_only=True")
 
 
+def resolve_zoo_checkpoint(ckpt_path, model_class: str | None) -> tuple[str, str] | None:
+    """``(pinned reference zoo:NAME@VERSION, local path)`` of a ``zoo:`` ``--ckpt_path``, the
+    checkpoint downloaded and verified (:func:`fcbv.zoo.training_checkpoint`); ``None`` for any
+    other value. A bad reference raises :class:`fcbv.zoo.ZooError` naming what is wrong."""
+    from fcbv.zoo import CHECKPOINT_PREFIX, checkpoint_reference, training_checkpoint
+
+    reference = checkpoint_reference(ckpt_path)
+    if reference is None:
+        return None
+    entry, path = training_checkpoint(*reference, model_class=model_class)
+    print(f"fcbv: resuming from {entry.label} of the zoo ({path}, sha256 verified)", file=sys.stderr)
+    return f"{CHECKPOINT_PREFIX}{entry.name}@{entry.version}", str(path)
+
+
+def _fail(subcommand: str | None, message: str) -> None:
+    print(f"fcbv {subcommand}: error: {message}", file=sys.stderr)
+    raise SystemExit(2)
+
+
 class FcbvCLI(LightningCLI):
     """LightningCLI with fcbv's default logger; a ``--ckpt_path`` URL is refused
-    (:func:`remote_checkpoint_error`)."""
+    (:func:`remote_checkpoint_error`) and a ``zoo:`` one is resolved
+    (:func:`resolve_zoo_checkpoint`)."""
+
+    def parse_arguments(self, parser, args) -> None:
+        """Parse, then resolve a ``zoo:`` checkpoint to its local file before Lightning reads it
+        (Lightning takes a local checkpoint's hyper-parameters into the model's config, as for
+        any ``--ckpt_path FILE``)."""
+        super().parse_arguments(parser, args)
+        self._zoo_checkpoint = None
+        subcommand = self.config.get("subcommand")
+        if not subcommand:
+            return
+        config = self.config[subcommand]
+        from fcbv.zoo import ZooError
+
+        try:
+            self._zoo_checkpoint = resolve_zoo_checkpoint(config.get("ckpt_path"), (config.get("model") or {}).get("class_path"))
+        except ZooError as error:
+            _fail(subcommand, f"--ckpt_path {config.get('ckpt_path')}: {error}")
+        if self._zoo_checkpoint is not None:
+            config.ckpt_path = self._zoo_checkpoint[1]
 
     def before_instantiate_classes(self) -> None:
         config = self.config[self.subcommand] if self.subcommand else self.config
         refused = remote_checkpoint_error(config.get("ckpt_path"))
         if refused is not None:
-            print(f"fcbv {self.subcommand}: error: {refused}", file=sys.stderr)
-            raise SystemExit(2)
+            _fail(self.subcommand, refused)
+        if self._zoo_checkpoint is not None:
+            config.ckpt_path = self._zoo_checkpoint[0]  # what the saved config records
+            init_args = config.model.get("init_args") if config.get("model") else None
+            if init_args is not None and init_args.get("init_features") is not None:
+                # the checkpoint's weights replace the export a first stretch started from,
+                # which a fresh machine need not have
+                init_args.init_features = None
         self._default_logger_dir = None
         if config.trainer.get("logger") in (None, True):
             config.trainer.logger = None
             self._default_logger_dir = config.trainer.get("default_root_dir") or RUNS_DIR
+
+    def instantiate_classes(self) -> None:
+        super().instantiate_classes()
+        if self._zoo_checkpoint is not None:  # the run itself reads the local file
+            self.config_init[self.subcommand].ckpt_path = self._zoo_checkpoint[1]
 
     def instantiate_trainer(self, **kwargs):
         if self._default_logger_dir is not None:

@@ -39,8 +39,8 @@ from fcbv.cli.infer import INFER_SCHEMA, infer_arguments, run_infer
 from fcbv.cli.sim_show import ACTIONS, run_sim_show, sim_show_arguments
 from fcbv.cli.train import (LIGHTNING_SUBCOMMANDS, features_eval_arguments, features_export_arguments, run_features_eval,
                             run_features_export, run_lightning)
-from fcbv.cli.zoo import (run_zoo_add, run_zoo_clear, run_zoo_download, run_zoo_list, zoo_add_arguments, zoo_clear_arguments,
-                          zoo_download_arguments, zoo_list_arguments)
+from fcbv.cli.zoo import (run_zoo_add, run_zoo_add_features, run_zoo_clear, run_zoo_download, run_zoo_list, zoo_add_arguments,
+                          zoo_add_features_arguments, zoo_clear_arguments, zoo_download_arguments, zoo_list_arguments)
 
 __all__ = ["ACTIONS", "DEMO_CONFIG", "DEMO_POLICIES", "INFER_SCHEMA", "LIGHTNING_SUBCOMMANDS", "SUBCOMMANDS", "TRAIN_MODULES",
            "Subcommand", "UsageError", "build_parser", "main", "missing_extra_message", "parse_subcommand", "usage"]
@@ -71,6 +71,8 @@ SUBCOMMANDS: dict[str, Subcommand] = {
     "zoo list": Subcommand("Pretrained models of the zoo, every version, with their metrics and what is cached", zoo_list_arguments,
                            run_zoo_list),
     "zoo add": Subcommand("Export a checkpoint and register it in the zoo manifest with its config and evaluated metrics", zoo_add_arguments, run_zoo_add, None),
+    "zoo add-features": Subcommand("Ship an F_feat pre-training checkpoint (resumable with fcbv fit --ckpt_path zoo:NAME) and its frozen export as a features entry",
+                                   zoo_add_features_arguments, run_zoo_add_features, None),
     "zoo download": Subcommand("Download a zoo model (newest version, or --model_version) into the cache, verified by sha256",
                                zoo_download_arguments, run_zoo_download),
     "zoo clear": Subcommand("Remove downloaded zoo models from the cache (all, one name, or one --model_version)", zoo_clear_arguments,

@@ -1,4 +1,5 @@
-"""The model zoo's commands: ``fcbv zoo list``, ``download``, ``clear`` and ``add`` (:mod:`fcbv.zoo`)."""
+"""The model zoo's commands: ``fcbv zoo list``, ``download``, ``clear``, ``add`` and
+``add-features`` (:mod:`fcbv.zoo`)."""
 
 from __future__ import annotations
 
@@ -23,7 +24,7 @@ def run_zoo_list(cfg: Namespace) -> int:
 
     with usage_errors(ZooError):
         entries = list_models(cfg.manifest, cfg.base_url)
-        default = default_model(cfg.manifest) if entries else None
+        default = default_model(cfg.manifest) if any(e.kind == "fcbv" for e in entries) else None
         source, offline = base_url(cfg.manifest, cfg.base_url), is_offline()
     print(f"zoo {cfg.manifest or manifest_path()}: files from {source}, cached in {cache_dir()}"
           + ("; offline (FCBV_OFFLINE): cached and local files only" if offline else ""))
@@ -113,4 +114,50 @@ def run_zoo_add(cfg: Namespace) -> int:
     folder = Path(cfg.manifest or manifest_path()).parent / entry["name"] / entry["version"]
     log_export(folder, cfg.ckpt, name=entry["name"], job_type="zoo-add",
                metadata={"zoo": {k: v for k, v in entry.items() if k != "files"}})
+    return 0
+
+
+def zoo_add_features_arguments(parser: ArgumentParser) -> None:
+    parser.add_argument("--ckpt", type=str, required=True,
+                        help="The F_feat pre-training checkpoint written by fcbv fit (last.ckpt), shipped whole so that a run resumes from it")
+    parser.add_argument("--name", type=str, required=True, help="Zoo name (lower-case, e.g. f-feat-tops)")
+    parser.add_argument("--config", type=str, required=True, help="The config that trained it (copied as config.yaml)")
+    model_version_argument(parser, "The version to write (default: the newest numbered version + 1; 1 for a new name); "
+                                   "earlier versions are kept")
+    parser.add_argument("--description", type=str, default="", help="One line for fcbv zoo list")
+    parser.add_argument("--if_improved", type=bool, default=False,
+                        help="Ship only if its val/loss is below the newest version's (else nothing is written, exit 0)")
+    zoo_list_arguments(parser)
+
+
+def run_zoo_add_features(cfg: Namespace) -> int:
+    """Ship an F_feat training checkpoint as a features entry (F_feat export + the resumable
+    checkpoint), then log its folder to W&B as a model artifact named after it."""
+    from fcbv.wandb_run import artifact_name, log_run
+    from fcbv.zoo import ZooError, manifest_path
+    from fcbv.zoo.ship import NotImproved, add_features
+
+    with usage_errors(ZooError):
+        try:
+            entry = add_features(cfg.ckpt, cfg.name, cfg.config, version=cfg.model_version, description=cfg.description,
+                                 manifest=cfg.manifest, if_improved=cfg.if_improved)
+        except NotImproved as error:  # nothing to ship: not a fault
+            print(f"{cfg.name}: {error}")
+            return 0
+    sizes = {f["name"]: f["size"] for f in entry["files"]}
+    training = entry["training"]
+    print(f"{entry['name']} v{entry['version']}: {len(entry['files'])} files, {sum(sizes.values()) / 1e6:.2f} MB "
+          f"({training['checkpoint']} {sizes[training['checkpoint']] / 1e6:.2f} MB to resume from, "
+          f"{training['export']} {sizes[training['export']] / 1e6:.2f} MB frozen F_feat) at epoch {training['epoch']}, "
+          f"step {training['global_step']}; manifest updated. Resume: fcbv fit --config ... --ckpt_path zoo:{entry['name']}@{entry['version']}")
+    folder = Path(cfg.manifest or manifest_path()).parent / entry["name"] / entry["version"]
+
+    def log(wandb, run) -> None:
+        metadata = {"zoo": {k: v for k, v in entry.items() if k != "files"}}
+        run.config.update(metadata)
+        artifact = wandb.Artifact(artifact_name(entry["name"]), type="model", metadata=metadata)
+        artifact.add_dir(str(folder))
+        run.log_artifact(artifact)
+
+    log_run(f"zoo add-features {folder}", log, name=entry["name"], group="zoo-add", job_type="zoo-add")
     return 0

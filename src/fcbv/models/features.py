@@ -317,6 +317,18 @@ class FeaturePretrainer(L.LightningModule):
     def configure_optimizers(self):
         return torch.optim.Adam(self.parameters(), lr=self.hparams.lr, weight_decay=self.hparams.weight_decay)
 
+    def on_save_checkpoint(self, checkpoint: dict) -> None:
+        """The run's latest logged scalars (``val/loss``, ``val/acc_same``, ...) go into the
+        checkpoint under :data:`LOGGED_METRICS_KEY`, as plain floats (it still loads with
+        ``weights_only``): what ``fcbv zoo add-features`` puts in a zoo entry's card."""
+        metrics = self.trainer.callback_metrics
+        checkpoint[LOGGED_METRICS_KEY] = {k: float(v) for k, v in metrics.items()
+                                          if isinstance(v, (int, float)) or (torch.is_tensor(v) and v.numel() == 1)}
+
+
+#: The checkpoint key under which :class:`FeaturePretrainer` keeps the metrics logged when it was written.
+LOGGED_METRICS_KEY = "fcbv_logged_metrics"
+
 
 # ------------------------------------------------------------------ export and freezing
 def export_features(module: FeaturePretrainer | FeatureExtractor, path: str | Path) -> Path:

@@ -78,7 +78,11 @@ class ModelEntry:
     files: tuple[ModelFile, ...]
     config: str = ""  # the config that trained it
     metrics: dict = field(default_factory=dict)
-    kind: str = "fcbv"  # fcbv (FCBV-Net checkpoint [+ ONNX graphs]) | features (F_feat export)
+    kind: str = "fcbv"  # fcbv (FCBV-Net checkpoint [+ ONNX graphs]) | features (F_feat export [+ training checkpoint])
+    #: A features entry shipped by ``fcbv zoo add-features``: ``checkpoint`` (the file name of
+    #: the resumable Lightning checkpoint), ``export`` (of the frozen F_feat), ``model_class``,
+    #: ``epoch``, ``global_step``; empty for other entries.
+    training: dict = field(default_factory=dict)
 
     @property
     def label(self) -> str:
@@ -175,7 +179,11 @@ def _entry(e: dict, path: Path, base: str) -> ModelEntry:
     version = path_component(e["version"], f"{path}: {name}: version")
     files = tuple(ModelFile(path_component(f["name"], f"{path}: {name}: file name"), urljoin(base, f["url"]),
                             f["sha256"].lower(), int(f["size"])) for f in e["files"])
-    return ModelEntry(name, version, e.get("description", ""), files, e.get("config", ""), e.get("metrics", {}), e.get("kind", "fcbv"))
+    training = e.get("training") or {}
+    if not isinstance(training, dict):
+        raise TypeError(f"{name}: 'training' must be a mapping, got {type(training).__name__}")
+    return ModelEntry(name, version, e.get("description", ""), files, e.get("config", ""), e.get("metrics", {}), e.get("kind", "fcbv"),
+                      training)
 
 
 def read_manifest(path: str | Path | None = None, base_url: str | None = None) -> list[ModelEntry]:
@@ -256,9 +264,11 @@ def _downloader(entry: ModelEntry, f: ModelFile, cache: str | Path | None, progr
     raise ZooError(f"{entry.name}/{f.name} (v{entry.version}): URL {f.url!r}: the zoo fetches http(s):// and file:// URLs only")
 
 
-def _check_offline(entry: ModelEntry, cache: str | Path | None) -> None:
-    """Offline: every file that is neither cached nor in a local folder, named in one error."""
-    missing = [f for f in entry.files if urlparse(f.url).scheme.lower() != "file" and not is_cached(entry, f, cache)]
+def _check_offline(entry: ModelEntry, cache: str | Path | None, files: tuple[ModelFile, ...] | None = None) -> None:
+    """Offline: every file (of ``files``, default all the entry's) that is neither cached nor in
+    a local folder, named in one error."""
+    missing = [f for f in (entry.files if files is None else files)
+               if urlparse(f.url).scheme.lower() != "file" and not is_cached(entry, f, cache)]
     if missing:
         raise ZooError(f"{entry.label}: offline ({ENV_OFFLINE}=1) and not in the cache {model_cache(entry, cache)}: "
                        f"{', '.join(f.name for f in missing)} (from {missing[0].url}); download it once online "
@@ -266,7 +276,8 @@ def _check_offline(entry: ModelEntry, cache: str | Path | None) -> None:
 
 
 def download(name: str, manifest: str | Path | None = None, cache: str | Path | None = None, progress: bool = False, *,
-             version: str | None = None, base_url: str | None = None, offline: bool | None = None) -> dict[str, Path]:
+             version: str | None = None, base_url: str | None = None, offline: bool | None = None,
+             only: tuple[str, ...] | list[str] | None = None) -> dict[str, Path]:
     """The entry's files in the cache (downloaded and verified if not there yet): ``{file name: path}``.
 
     Args:
@@ -277,15 +288,22 @@ def download(name: str, manifest: str | Path | None = None, cache: str | Path | 
         version: Default: the newest.
         base_url: Where relative file URLs point (:func:`zoo_base_url`).
         offline: Fetch nothing over the network; default: ``$FCBV_OFFLINE``.
+        only: These of the entry's file names only (default: every file).
     """
     import pooch
 
     entry = get_entry(name, manifest, version, base_url)
+    files = entry.files
+    if only is not None:
+        unknown = sorted(set(only) - {f.name for f in entry.files})
+        if unknown:
+            raise ZooError(f"{entry.label}: no file {', '.join(unknown)} in the entry (files: {', '.join(f.name for f in entry.files)})")
+        files = tuple(f for f in entry.files if f.name in only)
     if is_offline() if offline is None else offline:
-        _check_offline(entry, cache)
+        _check_offline(entry, cache, files)
     folder = model_cache(entry, cache)
     out = {}
-    for f in entry.files:
+    for f in files:
         downloader = _downloader(entry, f, cache, progress)
         try:
             path = pooch.retrieve(f.url, known_hash=f"sha256:{f.sha256}", fname=f.name, path=folder, downloader=downloader)
@@ -335,10 +353,10 @@ def default_model(manifest: str | Path | None = None) -> str:
     path = Path(manifest) if manifest is not None else manifest_path()
     entries = read_manifest(path)
     name = _read_json(path).get("default")
-    if name is None:
-        if not entries:
-            raise ZooError(f"{path}: the zoo lists no models yet (fcbv zoo add puts one in)")
-        name = entries[0].name
+    if name is None:  # the first FCBV-Net (a features entry is no policy to run)
+        name = next((e.name for e in entries if e.kind == "fcbv"), None)
+        if name is None:
+            raise ZooError(f"{path}: the zoo lists no FCBV-Net models yet (fcbv zoo add puts one in)")
     return name
 
 
@@ -378,7 +396,10 @@ def load(name: str, manifest: str | Path | None = None, cache: str | Path | None
     if entry.kind == "features":
         from fcbv.models.features import load_frozen_features
 
-        return load_frozen_features(next(p for n, p in files.items() if n.endswith(".pt")))
+        export = entry.training.get("export") or next((n for n in files if n.endswith(".pt")), None)
+        if export not in files:
+            raise ZooError(f"{entry.label}: no F_feat export (.pt) among {sorted(files)}")
+        return load_frozen_features(files[export])
     from fcbv.models.fcbv_net import FCBVNet
 
     checkpoint = next((p for n, p in files.items() if n.endswith(".ckpt")), None)
@@ -393,3 +414,46 @@ def file_entry(path: str | Path, url: str | None = None) -> dict:
 
     path = Path(path)
     return {"name": path.name, "url": url or path.name, "sha256": sha256_of(path), "size": path.stat().st_size}
+
+
+#: ``fcbv fit --ckpt_path zoo:NAME`` (or ``zoo:NAME@VERSION``): resume from a zoo entry's training checkpoint.
+CHECKPOINT_PREFIX = "zoo:"
+
+
+def checkpoint_reference(value) -> tuple[str, str | None] | None:
+    """``(name, version or None)`` of a ``zoo:NAME`` / ``zoo:NAME@VERSION`` checkpoint
+    reference; ``None`` for anything else (a path, ``last``, ``best``)."""
+    if not isinstance(value, str) or not value.startswith(CHECKPOINT_PREFIX):
+        return None
+    name, at, version = value[len(CHECKPOINT_PREFIX):].partition("@")
+    if not name or (at and not version):
+        raise ZooError(f"a zoo checkpoint is zoo:NAME or zoo:NAME@VERSION, got {value!r} (fcbv zoo list shows the names and versions)")
+    return name, version or None
+
+
+def training_checkpoint(name: str, version: str | None = None, manifest: str | Path | None = None, cache: str | Path | None = None, *,
+                        model_class: str | None = None, base_url: str | None = None,
+                        offline: bool | None = None) -> tuple[ModelEntry, Path]:
+    """The entry and the local path of a features entry's resumable training checkpoint (the
+    Lightning checkpoint ``fcbv zoo add-features`` shipped: weights, optimiser, scheduler, loop
+    and callback states), downloaded and verified once; the rest of the entry is not fetched.
+
+    Errors name what is wrong: an unknown name or version, an entry of another kind (an
+    ``fcbv`` entry holds weights for inference only), a features entry without a training
+    checkpoint, one of another LightningModule than ``model_class`` (the config's
+    ``model.class_path``), a file missing from the entry or at its URL.
+    """
+    entry = get_entry(name, manifest, version, base_url)
+    ref = f"{CHECKPOINT_PREFIX}{entry.name}@{entry.version}"
+    if entry.kind != "features":
+        raise ZooError(f"{ref} is a {entry.kind!r} entry, not a 'features' one: its checkpoint holds weights for inference, "
+                       f"no optimiser or loop state to resume from; resume from a features entry shipped by fcbv zoo add-features")
+    checkpoint = entry.training.get("checkpoint")
+    if not checkpoint:
+        raise ZooError(f"{ref}: this features entry holds no training checkpoint to resume from (files: "
+                       f"{', '.join(f.name for f in entry.files)}); fcbv zoo add-features ships one")
+    expected = entry.training.get("model_class")
+    if model_class is not None and expected and model_class != expected:
+        raise ZooError(f"{ref} resumes a {expected}, but the config trains a {model_class}")
+    files = download(entry.name, manifest, cache, version=entry.version, base_url=base_url, offline=offline, only=(checkpoint,))
+    return entry, files[checkpoint]

@@ -17,6 +17,11 @@ evaluated method, the evaluation's settings) beside the name's earlier versions,
 they are (re-adding an existing version replaces that version only). Files go into a staging
 folder that is renamed once complete, and the manifest is rewritten atomically last, so the
 manifest never names a missing or half-written file.
+
+``fcbv zoo add-features`` (:func:`add_features`) ships an F_feat pre-training stretch the same
+way, as a ``features`` entry: the Lightning checkpoint whole (``NAME.ckpt``, which
+``fcbv fit --ckpt_path zoo:NAME`` resumes from), its F_feat export (``NAME.pt``), the config and
+a card with the metrics the run logged.
 """
 
 from __future__ import annotations
@@ -203,13 +208,7 @@ def add_model(checkpoint: str | Path, name: str, config: str | Path, metrics: st
             raise ZooError(f"{label} {path}: no such file")
     manifest = Path(manifest) if manifest is not None else manifest_path()
     data = _read_raw(manifest)
-    entries = data.setdefault("models", [])
-    if version is None:
-        version = next_version([str(e.get("version")) for e in entries if e.get("name") == name])
-    version = str(version)
-    if not NAME_PATTERN.fullmatch(version):
-        raise ZooError(f"version {version!r}: use lower-case letters, digits, '.', '-', '_'")
-    previous = next((e for e in entries if e.get("name") == name and str(e.get("version")) == version), None)
+    version, previous = _new_version(data, name, version, "fcbv")
     evaluation, entry_metrics_, selection = {}, {}, {}
     if metrics is not None:
         method_name, per_condition, eval_config = evaluated_method(metrics, checkpoint, method)
@@ -225,13 +224,8 @@ def add_model(checkpoint: str | Path, name: str, config: str | Path, metrics: st
 
     shipped_selection = selection_changes(selection)
     commit = source_commit()
-    folder = manifest.parent / name
-    folder.mkdir(parents=True, exist_ok=True)
-    target = folder / str(version)
-    if target.exists() and previous is None:
-        raise ZooError(f"{target} exists but the manifest does not name it; remove it or pick another --model_version")
-    staging = Path(tempfile.mkdtemp(prefix=f".{version}.", suffix=".staging", dir=folder))
-    try:
+
+    def write(staging: Path) -> None:
         export_onnx(checkpoint, staging, int(num_points), camera=asdict(CameraConfig()), selection=shipped_selection)
         slim_checkpoint(checkpoint, staging / f"{name}.ckpt")
         shutil.copyfile(config, staging / "config.yaml")
@@ -241,14 +235,38 @@ def add_model(checkpoint: str | Path, name: str, config: str | Path, metrics: st
                       "num_points": int(num_points), "commit": commit, "metrics": entry_metrics_, "evaluation": evaluation,
                       "selection": shipped_selection}
         (staging / "MODEL_CARD.md").write_text(model_card(card_entry, _training_data(config), LICENSE))
+
+    def entry_of(files: list[dict]) -> dict:
+        return {"name": name, "version": str(version), "kind": "fcbv", "description": description, "config": str(config),
+                "license": LICENSE, "commit": commit, "num_points": int(num_points), "selection": shipped_selection,
+                "metrics": entry_metrics_, "evaluation": evaluation,
+                "source_checkpoint": checkpoint.name, "files": files}
+
+    return _install(manifest, data, previous, name, version, write, entry_of, default)
+
+
+def _install(manifest: Path, data: dict, previous: dict | None, name: str, version: str, write, entry_of, default: bool | None) -> dict:
+    """Write a version's files and its manifest entry, all or nothing: ``write(staging)`` fills
+    a private staging folder beside ``NAME/VERSION/``, which is renamed into place once complete,
+    ``entry_of(files)`` makes the entry from the files' manifest items, and the manifest
+    (``data``, with ``previous``, the entry of the same name and version, replaced) is rewritten
+    atomically last. A failure at any step leaves the files and the manifest as they were.
+    ``default``: make ``name`` the zoo's default model (``None``: only if there is none yet;
+    ``False``: never)."""
+    entries = data.setdefault("models", [])
+    folder = manifest.parent / name
+    folder.mkdir(parents=True, exist_ok=True)
+    target = folder / str(version)
+    if target.exists() and previous is None:
+        raise ZooError(f"{target} exists but the manifest does not name it; remove it or pick another --model_version")
+    staging = Path(tempfile.mkdtemp(prefix=f".{version}.", suffix=".staging", dir=folder))
+    try:
+        write(staging)
         for path in staging.iterdir():
             path.chmod(SHIPPED_FILE_MODE)
         staging.chmod(SHIPPED_FOLDER_MODE)
         files = [file_entry(p, url=f"{name}/{version}/{p.name}") for p in sorted(staging.iterdir())]
-        entry = {"name": name, "version": str(version), "kind": "fcbv", "description": description, "config": str(config),
-                 "license": LICENSE, "commit": commit, "num_points": int(num_points), "selection": shipped_selection,
-                 "metrics": entry_metrics_, "evaluation": evaluation,
-                 "source_checkpoint": checkpoint.name, "files": files}
+        entry = entry_of(files)
         replaced = None
         if target.exists():  # the same version re-shipped: keep the old folder until the manifest is written
             replaced = target.with_name(f".{version}.replaced")
@@ -278,6 +296,23 @@ def add_model(checkpoint: str | Path, name: str, config: str | Path, metrics: st
     return entry
 
 
+def _new_version(data: dict, name: str, version: str | None, kind: str) -> tuple[str, dict | None]:
+    """The version to write (default: :func:`next_version` of the name's versions) and the
+    entry it replaces (``None``: a new version), after checking that the name holds entries of
+    this ``kind`` only."""
+    entries = data.setdefault("models", [])
+    same = [e for e in entries if e.get("name") == name]
+    other = sorted({e.get("kind", "fcbv") for e in same} - {kind})
+    if other:
+        raise ZooError(f"{name!r} names {other[0]!r} entries in the zoo, not {kind!r} ones; pick another --name")
+    if version is None:
+        version = next_version([str(e.get("version")) for e in same])
+    version = str(version)
+    if not NAME_PATTERN.fullmatch(version):
+        raise ZooError(f"version {version!r}: use lower-case letters, digits, '.', '-', '_'")
+    return version, next((e for e in same if str(e.get("version")) == version), None)
+
+
 def next_version(versions: list[str]) -> str:
     """One more than the newest numbered version (``"1"`` when none is a number)."""
     numbers = [int(v) for v in versions if v.isdigit()]
@@ -291,3 +326,185 @@ def _read_raw(manifest: Path) -> dict:
         return {"models": []}
     read_manifest(manifest, base_url=manifest.resolve().parent.as_uri() + "/")
     return json.loads(manifest.read_text())
+
+
+# ------------------------------------------------------------------ F_feat training checkpoints
+#: The LightningModule whose training checkpoints ``fcbv zoo add-features`` ships.
+PRETRAINER_CLASS = "fcbv.models.features.FeaturePretrainer"
+#: What a Lightning checkpoint holds to resume training where it stopped (all of it is shipped).
+TRAINING_STATE_KEYS = ("state_dict", "hyper_parameters", "optimizer_states", "lr_schedulers", "loops", "epoch", "global_step")
+#: The logged scalars a features entry keeps as its metrics (``/`` becomes ``_``), in card order.
+FEATURE_METRICS = ("val/loss", "val/lcd", "val/lco", "val/acc_same", "val/acc_cross", "val/stand_ins", "train/loss")
+
+
+class NotImproved(ZooError):
+    """``add_features(if_improved=True)`` shipped nothing: the stretch's validation loss is not
+    below the newest version's."""
+
+
+def training_checkpoint_state(path: str | Path) -> dict:
+    """An F_feat pre-trainer's training checkpoint, read with ``weights_only``, after checking
+    that it is one (:data:`PRETRAINER_CLASS`) and holds every :data:`TRAINING_STATE_KEYS`."""
+    import torch
+
+    path = Path(path)
+    try:
+        checkpoint = torch.load(path, map_location="cpu", weights_only=True)
+    except FileNotFoundError:
+        raise ZooError(f"checkpoint {path}: no such file") from None
+    except Exception as error:  # pickle/zip errors differ by torch version
+        raise ZooError(f"{path}: not a readable Lightning checkpoint ({error})") from None
+    if not isinstance(checkpoint, dict) or not {"state_dict", "hyper_parameters"} <= set(checkpoint):
+        raise ZooError(f"{path}: not a Lightning checkpoint (no state_dict and hyper_parameters)")
+    hparams = checkpoint["hyper_parameters"]
+    module = hparams.get("_class_path") or (PRETRAINER_CLASS if "anchors" in hparams and "network" in hparams else None)
+    if module != PRETRAINER_CLASS:
+        raise ZooError(f"{path}: a checkpoint of {module or 'another LightningModule'}, not of the F_feat pre-trainer "
+                       f"({PRETRAINER_CLASS}); FCBV-Net checkpoints go into the zoo with fcbv zoo add")
+    missing = [k for k in TRAINING_STATE_KEYS if k not in checkpoint]
+    if missing:
+        raise ZooError(f"{path}: no training state to resume from (missing {', '.join(missing)}); ship the checkpoint "
+                       f"fcbv fit wrote (last.ckpt), not a slimmed or exported one")
+    return checkpoint
+
+
+def training_metrics(checkpoint: dict) -> dict:
+    """A features entry's metrics: :data:`FEATURE_METRICS` as the run logged them when the
+    checkpoint was written (kept in it by the pre-trainer; for an older checkpoint, the scores
+    its ``ModelCheckpoint`` callbacks monitored), with its ``epoch`` and ``global_step``."""
+    from fcbv.models.features import LOGGED_METRICS_KEY
+
+    logged = dict(checkpoint.get(LOGGED_METRICS_KEY) or {})
+    if not logged:
+        for state in (checkpoint.get("callbacks") or {}).values():
+            if isinstance(state, dict) and state.get("monitor") and state.get("current_score") is not None:
+                logged[state["monitor"]] = float(state["current_score"])
+    out = {k.replace("/", "_"): round(float(logged[k]), METRIC_DECIMALS) for k in FEATURE_METRICS if k in logged}
+    return out | {"epoch": int(checkpoint["epoch"]), "global_step": int(checkpoint["global_step"])}
+
+
+def shipped_config(config: Path) -> tuple[bytes, str | None]:
+    """The bytes of ``config.yaml`` for a features entry, and the checkpoint its run resumed
+    from: a config that Lightning saved for a resumed run names it (``ckpt_path``), which the
+    shipped copy clears (a stretch is resumed with ``--ckpt_path zoo:NAME``, not by its config);
+    any other config is copied as it is."""
+    import yaml
+
+    raw = config.read_bytes()
+    try:
+        loaded = yaml.safe_load(raw)
+    except yaml.YAMLError as error:
+        raise ZooError(f"config {config}: not valid YAML ({_one_line(error)})") from None
+    if not isinstance(loaded, dict) or not loaded.get("ckpt_path"):
+        return raw, None
+    resumed_from = str(loaded["ckpt_path"])
+    loaded["ckpt_path"] = None
+    return yaml.safe_dump(loaded, sort_keys=False).encode(), resumed_from
+
+
+def _one_line(error: BaseException) -> str:
+    return " ".join(str(error).split())
+
+
+def features_card(entry: dict, data_roots: list[str], sizes: dict[str, int], license_: str) -> str:
+    """``MODEL_CARD.md`` of a features entry: what it is, which file is which (the frozen export
+    and the training checkpoint, with their sizes), where training stands, the metrics the run
+    logged, and the command that resumes it."""
+    training, metrics = entry["training"], entry["metrics"]
+    ref = f"zoo:{entry['name']}@{entry['version']}"
+    resumed = f"`{training['resumed_from']}`" if training.get("resumed_from") else "a fresh start"
+    lines = [f"# {entry['name']} (version {entry['version']})", "",
+             entry.get("description") or "F_feat, the dense geometric features, with the pre-training checkpoint to train it on.", "",
+             "| | |", "|---|---|",
+             "| kind | features: F_feat and its resumable pre-training |",
+             f"| license | {license_} |",
+             f"| commit | `{entry['commit']}` |",
+             f"| training config | `{entry['config']}` (shipped as `config.yaml`) |",
+             f"| training data | {', '.join(f'`{r}`' for r in data_roots) or 'see the config'} |",
+             f"| F_feat | D = {training['feature_dim']}, {training['parameters']:,} parameters |",
+             f"| training | epoch {training['epoch']} (counted from 0), global step {training['global_step']} |",
+             f"| resumed from | {resumed} |", "",
+             "| file | what | size |", "|---|---|---:|",
+             f"| `{training['export']}` | F_feat alone, loaded frozen (`fcbv.zoo.load(\"{entry['name']}\")`) | "
+             f"{sizes[training['export']] / 1e6:.2f} MB |",
+             f"| `{training['checkpoint']}` | the Lightning training checkpoint: weights, optimiser, scheduler, loop and callback "
+             f"states | {sizes[training['checkpoint']] / 1e6:.2f} MB |", ""]
+    logged = [(k, metrics[k.replace("/", "_")]) for k in FEATURE_METRICS if k.replace("/", "_") in metrics]
+    if logged:
+        lines += ["Logged by the run when the checkpoint was written (`val/acc_*`: share of matches within "
+                  "`accuracy_distance` of the true correspondence, on the validation pairs):", "",
+                  "| metric | value |", "|---|---:|"]
+        lines += [f"| `{k}` | {v:.4f} |" for k, v in logged]
+    else:
+        lines.append("The checkpoint holds no logged metrics.")
+    lines += ["", "Train on from here, on any machine (the config's `trainer.max_epochs` says where the stretch ends):", "",
+              "```bash", f"fcbv fit --config config.yaml --ckpt_path {ref}", "```"]
+    return "\n".join(lines) + "\n"
+
+
+def add_features(checkpoint: str | Path, name: str, config: str | Path, *, version: str | None = None, description: str = "",
+                 manifest: str | Path | None = None, if_improved: bool = False) -> dict:
+    """Register an F_feat pre-training checkpoint as a ``features`` entry that a later run
+    resumes from (``fcbv fit --ckpt_path zoo:NAME``); returns the manifest entry written.
+
+    The entry's folder ``NAME/VERSION/`` holds ``NAME.ckpt`` (the Lightning checkpoint as
+    written, byte for byte: weights, optimiser, LR-scheduler, loop and callback states),
+    ``NAME.pt`` (its F_feat exported alone, what :func:`fcbv.zoo.load` loads frozen),
+    ``config.yaml`` (:func:`shipped_config`) and ``MODEL_CARD.md`` (:func:`features_card`); the
+    entry records the metrics (:func:`training_metrics`) and, under ``training``, which file is
+    which, the epoch and global step. Written as :func:`add_model` writes, all or nothing.
+
+    Args:
+        checkpoint: A :class:`~fcbv.models.features.FeaturePretrainer` checkpoint written by
+            ``fcbv fit`` (``last.ckpt``).
+        name: The zoo name (:data:`NAME_PATTERN`); a name holds entries of one kind.
+        config: The config that trained it.
+        version: Default: one more than the name's newest numbered version.
+        description: One line for ``fcbv zoo list``.
+        manifest: Default: :func:`fcbv.zoo.manifest_path`.
+        if_improved: Ship only if the validation loss is below the newest version's; else
+            :class:`NotImproved` and nothing is written.
+    """
+    from fcbv.models.features import export_features, load_pretrainer
+    from fcbv.zoo import version_key
+
+    if not NAME_PATTERN.fullmatch(name):
+        raise ZooError(f"zoo name {name!r}: use lower-case letters, digits, '.', '-', '_' (e.g. f-feat-tops)")
+    checkpoint, config = Path(checkpoint), Path(config)
+    for label, path in (("checkpoint", checkpoint), ("config", config)):
+        if not path.is_file():
+            raise ZooError(f"{label} {path}: no such file")
+    manifest = Path(manifest) if manifest is not None else manifest_path()
+    data = _read_raw(manifest)
+    state = training_checkpoint_state(checkpoint)
+    metrics = training_metrics(state)
+    if if_improved:
+        same = sorted((e for e in data.get("models", []) if e.get("name") == name), key=lambda e: version_key(str(e.get("version"))))
+        if same:
+            newest = same[-1]
+            before, now = (newest.get("metrics") or {}).get("val_loss"), metrics.get("val_loss")
+            if before is None or now is None:
+                raise ZooError(f"--if_improved: no val/loss to compare ({name} v{newest.get('version')}: {before}, {checkpoint}: {now})")
+            if not now < before:
+                raise NotImproved(f"not shipped: val/loss {now} of {checkpoint} is not below {before} of {name} v{newest.get('version')}")
+    version, previous = _new_version(data, name, version, "features")
+    config_bytes, resumed_from = shipped_config(config)
+    try:
+        model = load_pretrainer(checkpoint)
+    except (ValueError, TypeError, RuntimeError) as error:
+        raise ZooError(f"{checkpoint}: its F_feat does not load ({_one_line(error)})") from None
+    commit = source_commit()
+    training = {"model_class": PRETRAINER_CLASS, "checkpoint": f"{name}.ckpt", "export": f"{name}.pt",
+                "epoch": metrics["epoch"], "global_step": metrics["global_step"], "feature_dim": model.features.dim,
+                "parameters": sum(p.numel() for p in model.features.parameters()), "resumed_from": resumed_from}
+    entry_base = {"name": name, "version": version, "kind": "features", "description": description, "config": str(config),
+                  "license": LICENSE, "commit": commit, "metrics": metrics, "training": training, "source_checkpoint": checkpoint.name}
+
+    def write(staging: Path) -> None:
+        shutil.copyfile(checkpoint, staging / training["checkpoint"])
+        export_features(model, staging / training["export"])
+        (staging / "config.yaml").write_bytes(config_bytes)
+        sizes = {p.name: p.stat().st_size for p in staging.iterdir()}
+        (staging / "MODEL_CARD.md").write_text(features_card(entry_base, _training_data(config), sizes, LICENSE))
+
+    return _install(manifest, data, previous, name, version, write, lambda files: {**entry_base, "files": files}, default=False)
