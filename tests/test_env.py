@@ -230,3 +230,124 @@ def test_a_frame_hook_sees_every_frame_and_leaves_the_episode_as_it_was(coarse_c
     np.testing.assert_array_equal(obs_h.points, obs.points)
     assert len(frames) > 20 and frames[0].shape == obs.rgb.shape
     assert np.abs(frames[len(frames) // 2].astype(int) - frames[-1]).mean() > 1  # mid-fling differs from the settled end
+
+
+def spy_grasps(env: GarmentEnv, monkeypatch) -> list:
+    """Record, at every grasp of the simulator, the positions of the particles each gripper of
+    environment 0 holds then: one ``[arm 0, arm 1]`` pair of ``(n, 3)`` arrays per grasp."""
+    held, real = [], env.sim.grasp
+
+    def grasp(*args, **kwargs):
+        counts = real(*args, **kwargs)
+        q = env.sim.positions()[env.batch.env_slice(0)]
+        held.append([q[env.sim.held_indices(0, arm)] for arm in (0, 1)])
+        return counts
+
+    monkeypatch.setattr(env.sim, "grasp", grasp)
+    return held
+
+
+def test_an_action_with_points_grasps_at_them_not_where_its_pixels_point(env, monkeypatch) -> None:
+    env.reset([0], seed=[0], crumpled=False)
+    garment, q = env.batch.garments[0], env.sim.positions()
+    hems = [corner_vertex(garment, name) for name in ("left_hem", "right_hem")]
+    shoulders = [corner_vertex(garment, name) for name in ("left_shoulder", "right_shoulder")]
+    pixels = [pixel_of(env, q[v]) for v in hems]  # the pixels show the hem corners
+    points = q[shoulders]  # the points are the shoulders
+    held = spy_grasps(env, monkeypatch)
+    _, _, _, info = env.step(Action("drag", *pixels, points=points))
+    radius = env.config.primitives.grasp_radius
+    assert len(held) == 1 and all(len(h) for h in held[0])
+    for arm in (0, 1):
+        assert np.linalg.norm(held[0][arm] - points[arm], axis=1).max() <= radius + 1e-6  # at the given point
+        assert np.linalg.norm(held[0][arm] - q[hems[arm]], axis=1).min() > 0.2  # far from its pixel's hem corner
+    np.testing.assert_array_equal(info["grasp_points"], points)
+    assert info["grasp_hit"] == [True, True] and info["action"]["points"] == points.tolist()
+    assert Action(**info["action"]) == Action("drag", *pixels, points=points)
+    # the same pixels without points grasp at the hems
+    env.reset([0], seed=[0], crumpled=False)
+    held.clear()
+    _, _, _, info = env.step(Action("drag", *pixels))
+    for arm in (0, 1):
+        assert np.linalg.norm(held[0][arm] - q[hems[arm]], axis=1).max() <= radius + 1e-6
+    assert "points" not in info["action"]
+
+
+def test_a_pick_place_with_points_picks_there_and_places_at_its_table_target(env, monkeypatch) -> None:
+    env.reset([0], seed=[0], crumpled=False)
+    garment, q = env.batch.garments[0], env.sim.positions()
+    corner = corner_vertex(garment, "left_hem")
+    target = q[corner] + np.array([-0.15, -0.1, 0.3], np.float32)  # its z is not used: placed on the table
+    held = spy_grasps(env, monkeypatch)
+    # both pixels show bare table (the image corner): without points this grasps nothing
+    _, _, _, info = env.step(Action("pick_place", (2.5, 2.5), (4.5, 2.5), points=(q[corner], target)))
+    assert info["grasped"][0] > 0 and info["grasp_hit"] == [True, False]
+    assert np.linalg.norm(held[0][0] - q[corner], axis=1).max() <= env.config.primitives.grasp_radius + 1e-6
+    np.testing.assert_allclose(info["place_point"], [target[0], target[1], 0.0], atol=1e-7)
+    moved = env.sim.positions()[corner]
+    assert np.linalg.norm(moved[:2] - target[:2]) < 0.05 and moved[2] < 0.05  # laid down at the target
+    # a pick point alone places at the table point under p2, as the pixels do
+    env.reset([0], seed=[0], crumpled=False)
+    place = pixel_of(env, target * np.array([1, 1, 0], np.float32))
+    _, _, _, info = env.step(Action("pick_place", (2.5, 2.5), place, points=(q[corner], None)))
+    np.testing.assert_allclose(info["place_point"], env.table_points(np.array([place]))[0])
+    np.testing.assert_allclose(info["place_point"][:2], target[:2], atol=1e-5)
+
+
+def test_an_observed_cloud_point_is_where_its_pixel_casts(env) -> None:
+    """The points a policy reads off the cloud are the environment's ray casts of their pixels:
+    exactly, alone; in a batch up to the float32 round-off of the shared mesh's offsets (which
+    is why actions leave points out unless asked). Executed either way, alone, the step is the
+    same to the bit."""
+    obs = env.reset([1], seed=[2])[0]
+    i = int(np.argmin(obs.points[:, 0]))
+    j = int(np.argmax(obs.points[:, 0]))
+    pixels = obs.pixels[[i, j]].astype(np.float64)
+    cast, hit = env.raycast_each(pixels[None])
+    assert hit.all()
+    np.testing.assert_array_equal(cast[0], obs.points[[i, j]])
+    ends = []
+    for points in (None, obs.points[[i, j]]):
+        env.reset([1], seed=[2])
+        env.step(Action("drag", *obs.pixels[[i, j]], points=points))
+        ends.append(env.sim.positions())
+    np.testing.assert_array_equal(ends[0], ends[1])
+    batch = env.reset([1, 1], seed=[2, 2])
+    for b in (0, 1):
+        pixels = np.stack([o.pixels[[i, j]] for o in batch]).astype(np.float64)
+        cast, _ = env.raycast_each(pixels)
+        np.testing.assert_allclose(cast[b], batch[b].points[[i, j]], atol=1e-5)
+
+
+def test_the_ray_casting_scenes_are_built_once_per_state(coarse_config, monkeypatch) -> None:
+    """One scene of the whole batch per state (the observation's, reused by the oracle's
+    renders and casts) and one of each environment alone for the actions without points."""
+    from fcbv.policy.oracle import Oracle
+    from fcbv.sim.camera import renderer
+
+    builds, real = [], renderer.build_env_scene
+
+    def counting(batch, *args, **kwargs):
+        builds.append(batch.num_envs)
+        return real(batch, *args, **kwargs)
+
+    monkeypatch.setattr(renderer, "build_env_scene", counting)
+    env = GarmentEnv(coarse_config)
+    env.reset([0, 2], seed=[1, 2], crumpled=False)
+    assert builds == [2]  # the observation's
+    Oracle(env).act()
+    env.render()
+    env.raycast(np.full((2, 3, 2), 96.0))
+    assert builds == [2]  # the same state: the same scene
+    q = env.sim.positions()
+    g0, g1 = env.batch.garments
+    hems0 = [pixel_of(env, q[env.batch.env_slice(0)][corner_vertex(g0, n)]) for n in ("left_hem", "right_hem")]
+    hems1 = q[env.batch.env_slice(1)][[corner_vertex(g1, n) for n in ("left_hem", "right_hem")]]
+    env.step([Action("drag", *hems0), Action("drag", (10, 10), (20, 10), points=hems1)])
+    assert builds == [2, 1, 2]  # environment 0's rays alone, then the new state's observation
+    pixels = np.full((2, 2, 2), 96.0)
+    env.raycast_each(pixels)
+    env.raycast_each(pixels)
+    assert builds == [2, 1, 2, 1, 1]  # each environment alone, once in this state
+    env.step([Action("done"), Action("done")])  # casts its pixels (no points) but nothing moves
+    assert builds == [2, 1, 2, 1, 1]

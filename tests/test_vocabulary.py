@@ -50,3 +50,34 @@ def test_actions_keep_pixels_at_the_float32_precision_datasets_store() -> None:
             Action("fling", (0, 0), bad)
     with pytest.raises(ValueError, match="unknown primitive 'jump'"):
         Action("jump")
+
+
+def test_actions_carry_optional_3d_points_that_are_checked_and_round_trip() -> None:
+    import numpy as np
+    import pytest
+
+    from fcbv.vocabulary import Action
+
+    fling = Action("fling", (10, 20), (30, 20), points=np.array([[0.1, 0.2, 0.03], [-0.3, 0.2, 0.01]]))
+    assert fling.points == ((float(np.float32(0.1)), float(np.float32(0.2)), float(np.float32(0.03))),
+                            (float(np.float32(-0.3)), float(np.float32(0.2)), float(np.float32(0.01))))
+    assert fling.to_dict()["points"] == [list(p) for p in fling.points] and Action(**fling.to_dict()) == fling
+    plain = Action("drag", (1, 2), (3, 4))
+    assert plain.points is None and "points" not in plain.to_dict() and Action(**plain.to_dict()) == plain
+    pick = Action("pick_place", (1, 2), (3, 4), points=[(0.0, 0.1, 0.02), None])  # places under p2
+    assert pick.points[1] is None and Action(**pick.to_dict()) == pick
+    assert Action("pick_place", (1, 2), (3, 4), points=[(0.0, 0.1, 0.02), (0.3, 0.1, 0.0)]).points[1] == (
+        float(np.float32(0.3)), float(np.float32(0.1)), 0.0)
+    for bad, message in [
+        ([(0.0, 0.0, 0.0)], r"Action.points must be two points \(first, second\) or None, got \[\(0.0, 0.0, 0.0\)\]"),
+        ("ab", r"Action.points must be two points"),
+        (5, r"Action.points must be two points .* got 5"),
+        ([(0.0, 0.0), (0.0, 0.0, 0.0)], r"Action.points\[0\] must be a 3D point \(x, y, z\) .* got \(0.0, 0.0\)"),
+        ([(0.0, 0.0, 0.0), (0.0, float("nan"), 0.0)], r"Action.points\[1\] must be a 3D point .* got \(0.0, nan, 0.0\)"),
+        ([(0.0, 0.0, 0.0), ("x", 0.0, 0.0)], r"Action.points\[1\] must be a 3D point"),
+        ([(0.0, 0.0, 0.0), None], r"Action.points\[1\]: fling grasps with both grippers"),
+    ]:
+        with pytest.raises(ValueError, match=message):
+            Action("fling", (0, 0), (1, 1), points=bad)
+    with pytest.raises(ValueError, match="Action.points: done grasps nothing"):
+        Action("done", points=[(0.0, 0.0, 0.0), None])

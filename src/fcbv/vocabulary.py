@@ -11,12 +11,13 @@ warp), so the numpy-only policy, the networks, the data and the exports agree on
 - :data:`TWO_GRIPPER_PRIMITIVES`: the primitives whose ``p1`` and ``p2`` are two grippers at
   once (PickPlace's are one gripper's pick and place).
 - :class:`Action`: what every policy returns and the environment executes, ``(primitive, p1,
-  p2)`` in image pixels.
+  p2)`` in image pixels, optionally with the 3D points the policy chose (``points``).
 """
 
 from __future__ import annotations
 
 import enum
+import math
 import numbers
 import struct
 from dataclasses import dataclass
@@ -61,6 +62,10 @@ def _float32(value: float) -> float:
     return struct.unpack("f", struct.pack("f", value))[0]
 
 
+#: A 3D point ``(x, y, z)`` in metres, in the world (table) frame: z up, the table at z = 0.
+Point = tuple[float, float, float]
+
+
 @dataclass(frozen=True)
 class Action:
     """A bimanual action ``(primitive, p1, p2)``; pixels are continuous ``(u, v)``.
@@ -68,11 +73,22 @@ class Action:
     ``p1`` and ``p2`` are kept at float32 precision, as datasets store them, so a recorded
     action replays exactly. Fling and Drag: the two grippers' pixels; PickPlace: the pick and
     the place pixel of one gripper; Done: ignored.
+
+    ``points`` optionally says where, in 3D, the action grasps, so that the environment need not
+    find it from the pixels (by casting the camera ray through each pixel onto the garment):
+    world metres ``(x, y, z)``, float32 like the pixels. Fling and Drag: the two grasp points,
+    both given. PickPlace: the pick point, then the place target on the table or ``None``; of a
+    target only ``x, y`` are used (what is picked is laid down above that table point), and
+    ``None`` places at the table point under ``p2``, as without points. Done: no points.
+    ``None`` (the default): every point comes from the pixels. The pixels stay the action's
+    record either way (datasets store them, and the training labels are drawn on them), so they
+    should show the points: the points' projections into the observation.
     """
 
     primitive: Primitive | str
     p1: tuple[float, float] = (0.0, 0.0)
     p2: tuple[float, float] = (0.0, 0.0)
+    points: tuple[Point, Point | None] | None = None
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "primitive", Primitive.parse(self.primitive))
@@ -85,6 +101,42 @@ class Action:
             if len(pixel) != 2:
                 raise ValueError(f"Action.{name} must be a pixel (u, v) of two numbers, got {given!r}")
             object.__setattr__(self, name, pixel)
+        if self.points is not None:
+            object.__setattr__(self, "points", _action_points(self.primitive, self.points))
 
     def to_dict(self) -> dict:
-        return {"primitive": self.primitive.value, "p1": list(self.p1), "p2": list(self.p2)}
+        """``primitive``, ``p1``, ``p2`` and, only when given, ``points``; ``Action(**d)`` reads it back."""
+        out = {"primitive": self.primitive.value, "p1": list(self.p1), "p2": list(self.p2)}
+        if self.points is not None:
+            out["points"] = [None if p is None else list(p) for p in self.points]
+        return out
+
+
+def _point(given, where: str) -> Point:
+    """``given`` as three finite float32-rounded numbers, else a ``ValueError`` naming ``where``."""
+    try:
+        point = tuple(_float32(float(v)) for v in given)
+    except (TypeError, ValueError, OverflowError):
+        point = ()
+    if len(point) != 3 or not all(math.isfinite(v) for v in point):
+        raise ValueError(f"{where} must be a 3D point (x, y, z) of three finite numbers in metres, got {given!r}")
+    return point
+
+
+def _action_points(primitive: Primitive, given) -> tuple[Point, Point | None]:
+    """An action's ``points`` checked against its primitive (see :class:`Action`)."""
+    if primitive is Primitive.DONE:
+        raise ValueError(f"Action.points: done grasps nothing and takes no points (None), got {given!r}")
+    try:
+        pair = list(given)
+    except TypeError:
+        pair = None
+    if pair is None or len(pair) != 2 or isinstance(given, (str, bytes)):
+        raise ValueError(f"Action.points must be two points (first, second) or None, got {given!r}")
+    first = _point(pair[0], "Action.points[0]")
+    if pair[1] is None:
+        if primitive is not Primitive.PICK_PLACE:
+            raise ValueError(f"Action.points[1]: {primitive.value} grasps with both grippers, so it needs both points, "
+                             f"got {given!r}")
+        return first, None
+    return first, _point(pair[1], "Action.points[1]")

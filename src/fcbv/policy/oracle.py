@@ -75,7 +75,7 @@ class Oracle:
             raise RuntimeError("the oracle reads the simulator: call env.reset(...) first")
         positions = env.sim.positions()
         visible = self.visible_vertices(positions)
-        masks = env.camera.render(env.batch, env.sim.particle_q).mask
+        masks = env.render().mask  # the observation's scene: built once per state
         actions = []
         for b, garment in enumerate(env.batch.garments):
             q = positions[env.batch.env_slice(b)]
@@ -151,7 +151,7 @@ class Oracle:
         for b in range(env.num_envs):
             pixels[b, : counts[b]] = env.camera.project(positions[env.batch.env_slice(b)])
         inside = np.all((pixels >= 0.0) & (pixels < size), axis=2)
-        hits, hit = env.camera.raycast_pixels(env.batch, env.sim.particle_q, np.where(inside[..., None], pixels, 0.5 * size))
+        hits, hit = env.raycast(np.where(inside[..., None], pixels, 0.5 * size))
         visible = []
         for b in range(env.num_envs):
             n = counts[b]

@@ -260,6 +260,9 @@ class ClothSim:
         self._graph = None
         self._frame_commands: list | None = None
         self.time = 0.0
+        #: Counts the changes of the particle positions (every reset and frame): what a cache of
+        #: anything computed from the positions (the camera's ray-casting scene) is keyed by.
+        self.moves = 0
         self.reset()
 
     # ------------------------------------------------------------------ state
@@ -288,6 +291,7 @@ class ClothSim:
         self._tether_anchor.assign(self._tether_anchor_host)
         self._gripper_host[:] = 0.0
         self.time = 0.0
+        self.moves += 1
 
     def positions(self) -> np.ndarray:
         """Particle positions of all environments, ``(P, 3)`` float32 (a host copy)."""
@@ -473,6 +477,7 @@ class ClothSim:
             self._gripper_host[:] = targets
         self._gripper_start.assign(start)
         self._gripper_end.assign(self._gripper_host)
+        self.moves += 1
         if self.device.is_cuda and self.config.use_cuda_graph:
             if self._graph is None:
                 self._graph = self._capture_frame()

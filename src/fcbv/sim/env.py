@@ -8,8 +8,9 @@
 >>> obs_list = env.reset(garment_id=[0, 1, 2], seed=[0, 0, 0])   # three, batched
 
 An action is ``(primitive, p1, p2)`` with ``p1, p2`` continuous pixel coordinates ``(u, v)`` of
-the observation image; pixels ray-cast back to the garment (grasps) or the table (PickPlace's
-place point) in 3D.
+the observation image. It grasps at its own 3D points where it carries them
+(:attr:`~fcbv.vocabulary.Action.points`); otherwise its pixels are ray-cast back to the garment
+(grasps) or the table (PickPlace's place point) in 3D.
 """
 
 from __future__ import annotations
@@ -24,7 +25,7 @@ from fcbv.config import REPO_ROOT, dataclass_yaml
 from fcbv.io import atomic_write_bytes
 from fcbv.sim import primitives as prim
 from fcbv.sim.batch import GarmentBatch
-from fcbv.sim.camera import Camera, CameraConfig, Observation, RenderedImages
+from fcbv.sim.camera import Camera, CameraConfig, EnvScene, Observation, RenderedImages
 from fcbv.sim.cloth import ClothConfig, ClothSim
 from fcbv.sim.coverage import CoverageConfig, coverage, reward
 from fcbv.sim.crumple import CrumpleConfig, crumple
@@ -88,6 +89,8 @@ class GarmentEnv:
         self.done: np.ndarray = np.zeros(0, dtype=bool)
         self.steps: np.ndarray = np.zeros(0, dtype=np.int64)
         self.seeds: list[int] = []
+        self._scenes: dict = {}  # the ray-casting scenes of one state (scene())
+        self._scenes_of: tuple = ()  # that state: (simulator, its moves)
 
     @property
     def num_envs(self) -> int:
@@ -155,14 +158,21 @@ class GarmentEnv:
         """Execute one action per environment; ``on_frame(env)`` runs after every simulated frame
         (rendering a video with :meth:`render`, say).
 
+        An action grasps at its :attr:`~fcbv.vocabulary.Action.points` where it carries them; for
+        an action without points the camera ray through each pixel finds the garment point it
+        sees (each environment cast on its own, see :meth:`raycast_each`). Rays are cast only
+        for the actions without points.
+
         Returns ``(observation, reward, coverage, info)`` for a single action, else lists of
         observations and ``(B,)`` arrays of rewards and coverages plus one info dict per
         environment. ``info`` holds the action, ``coverage_before``, ``grasp_points`` (``(2, 3)``
-        metres: the ray-cast points behind ``p1`` and ``p2``, the table point where a ray misses
-        the garment), ``place_point`` (``(3,)``: the table point under ``p2``, PickPlace's
-        target), ``grasp_hit`` (whether each ray hit the garment), ``grasped`` (particles held
-        per gripper; a grasp that holds none makes the action do nothing), ``done`` and
-        ``steps``.
+        metres: the action's points, or the ray-cast points behind ``p1`` and ``p2``, the table
+        point where a ray misses the garment; a PickPlace given its points shows its place point
+        second), ``place_point`` (``(3,)``: PickPlace's target, its second point at z = 0 or the
+        table point under ``p2``), ``grasp_hit`` (whether each grasp point is on the garment: its
+        ray hit the garment, or a given point lies within ``grasp_radius`` of a particle),
+        ``grasped`` (particles held per gripper; a grasp that holds none makes the action do
+        nothing), ``done`` and ``steps``.
         """
         self._require_reset()
         single = isinstance(action, Action)
@@ -171,8 +181,8 @@ class GarmentEnv:
             raise ValueError(f"need one action per environment ({self.num_envs}), got {len(actions)}")
         actions = [a if isinstance(a, Action) else Action(**a) for a in actions]
         pixels = np.array([[a.p1, a.p2] for a in actions], dtype=np.float64)
-        grasp_points, grasp_hit = self.raycast_each(pixels)
-        place_points = self.table_points(pixels[:, 1])
+        self.camera.validate_pixels(pixels)
+        grasp_points, grasp_hit, place_points = self.action_points(actions)
         scripts = []
         for env, a in enumerate(actions):
             if a.primitive is Primitive.DONE or self.done[env]:
@@ -212,31 +222,96 @@ class GarmentEnv:
             return observations[0], float(rewards[0]), float(after[0]), infos[0]
         return observations, rewards, after, infos
 
+    def action_points(self, actions: Sequence[Action]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Where each environment's action grasps and places in the current state: grasp points
+        ``(B, 2, 3)`` float32, whether each is on the garment ``(B, 2)`` and PickPlace's place
+        points ``(B, 3)`` (see :meth:`step`'s ``info``). An action's own points are taken as
+        they are; only the environments whose action has none are ray-cast."""
+        self._require_reset()
+        if len(actions) != self.num_envs:
+            raise ValueError(f"need one action per environment ({self.num_envs}), got {len(actions)}")
+        pixels = np.array([[a.p1, a.p2] for a in actions], dtype=np.float64)
+        grasp_points = np.zeros((self.num_envs, 2, 3), np.float32)
+        grasp_hit = np.zeros((self.num_envs, 2), bool)
+        place_points = self.table_points(pixels[:, 1])
+        cast = [b for b, a in enumerate(actions) if a.points is None]
+        if cast:
+            grasp_points[cast], grasp_hit[cast] = self.raycast_each(pixels, envs=cast)
+        given = [b for b, a in enumerate(actions) if a.points is not None]
+        positions = self.sim.positions() if given else None
+        for b in given:
+            first, second = actions[b].points
+            pick_place = actions[b].primitive is Primitive.PICK_PLACE
+            if pick_place and second is not None:
+                place_points[b] = (second[0], second[1], 0.0)
+            grasp_points[b] = (first, place_points[b] if pick_place else second)
+            q = positions[self.batch.env_slice(b)]
+            near = np.linalg.norm(q[None] - grasp_points[b][:, None], axis=-1).min(axis=1)
+            grasp_hit[b] = near <= self.config.primitives.grasp_radius
+            if pick_place:
+                grasp_hit[b, 1] = False  # a place target on the table, not a grasp
+        return grasp_points, grasp_hit, place_points
+
     # ------------------------------------------------------------- readouts
     def observe(self) -> list[Observation]:
         self._require_reset()
-        return self.camera.observe(self.batch, self.sim.particle_q, self._rng)
+        return self.camera.observe(self.batch, self.sim.particle_q, self._rng, scene=self.scene())
 
     def render(self) -> RenderedImages:
         """The camera's images of every environment now (no point cloud, no random draws, so a
         video rendered between frames leaves the episode as it would be without)."""
         self._require_reset()
-        return self.camera.render(self.batch, self.sim.particle_q)
+        return self.camera.render(self.batch, self.sim.particle_q, scene=self.scene())
 
-    def raycast_each(self, pixels: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Grasp points behind pixels ``(B, K, 2)``, each environment cast on its own.
+    def raycast(self, pixels: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Garment points behind pixels ``(B, K, 2)`` of every environment, all cast into the
+        batch's one :meth:`scene` (the observation's): points ``(B, K, 3)`` and hit ``(B, K)``,
+        as :meth:`~fcbv.sim.camera.Camera.raycast_pixels`."""
+        self._require_reset()
+        return self.camera.raycast_pixels(self.batch, self.sim.particle_q, pixels, scene=self.scene())
+
+    def scene(self, env: int | None = None) -> EnvScene:
+        """The camera's ray-casting scene of the current state: every environment in one mesh
+        (``env`` None: what observations, renders and :meth:`raycast` cast into), or environment
+        ``env`` alone (:meth:`raycast_each`). Each is built at most once per state: the scenes
+        are kept until the cloth moves (a step's frames, a reset), so the observation, a
+        policy's look at the same state (the oracle's) and the step's ray casts share them."""
+        self._require_reset()
+        if not (self._scenes_of and self._scenes_of[0] is self.sim and self._scenes_of[1] == self.sim.moves):
+            self._scenes, self._scenes_of = {}, (self.sim, self.sim.moves)
+        if env not in self._scenes:
+            if env is None:
+                self._scenes[env] = self.camera.scene(self.batch, self.sim.particle_q)
+            else:
+                positions = self.sim.positions()[self.batch.env_slice(env)]
+                self._scenes[env] = self.camera.scene(self._single_batches[env], positions)
+        return self._scenes[env]
+
+    def raycast_each(self, pixels: np.ndarray, envs: Sequence[int] | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """Grasp points behind pixels ``(B, K, 2)``, each environment cast on its own: points
+        ``(E, K, 3)`` and hit ``(E, K)`` of the environments ``envs`` (default: all ``B``).
 
         The batched camera shifts every environment to its own place in one shared mesh, so a
         hit point carries float32 round-off that depends on the environment's slot in the batch;
-        cloth amplifies any such difference. Casting each environment alone keeps an action's
-        outcome independent of its batch, so a recorded episode replays exactly.
+        cloth amplifies any such difference. Casting each environment alone (in its own
+        :meth:`scene`) keeps an action's outcome independent of its batch, so a recorded episode
+        replays exactly.
         """
+        self._require_reset()
+        envs = range(self.num_envs) if envs is None else list(envs)
+        pixels = np.asarray(pixels, np.float64)
+        if pixels.ndim != 3 or pixels.shape[::2] != (self.num_envs, 2):
+            raise ValueError(f"pixels must have shape ({self.num_envs}, K, 2), got {pixels.shape}")
         positions = self.sim.positions()
         points, hits = [], []
-        for b, single in enumerate(self._single_batches):
-            p, h = self.camera.raycast_pixels(single, positions[self.batch.env_slice(b)], pixels[b : b + 1])
+        for b in envs:
+            p, h = self.camera.raycast_pixels(self._single_batches[b], positions[self.batch.env_slice(b)], pixels[b : b + 1],
+                                              scene=self.scene(b))
             points.append(p[0])
             hits.append(h[0])
+        count = pixels.shape[1]
+        if not points:
+            return np.zeros((0, count, 3), np.float32), np.zeros((0, count), bool)
         return np.stack(points), np.stack(hits)
 
     def current_coverage(self) -> np.ndarray:

@@ -282,15 +282,17 @@ class Camera(PinholeGeometry):
 
     # ----- rendering -------------------------------------------------------------------------
 
-    def render(self, batch: GarmentBatch, positions: Positions) -> RenderedImages:
-        """Depth, colour and garment mask of every environment (one ray per pixel centre)."""
-        return self._render_scene(batch, self._scene(batch, positions))
+    def render(self, batch: GarmentBatch, positions: Positions, scene: EnvScene | None = None) -> RenderedImages:
+        """Depth, colour and garment mask of every environment (one ray per pixel centre);
+        ``scene``: the batch's :meth:`scene` of ``positions`` if already built."""
+        return self._render_scene(batch, scene if scene is not None else self.scene(batch, positions))
 
     def observe(
         self,
         batch: GarmentBatch,
         positions: Positions,
         rng: np.random.Generator | Sequence[np.random.Generator],
+        scene: EnvScene | None = None,
     ) -> list[Observation]:
         """Images plus an N-point coloured cloud of every environment's garment.
 
@@ -299,12 +301,13 @@ class Camera(PinholeGeometry):
 
         Points are drawn at continuous sub-pixel positions, uniformly over the garment mask;
         rays that slip past a silhouette edge are re-drawn for ``max_resample_rounds`` rounds,
-        and any remainder repeats hits drawn with replacement.
+        and any remainder repeats hits drawn with replacement. ``scene``: the batch's
+        :meth:`scene` of ``positions`` if already built.
 
         Raises:
             EmptyViewError: An environment's garment covers no pixel (names the garment).
         """
-        scene = self._scene(batch, positions)
+        scene = scene if scene is not None else self.scene(batch, positions)
         images = self._render_scene(batch, scene)
         self._require_visible(batch, images.mask)
         rngs = [rng] * batch.num_envs if isinstance(rng, np.random.Generator) else list(rng)
@@ -326,12 +329,13 @@ class Camera(PinholeGeometry):
         ]
 
     def raycast_pixels(
-        self, batch: GarmentBatch, positions: Positions, env_pixels: np.ndarray
+        self, batch: GarmentBatch, positions: Positions, env_pixels: np.ndarray, scene: EnvScene | None = None
     ) -> tuple[np.ndarray, np.ndarray]:
         """3D garment points behind pixels, each pixel cast into its own environment.
 
         Args:
             env_pixels: Continuous ``(u, v)`` per environment, shape ``(B, K, 2)``.
+            scene: The batch's :meth:`scene` of ``positions`` if already built.
 
         Returns:
             points ``(B, K, 3)`` float32 world metres (the table point where the garment is
@@ -348,15 +352,16 @@ class Camera(PinholeGeometry):
         self.validate_pixels(env_pixels)
         num_envs, count = env_pixels.shape[:2]
         ray_env = np.repeat(np.arange(num_envs, dtype=np.int32), count)
-        scene = self._scene(batch, positions)
+        scene = scene if scene is not None else self.scene(batch, positions)
         hits = self._cast(scene, ray_env, env_pixels.reshape(-1, 2))
         points = hits.point.numpy().reshape(num_envs, count, 3)
         hit = (hits.face.numpy() >= 0).reshape(num_envs, count)
         return points, hit
 
-    # ----- internals -------------------------------------------------------------------------
-
-    def _scene(self, batch: GarmentBatch, positions: Positions) -> EnvScene:
+    def scene(self, batch: GarmentBatch, positions: Positions) -> EnvScene:
+        """The ray-casting scene of ``positions`` (every environment of ``batch`` in one mesh,
+        :func:`~fcbv.sim.camera.scene.build_env_scene`): what :meth:`render`, :meth:`observe`
+        and :meth:`raycast_pixels` cast into, built anew unless they are handed one."""
         positions = device_positions(batch, positions, self.device)
         # rays reach at most max_depth along the axis, where the view is widest
         if self.config.position is None:
@@ -365,6 +370,8 @@ class Camera(PinholeGeometry):
             reach = self._position + self._max_depth * self._ray_directions(self._image_corners())
             view_radius = float(np.linalg.norm(reach[:, :2], axis=1).max())
         return build_env_scene(batch, positions, self.device, self.config.env_spacing, view_radius)
+
+    # ----- internals -------------------------------------------------------------------------
 
     @property
     def _max_depth(self) -> float:
