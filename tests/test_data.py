@@ -112,6 +112,17 @@ def test_relabelling_replays_the_exact_states_and_annotates_them(tmp_path: Path)
     assert relabel(relabel_config, progress=False).count == 3  # a rerun adds nothing
 
 
+def test_a_dataset_refuses_actions_with_points() -> None:
+    """Shards store pixels, and a recorded episode is replayed from them: an action that was
+    executed at its own 3D points is refused rather than recorded as if its pixels were."""
+    from fcbv.data.collect import transition_record
+    from fcbv.vocabulary import Action
+
+    action = Action("fling", (10, 10), (30, 10), points=[(0.0, 0.0, 0.01), (0.2, 0.0, 0.01)])
+    with pytest.raises(ValueError, match="records an action's pixels only, and this fling carries 3D points"):
+        transition_record(None, action, 0.5, 0.6, 0.1, "self_supervised", "fcbv", 0, 0, 0, 0)
+
+
 def gate_fixture() -> dict[str, np.ndarray]:
     """Eight labels with known gate outcomes: (primitive, reward, source)."""
     rows = [

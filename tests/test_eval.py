@@ -281,6 +281,12 @@ def test_ugm_policy_transfer_flings_by_the_template_matches(tmp_path: Path) -> N
     for pixel, name in ((action.p1, "left_shoulder"), (action.p2, "right_shoulder")):
         nearest = int(np.argmin(np.linalg.norm(obs.points - rest[garment.labels[name]].mean(axis=0), axis=1)))
         assert np.allclose(pixel, obs.pixels[nearest]), name
+    assert action.points is None  # by default the simulator casts its pixels
+    policy.points = True  # asked, its actions carry the two matched cloud points
+    with_points = policy.act([obs])[0]
+    assert (with_points.p1, with_points.p2) == (action.p1, action.p2)
+    for pixel, point in zip((action.p1, action.p2), with_points.points):
+        assert point == tuple(obs.points[int(np.flatnonzero((obs.pixels == pixel).all(axis=1))[0])].tolist())
     args = ["evaluate", *SMOOTH_STARTS_KEPT, "--evaluate.methods", f'[{{name: UGM, policy: ugm, features: {features}}}]', "--evaluate.conditions", "[unseen]",
             "--evaluate.trials", "1", "--evaluate.max_actions", "1", "--evaluate.final_actions", "1", "--evaluate.out", str(tmp_path / "eval"),
             "--evaluate.sim.garments.edge_length", str(sim.garments.edge_length), "--evaluate.sim.camera.num_points", "300",

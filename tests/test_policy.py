@@ -9,7 +9,8 @@ import numpy as np
 import pytest
 import torch
 
-from fcbv.policy.select import PAIR_HEADS, PolicyConfig, SelectingPolicy, best_pair, choose_candidates, farthest_pair, place_pixel
+from fcbv.policy.select import (PAIR_HEADS, PolicyConfig, SelectingPolicy, best_pair, choose_candidates, decision_action, farthest_pair,
+                                place_pixel)
 from fcbv.policy.torch_backend import torch_policy
 from fcbv.vocabulary import Primitive
 from fakes import fake_batch, trained_checkpoint
@@ -225,6 +226,26 @@ def test_policy_picks_the_primitive_and_its_heads() -> None:
     done = SelectingPolicy(FixedBackend([0, 0, 0, 9], q)).act(obs)
     assert done.primitive is Primitive.DONE
     assert PAIR_HEADS["fling"] == (0, 0)
+
+
+def test_actions_carry_the_chosen_cloud_points_only_when_asked() -> None:
+    """``points=True``: a Fling's two grasps and a PickPlace's pick are the chosen cloud points
+    themselves (float32, as observed); a PickPlace places under its pixel (second point None);
+    Done carries none. The default leaves the points out (the simulator casts the pixels)."""
+    q = np.zeros((4, 6), np.float32)
+    q[0, 1], q[0, 5] = 5.0, 4.0  # fling: points 1 and 5, 0.4 m apart
+    q[1, 4], q[2, 0] = 2.0, 3.0  # pick point 4, place point 0
+    obs = observation()
+    fling = SelectingPolicy(FixedBackend([5, 0, 0, 0], q), PolicyConfig(candidates=6), points=True).act(obs)
+    assert fling.primitive is Primitive.FLING and {fling.p1, fling.p2} == {tuple(obs.pixels[1]), tuple(obs.pixels[5])}
+    for pixel, point in zip((fling.p1, fling.p2), fling.points):
+        assert point == tuple(obs.points[int(np.flatnonzero((obs.pixels == pixel).all(axis=1))[0])].tolist())
+    pick = SelectingPolicy(FixedBackend([0, 0, 5, 0], q), PolicyConfig(candidates=6), points=True).act([obs])[0]
+    assert pick.points == (tuple(obs.points[4].tolist()), None) and pick.p2 == tuple(obs.pixels[0])
+    assert SelectingPolicy(FixedBackend([0, 0, 0, 9], q), points=True).act(obs).points is None
+    assert SelectingPolicy(FixedBackend([5, 0, 0, 0], q), PolicyConfig(candidates=6)).act(obs).points is None
+    decision = SelectingPolicy(FixedBackend([5, 0, 0, 0], q), PolicyConfig(candidates=6)).decide([obs])[0]
+    assert decision_action(decision, points=True) == fling and decision_action(decision).points is None
 
 
 def test_torch_policy_from_a_checkpoint_acts_on_an_observation(features_file, tmp_path: Path) -> None:  # noqa: F811

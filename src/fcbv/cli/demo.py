@@ -171,13 +171,13 @@ def demo_decision(policy, obs):
     frame with the Q map of the chosen primitive's first head and the chosen pair on it."""
     import numpy as np
 
+    from fcbv.policy.select import decision_action
     from fcbv.sim import show
-    from fcbv.vocabulary import Action
 
     if not hasattr(policy, "decide"):
         return policy.act(obs), None
     decision = policy.decide([obs], maps=True)[0]
-    action = Action(decision["primitive"], decision["p1"], decision["p2"])
+    action = decision_action(decision, getattr(policy, "points", False))  # the action policy.act would return
     if action.primitive.value == "done":
         p = max(decision["probabilities"])
         return action, show.caption(np.full_like(obs.rgb, 40), f"done (p {p:.2f})")

@@ -268,7 +268,15 @@ def transition_record(
     obs: Observation, action: Action, coverage_before: float, coverage_after: float, reward: float,
     source: str, policy: str, garment_id: int, seed: int, step: int, episode: int,
 ) -> dict:
-    """One transition in the shard layout (:data:`fcbv.data.shards.FIELDS`)."""
+    """One transition in the shard layout (:data:`fcbv.data.shards.FIELDS`).
+
+    A shard stores an action's pixels, not 3D points (:attr:`~fcbv.vocabulary.Action.points`):
+    a recorded episode is replayed from its pixels (:func:`relabel`), which reproduces the state
+    only if the pixels are what was executed, so an action with points is refused."""
+    if action.points is not None:
+        raise ValueError(f"a dataset records an action's pixels only, and this {action.primitive.value} carries 3D points "
+                         f"{action.points}: its episode would not replay from the pixels; collect with a policy whose "
+                         "actions have no points (the default)")
     return {
         "points": obs.points,
         "colors": np.round(obs.colors * 255.0).astype(np.uint8),

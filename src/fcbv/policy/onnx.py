@@ -81,10 +81,11 @@ class OnnxBackend:
         return self.sessions["pair_value"].run(None, {"first": first.astype(np.float32), "second": second.astype(np.float32)})[0]
 
 
-def onnx_policy(folder: str | Path, config: PolicyConfig | None = None) -> SelectingPolicy:
+def onnx_policy(folder: str | Path, config: PolicyConfig | None = None, points: bool = False) -> SelectingPolicy:
     """The FCBV-Net policy of an export folder on ONNX Runtime; clouds are resampled to the
     graphs' N. Without ``config`` it selects with the settings the export records (its
-    ``policy.json`` ``selection``: those the model was evaluated with), else the defaults."""
+    ``policy.json`` ``selection``: those the model was evaluated with), else the defaults.
+    ``points``: its actions carry their 3D points (:class:`SelectingPolicy`)."""
     backend = OnnxBackend(folder)
     if config is None:
         recorded = backend.spec.get("selection") or {}
@@ -94,4 +95,4 @@ def onnx_policy(folder: str | Path, config: PolicyConfig | None = None) -> Selec
             raise ValueError(f"{Path(folder) / 'policy.json'}: selection {recorded}: {error}") from None
     if config.num_points is None:
         config = PolicyConfig(**{**config.__dict__, "num_points": backend.num_points})
-    return SelectingPolicy(backend, config)
+    return SelectingPolicy(backend, config, points=points)

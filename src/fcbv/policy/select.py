@@ -319,6 +319,17 @@ def select_action(logits: np.ndarray, q: np.ndarray, descriptors: np.ndarray, po
     return decision
 
 
+def decision_action(decision: dict, points: bool = False) -> Action:
+    """The :class:`~fcbv.vocabulary.Action` of a decision (:meth:`SelectingPolicy.decide`): its
+    primitive and pixels and, with ``points``, the 3D points it chose (``p1_xyz``, and
+    ``p2_xyz`` for Fling and Drag; a PickPlace places at the table point under ``p2``, so its
+    second point is ``None``), which the environment then grasps at instead of casting rays."""
+    if not points or decision["primitive"] == "done":
+        return Action(decision["primitive"], decision["p1"], decision["p2"])
+    second = None if decision["primitive"] == "pick_place" else decision["p2_xyz"]
+    return Action(decision["primitive"], decision["p1"], decision["p2"], points=(decision["p1_xyz"], second))
+
+
 class SelectingPolicy:
     """``act(observation) -> Action`` over any :class:`ScoringBackend`; given a list of
     observations, ``act(observations) -> list[Action]``, one per observation, decided as one
@@ -326,16 +337,25 @@ class SelectingPolicy:
     its observation alone (:meth:`rng`), so :meth:`reset` has nothing to forget and the policy
     never reads the environment.
 
+    Its grasps are observed cloud points, so it knows them in 3D; ``points=True`` puts them into
+    its actions (:attr:`~fcbv.vocabulary.Action.points`, :func:`decision_action`), for a caller
+    that executes the 3D points itself (a robot) rather than the pixels. The default leaves
+    them out, and the simulator casts the pixels' rays: in a batch of environments a cloud point
+    carries the float32 round-off of its environment's place in the observation's shared mesh
+    (below a micrometre), while the ray cast of the pixel, each environment alone, is
+    independent of the batch, and recorded pixels replay to the same state.
+
     Args:
         backend: Scores clouds (torch model, ONNX Runtime session).
         config: Candidate and pair settings.
+        points: Actions carry their 3D points.
     """
 
     name = "fcbv"
     source = "self_supervised"
 
-    def __init__(self, backend: ScoringBackend, config: PolicyConfig | None = None) -> None:
-        self.backend, self.config = backend, config or PolicyConfig()
+    def __init__(self, backend: ScoringBackend, config: PolicyConfig | None = None, points: bool = False) -> None:
+        self.backend, self.config, self.points = backend, config or PolicyConfig(), points
 
     def rng(self, observation) -> np.random.Generator:
         """The generator of an observation's random draws (resampling, stochastic candidates):
@@ -395,7 +415,7 @@ class SelectingPolicy:
 
     def act_batch(self, observations: Sequence) -> list[Action]:
         """One action per observation, the observations scored as one batch."""
-        return [Action(d["primitive"], d["p1"], d["p2"]) for d in self.decide(observations)]
+        return [decision_action(d, self.points) for d in self.decide(observations)]
 
     def _inputs(self, observations: Sequence, rngs: Sequence[np.random.Generator]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         n = self.config.num_points
@@ -488,6 +508,9 @@ class ImageSelectingPolicy(SelectingPolicy):
     :class:`SelectingPolicy`, candidates only on the garment mask's pixels. A pixel's 3D point
     is the observed cloud's point nearest to it on the image (the cloud is the observation's ray
     hits, so this is the surface the pixel sees); the grasp width is measured between these.
+    With ``points=True`` its actions carry these nearest cloud points, which lie near, not at,
+    the surface point its pixel centre's ray hits (within the cloud's spacing, about a pixel),
+    so in the simulator they grasp slightly elsewhere than its pixels do.
 
     Args:
         backend: Scores images (:class:`ImageScoringBackend`).

@@ -48,11 +48,13 @@ class TorchBackend:
         return self.model.pair_values(a, b).cpu().numpy()
 
 
-def torch_policy(checkpoint: str | Path, config: PolicyConfig | None = None, device: str = "cpu") -> SelectingPolicy:
-    """The FCBV-Net policy of a checkpoint (loaded with ``weights_only``) on the torch back end."""
+def torch_policy(checkpoint: str | Path, config: PolicyConfig | None = None, device: str = "cpu",
+                 points: bool = False) -> SelectingPolicy:
+    """The FCBV-Net policy of a checkpoint (loaded with ``weights_only``) on the torch back end;
+    ``points``: its actions carry their 3D points (:class:`SelectingPolicy`)."""
     from fcbv.models.fcbv_net import FCBVNet
 
-    return SelectingPolicy(TorchBackend(FCBVNet.load_checkpoint(checkpoint), device), config)
+    return SelectingPolicy(TorchBackend(FCBVNet.load_checkpoint(checkpoint), device), config, points=points)
 
 
 class ImageTorchBackend(TorchBackend):

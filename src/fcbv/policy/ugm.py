@@ -32,15 +32,19 @@ class UGMPolicyTransfer(PrivilegedPolicy):
         template_garment: Registry id of the flat template garment (a training garment).
         num_points: Clouds are resampled to this many points before F_feat (None: as observed).
         device: Where F_feat runs.
+        points: Actions carry the two matched cloud points in 3D (:attr:`~fcbv.vocabulary.Action.points`),
+            for a caller that executes them itself; off, the simulator casts the pixels' rays
+            (as :class:`~fcbv.policy.select.SelectingPolicy` explains).
     """
 
     name = "ugm-policy-transfer"
     source = "self_supervised"
 
-    def __init__(self, features: str, template_garment: int = 0, num_points: int | None = None, device: str = "cpu", seed: int = 0) -> None:
+    def __init__(self, features: str, template_garment: int = 0, num_points: int | None = None, device: str = "cpu", seed: int = 0,
+                 points: bool = False) -> None:
         self.features = load_frozen_features(features, device)
         self.template_garment, self.num_points, self.device = template_garment, num_points, device
-        self.seed = seed
+        self.seed, self.points = seed, points
         self.template: torch.Tensor | None = None  # (2, D) shoulder features, made on first use
 
     def _features(self, points: np.ndarray, colors: np.ndarray) -> torch.Tensor:
@@ -77,5 +81,6 @@ class UGMPolicyTransfer(PrivilegedPolicy):
             points, colors, pixels = self._resample(obs)
             similarity = self._features(points, colors) @ self.template.T  # (N, 2)
             first, second = similarity.argmax(dim=0).tolist()
-            actions.append(Action(Primitive.FLING, tuple(pixels[first]), tuple(pixels[second])))
+            chosen = (tuple(points[first]), tuple(points[second])) if self.points else None
+            actions.append(Action(Primitive.FLING, tuple(pixels[first]), tuple(pixels[second]), points=chosen))
         return actions
