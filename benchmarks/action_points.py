@@ -11,12 +11,16 @@ and the points the environment's ray casts of their pixels give (what it grasps 
 and for a PickPlace how far its place head's cloud point lies from the table point under its
 pixel (where it places; they differ by the perspective of a point above the table). Then the
 per-step coverages of the same rollout run twice: on the pixels (the default) and on the
-policy's points (``points=True``).
+policy's points (``points=True``). Appends one JSON line per run to ``--out`` (default
+``benchmarks/results/action_points.jsonl``) with the code measured: per environment the largest
+distance and the two coverage sequences.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
+from pathlib import Path
 
 import numpy as np
 
@@ -32,8 +36,10 @@ def chosen_place(decision: dict) -> np.ndarray:
     return np.asarray(decision["p2_xyz"], np.float64)[:2]
 
 
-def rollout(env: GarmentEnv, policy, garments: list[int], steps: int, points: bool, measure: bool) -> list[list[float]]:
-    """Per step the coverages; with ``measure``, a line per action with its point distances."""
+def rollout(env: GarmentEnv, policy, garments: list[int], steps: int, points: bool, measure: bool,
+            largest: list[float] | None = None) -> list[list[float]]:
+    """Per step the coverages; with ``measure``, a line per action with its point distances and
+    each environment's largest distance (mm) kept in ``largest``."""
     observations = env.reset(garments, seed=[0] * len(garments))
     coverages = []
     for step in range(steps):
@@ -48,6 +54,8 @@ def rollout(env: GarmentEnv, policy, garments: list[int], steps: int, points: bo
                 grasps = 1 if d["primitive"] == "pick_place" else 2  # a PickPlace places under p2
                 chosen = np.array([d["p1_xyz"], d["p2_xyz"]], np.float64)[:grasps]
                 mm = 1000.0 * np.linalg.norm(cast[b, :grasps] - chosen, axis=1)
+                if largest is not None:
+                    largest[b] = max(largest[b], float(mm.max()))
                 place = ""
                 if grasps == 1:  # the place head's cloud point against the table point under p2, in the table plane
                     table = env.table_points(pixels[b : b + 1, 1])[0]
@@ -62,14 +70,27 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--garments", type=int, nargs="+", default=[460])
     parser.add_argument("--steps", type=int, default=8)
+    parser.add_argument("--out", default=str(Path(__file__).parent / "results" / "action_points.jsonl"),
+                        help="JSON lines file the run is appended to ('' writes none)")
     args = parser.parse_args()
+    from provenance import provenance
+
     config = SimConfig(garments=GarmentConfig(edge_length=0.025), camera=CameraConfig(num_points=5000))
     env = GarmentEnv(config)
     policy = onnx_policy(onnx_model(None)[0])
-    pixels = rollout(env, policy, args.garments, args.steps, points=False, measure=True)
+    largest = [0.0] * len(args.garments)
+    pixels = rollout(env, policy, args.garments, args.steps, points=False, measure=True, largest=largest)
     points = rollout(env, policy, args.garments, args.steps, points=True, measure=False)
     for step, (a, b) in enumerate(zip(pixels, points)):
         print(f"step {step + 1} coverage on pixels {a}  on points {b}{'' if a == b else '  (differs)'}")
+    row = {**provenance(), "garments": args.garments, "steps": args.steps, "num_points": config.camera.num_points,
+           "largest_mm": [round(v, 6) for v in largest],
+           "coverage_pixels": [list(c) for c in zip(*pixels)], "coverage_points": [list(c) for c in zip(*points)]}
+    print(json.dumps(row), flush=True)
+    if args.out:
+        Path(args.out).parent.mkdir(parents=True, exist_ok=True)
+        with open(args.out, "a") as f:
+            f.write(json.dumps(row) + "\n")
 
 
 if __name__ == "__main__":
