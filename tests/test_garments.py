@@ -21,6 +21,7 @@ from fcbv.sim.garments import (
     sample_params,
     validate_garment,
 )
+from mesh_checks import boundary_loop_count, edge_face_counts, edge_lengths
 
 CONFIG = GarmentConfig()
 # parameters that are drawn straight from a ParamRanges field of the same name
@@ -40,35 +41,10 @@ def garments(registry: GarmentRegistry) -> list[Garment]:
 # ---------------------------------------------------------------------------- helpers
 
 
-def edge_face_counts(faces: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Unique undirected edges (E, 2) and how many faces use each (E,)."""
-    edges = np.sort(np.concatenate([faces[:, [0, 1]], faces[:, [1, 2]], faces[:, [2, 0]]]), axis=1).astype(np.int64)
-    n = int(faces.max()) + 1
-    keys, counts = np.unique(edges[:, 0] * n + edges[:, 1], return_counts=True)  # 1-D: fast
-    return np.stack([keys // n, keys % n], axis=1), counts
-
-
-def boundary_loop_count(faces: np.ndarray) -> int:
-    from scipy.sparse import coo_matrix
-    from scipy.sparse.csgraph import connected_components
-
-    edges, counts = edge_face_counts(faces)
-    rim = edges[counts == 1]
-    n = int(faces.max()) + 1
-    graph = coo_matrix((np.ones(len(rim)), (rim[:, 0], rim[:, 1])), shape=(n, n))
-    _, component = connected_components(graph, directed=False)
-    return len(np.unique(component[np.unique(rim)]))
-
-
 def face_normals(g: Garment) -> np.ndarray:
     v = g.vertices.astype(np.float64)
     a, b, c = v[g.faces[:, 0]], v[g.faces[:, 1]], v[g.faces[:, 2]]
     return np.cross(b - a, c - a)
-
-
-def edge_lengths(g: Garment) -> np.ndarray:
-    e = g.edges()
-    return np.linalg.norm(g.vertices[e[:, 0]] - g.vertices[e[:, 1]], axis=1)
 
 
 def export_obj(vertices: np.ndarray, faces: np.ndarray, path) -> None:

@@ -12,7 +12,7 @@ import trimesh
 from cloth_fixtures import open_front_top, single_sheet, two_layer_square
 from conftest import COARSE_EDGE, COARSE_GARMENTS, coarse_sim_config
 from fcbv.sim.garments import LANDMARKS, Garment, GarmentError, GarmentRegistry, load_garment, validate_garment
-from test_garments import boundary_loop_count, edge_face_counts, edge_lengths
+from mesh_checks import boundary_loop_count, edge_face_counts, edge_lengths
 
 
 @pytest.fixture(scope="module")
