@@ -132,7 +132,8 @@ def test_every_numeric_field_rejects_nan(cls, name: str, value) -> None:
 
 def test_numeric_field_list_is_complete() -> None:
     fields = {(cls.__name__, name) for cls, name, _ in _numeric_fields()}
-    assert len(fields) == 115  # a new numeric field needs its rule, and this count its update
+    assert len(fields) == 117  # a new numeric field needs its rule, and this count its update
+    assert ("SegmentationConfig", "max_edge") in fields and ("SegmentationConfig", "patch_side") in fields
     assert ("CameraConfig", "num_points") in fields and ("ParamRanges", "strap_width") in fields
     assert ("GarmentConfig", "plausible_size_range") in fields and ("GarmentConfig", "max_side_overlap") in fields
     assert ("ClothConfig", "gravity") not in fields and ("CameraConfig", "table_color") not in fields

@@ -178,6 +178,15 @@ def test_a_flat_garment_seen_tilted_is_observed_where_the_overhead_camera_sees_i
     assert (seen.mask != inside).sum() <= 0.03 * inside.sum()  # the outline's pixels
     hit, depth, _ = surface_hits(corners, overhead, np.array([[96.5, 96.5], [5.5, 5.5]]))
     assert hit.tolist() == [True, False] and depth[0] == pytest.approx(overhead.config.height - height)
+    # a patch spans patch_side view pixels: half the side, a quarter of the area, on the same plane
+    small, _ = garment_surface(view, SegmentationConfig(patch_side=0.6))
+
+    def area(triangles: np.ndarray) -> float:
+        return 0.5 * float(np.linalg.norm(np.cross(triangles[:, 1] - triangles[:, 0], triangles[:, 2] - triangles[:, 0]), axis=1).sum())
+    assert area(small) == pytest.approx(area(corners) / 4, rel=1e-4)  # up to the perspective across a patch
+    np.testing.assert_allclose(small[..., 2], height, atol=1e-9)
+    with pytest.raises(ValueError, match="max_edge"):
+        SegmentationConfig(max_edge=0.0)
 
 
 @pytest.mark.parametrize("name", list(TOP_VIEWS))

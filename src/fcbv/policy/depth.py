@@ -44,16 +44,27 @@ class DepthViewError(ValueError):
 
 @dataclass(frozen=True)
 class SegmentationConfig:
-    """How the garment is told from the table in a depth view without a ``mask``."""
+    """How the garment is told from the table in a depth view without a ``mask``
+    (``min_height``, ``max_height``), and how its surface is rebuilt from the view's pixels
+    (``max_edge``, ``patch_side``; :func:`garment_surface`)."""
 
     # our choice: half the simulator's cloth resting height (ClothConfig.table_thickness, 4 mm);
     # with a real camera set it above the camera's depth noise at the table's distance
     min_height: float = 0.002
     # our choice: points higher than this above the table are not the garment (an arm, a wall)
     max_height: float = 0.5
+    # metres, our choice: neighbouring pixels whose points lie farther apart than this are not one
+    # surface but a fold's edge before what lies behind it: 2 cm, two of the policy camera's pixels
+    # on the table, several times the spacing of a depth camera's pixels there
+    max_edge: float = 0.02
+    # view pixels, our choice: the side of a pixel's patch of surface; 1.2 overlaps each neighbour
+    # by a tenth of a pixel, so a crease, where two tangent planes meet, leaves no crack for the
+    # policy camera's rays to slip through (measured: a third fewer garment pixels unseen than
+    # with 1.0, the points' 90th-percentile height error 0.1 mm higher)
+    patch_side: float = 1.2
 
     def __post_init__(self) -> None:
-        check_ranges(self, min_height=">=0", max_height=">0")
+        check_ranges(self, min_height=">=0", max_height=">0", max_edge=">0", patch_side=">0")
         if not self.max_height > self.min_height:
             raise ValueError(f"max_height ({self.max_height}) must exceed min_height ({self.min_height})")
 
@@ -213,22 +224,11 @@ def garment_cloud(view: DepthView, config: SegmentationConfig | None = None) -> 
     return points[garment].astype(np.float32), None if view.rgb is None else view.rgb[garment].astype(np.float32)
 
 
-#: Our choice: neighbouring pixels of a view whose points lie farther apart than this (metres)
-#: are not one surface but a fold's edge before what lies behind it: 2 cm, two of the policy
-#: camera's pixels on the table, several times the spacing of a depth camera's pixels there.
-MAX_EDGE = 0.02
-#: Our choice: the side of a pixel's patch of surface (:func:`garment_surface`) in the view's
-#: pixels: 1.2 overlaps each neighbour by a tenth of a pixel, so a crease, where two tangent
-#: planes meet, leaves no crack for the policy camera's rays to slip through (measured: a third
-#: fewer garment pixels unseen than with 1.0, the points' 90th-percentile height error 0.1 mm
-#: higher).
-PATCH_SIDE = 1.2
-
-
-def surface_normals(view: DepthView, points: np.ndarray, garment: np.ndarray) -> np.ndarray:
+def surface_normals(view: DepthView, points: np.ndarray, garment: np.ndarray,
+                    max_edge: float = SegmentationConfig.max_edge) -> np.ndarray:
     """Unit normals ``(H, W, 3)`` of the garment's surface at the view's pixels, from the
-    differences to the neighbouring garment pixels on the same surface (at most
-    :data:`MAX_EDGE` away; central where both sides are, else one-sided); where a pixel has no
+    differences to the neighbouring garment pixels on the same surface (at most ``max_edge``
+    metres away; central where both sides are, else one-sided); where a pixel has no
     such neighbour across or down, the view's optical axis (the surface taken as facing the
     camera)."""
     tangents = []
@@ -236,7 +236,7 @@ def surface_normals(view: DepthView, points: np.ndarray, garment: np.ndarray) ->
         count = garment.shape[axis]
         step = np.diff(points, axis=axis)  # from each pixel to the next
         same_surface = np.take(garment, range(count - 1), axis=axis) & np.take(garment, range(1, count), axis=axis)
-        same_surface &= np.linalg.norm(step, axis=-1) <= MAX_EDGE
+        same_surface &= np.linalg.norm(step, axis=-1) <= max_edge
         step = np.where(same_surface[..., None], step, np.nan)
         before, after = (np.pad(step, [(0, 0)] * axis + [pad] + [(0, 0)] * (2 - axis), constant_values=np.nan)
                          for pad in ((1, 0), (0, 1)))  # the step into each pixel, and out of it
@@ -251,8 +251,9 @@ def surface_normals(view: DepthView, points: np.ndarray, garment: np.ndarray) ->
 def garment_surface(view: DepthView, config: SegmentationConfig | None = None) -> tuple[np.ndarray, np.ndarray | None]:
     """The garment's surface as the view sees it: each garment pixel (:func:`garment_pixels`)
     as the patch of its surface's tangent plane (:func:`surface_normals`) that the pixel's
-    square of rays meets, two triangles; a patch whose corners would lie more than
-    :data:`MAX_EDGE` from its point (a surface seen edge-on) faces the camera instead.
+    square of rays (``config.patch_side`` pixels a side) meets, two triangles; a patch whose
+    corners would lie more than ``config.max_edge`` from its point (a surface seen edge-on)
+    faces the camera instead.
     Neighbouring patches of one plane meet edge to edge, the patches end at the garment's
     outline in the view, and nothing spans the gap behind a fold's edge.
 
@@ -260,17 +261,18 @@ def garment_surface(view: DepthView, config: SegmentationConfig | None = None) -
         ``corners`` ``(T, 3, 3)`` table frame, metres, and their ``colors`` ``(T, 3, 3)`` in
         [0, 1] (each patch its pixel's colour), or ``None`` without ``rgb``.
     """
+    config = config or SegmentationConfig()
     points, garment = garment_points(view, config)
-    normal = surface_normals(view, points, garment)[garment]  # (M, 3)
+    normal = surface_normals(view, points, garment, config.max_edge)[garment]  # (M, 3)
     centre = points[garment]
     v, u = np.nonzero(garment)
-    square = 0.5 * PATCH_SIDE * np.array([[-1.0, -1.0], [1.0, -1.0], [1.0, 1.0], [-1.0, 1.0]])  # round the pixel's centre
+    square = 0.5 * config.patch_side * np.array([[-1.0, -1.0], [1.0, -1.0], [1.0, 1.0], [-1.0, 1.0]])  # round the pixel's centre
     rays = pixel_rays(view, np.column_stack([u, v])[:, None, :] + square)  # (M, 4, 3)
     origin = view.table_from_camera[:3, 3]
     along = ((centre - origin) * normal).sum(axis=-1, keepdims=True)
     with np.errstate(invalid="ignore", divide="ignore"):
         corners = origin + rays * (along / (rays * normal[:, None, :]).sum(axis=-1))[..., None]
-    edge_on = ~(np.linalg.norm(corners - centre[:, None, :], axis=-1) <= MAX_EDGE).all(axis=1)
+    edge_on = ~(np.linalg.norm(corners - centre[:, None, :], axis=-1) <= config.max_edge).all(axis=1)
     depth = view.depth[garment][edge_on]
     corners[edge_on] = origin + rays[edge_on] * depth[:, None, None]  # the patch facing the camera at its depth
     triangles = np.concatenate([corners[:, [0, 1, 2]], corners[:, [0, 2, 3]]])
