@@ -19,7 +19,6 @@ distance and the two coverage sequences.
 from __future__ import annotations
 
 import argparse
-import json
 from pathlib import Path
 
 import numpy as np
@@ -73,7 +72,7 @@ def main() -> None:
     parser.add_argument("--out", default=str(Path(__file__).parent / "results" / "action_points.jsonl"),
                         help="JSON lines file the run is appended to ('' writes none)")
     args = parser.parse_args()
-    from provenance import provenance
+    from provenance import provenance, record
 
     config = SimConfig(garments=GarmentConfig(edge_length=0.025), camera=CameraConfig(num_points=5000))
     env = GarmentEnv(config)
@@ -86,11 +85,7 @@ def main() -> None:
     row = {**provenance(), "garments": args.garments, "steps": args.steps, "num_points": config.camera.num_points,
            "largest_mm": [round(v, 6) for v in largest],
            "coverage_pixels": [list(c) for c in zip(*pixels)], "coverage_points": [list(c) for c in zip(*points)]}
-    print(json.dumps(row), flush=True)
-    if args.out:
-        Path(args.out).parent.mkdir(parents=True, exist_ok=True)
-        with open(args.out, "a") as f:
-            f.write(json.dumps(row) + "\n")
+    record([row], args.out)
 
 
 if __name__ == "__main__":

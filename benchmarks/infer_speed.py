@@ -41,7 +41,7 @@ def main() -> None:
 
     import lightning as L
     import torch
-    from provenance import provenance
+    from provenance import provenance, record
 
     from fcbv.models.features import FeatureExtractor, export_features
     from fcbv.models.fcbv_net import FCBVNet
@@ -91,13 +91,9 @@ def main() -> None:
                    "ms_mean": round(1000 * float(np.mean(times[name])), 1),
                    "ms_median": round(1000 * float(np.median(times[name])), 1), "export_s": round(export_s, 1), **extra}
             rows.append(row)
-            print(json.dumps(row), flush=True)
+    record(rows, args.out)  # one JSON line per back end and run, appended
     if len(rows) == 2:
         print(json.dumps({"speedup_onnx_over_torch": round(rows[0]["ms_median"] / rows[1]["ms_median"], 2)}))
-    if args.out:
-        Path(args.out).parent.mkdir(parents=True, exist_ok=True)
-        with open(args.out, "a") as f:  # one JSON line per back end and run, appended
-            f.write("".join(json.dumps(r) + "\n" for r in rows))
 
 
 if __name__ == "__main__":

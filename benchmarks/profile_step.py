@@ -21,7 +21,6 @@ profile: the step's own cost without farthest-point sampling.
 from __future__ import annotations
 
 import argparse
-import json
 import platform
 import time
 from contextlib import contextmanager
@@ -31,7 +30,7 @@ import numpy as np
 import torch
 from torch.profiler import ProfilerActivity, profile, record_function
 
-from provenance import provenance
+from provenance import provenance, record
 from train_speed import SyntheticTransitions
 
 REPO = Path(__file__).resolve().parents[1]
@@ -190,11 +189,7 @@ def main() -> None:
         rows.append({"profile": "decision", "phase": "wall", "ms": round(decide_wall, 1), "share": 1.0})
     common = {"machine": machine(args.device), "points": args.points, "batch": args.batch, "steps": args.steps,
               "model": "paper scale (random init)" if args.paper else Path(args.ckpt).name, **provenance()}
-    lines = [json.dumps({**row, **common}) for row in rows]
-    print("\n".join(lines), flush=True)
-    if args.out:
-        with open(args.out, "a") as f:
-            f.write("\n".join(lines) + "\n")
+    record([{**row, **common} for row in rows], args.out)
 
 
 if __name__ == "__main__":

@@ -12,9 +12,6 @@ machine, the code measured and Warp's version.
 from __future__ import annotations
 
 import argparse
-import json
-import os
-import platform
 import time
 from pathlib import Path
 
@@ -50,11 +47,11 @@ def main() -> None:
     from fcbv.sim.batch import GarmentBatch
     from fcbv.sim.cloth import ClothConfig, ClothSim
     from fcbv.sim.garments import GarmentRegistry
-    from provenance import provenance
+    from provenance import provenance, record, warp_machine
 
     wp.config.quiet = True
     device = wp.get_device(args.device)
-    machine = device.name if device.is_cuda else f"{platform.processor() or platform.machine()} x{os.cpu_count()} cores"
+    machine = warp_machine(device)
 
     registry = GarmentRegistry()
     batch = GarmentBatch.from_garments([registry[i] for i in range(args.batch)])
@@ -92,12 +89,7 @@ def main() -> None:
         for name, fn in launches.items():
             row[name + "_us"] = round(timed(fn, args.repeats if name != "frame" else max(5, args.repeats // 5)), 1)
         row["mean_contacts"] = round(float(sim._contact_count.numpy().mean()), 2)
-        line = json.dumps(row)
-        print(line, flush=True)
-        if args.out:
-            Path(args.out).parent.mkdir(parents=True, exist_ok=True)
-            with open(args.out, "a") as f:
-                f.write(line + "\n")
+        record([row], args.out)
 
 
 if __name__ == "__main__":

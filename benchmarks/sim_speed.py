@@ -13,9 +13,6 @@ timed warm. Prints one JSON line per batch size and appends them to ``--out`` (d
 from __future__ import annotations
 
 import argparse
-import json
-import os
-import platform
 import time
 from pathlib import Path
 
@@ -93,7 +90,7 @@ def main() -> None:
 
     from fcbv.sim import primitives as prim
     from fcbv.sim.env import GarmentEnv, SimConfig
-    from provenance import provenance
+    from provenance import provenance, record, warp_machine
 
     wp.config.quiet = True
     config = SimConfig()
@@ -104,18 +101,13 @@ def main() -> None:
         overrides[field] = type(getattr(config.cloth, field))(value)
         setattr(config.cloth, field, overrides[field])
     device = wp.get_device(args.device)
-    machine = device.name if device.is_cuda else f"{platform.processor() or platform.machine()} x{os.cpu_count()} cores"
+    machine = warp_machine(device)
     for batch in args.batch:
         env = GarmentEnv(config, device=args.device)
         row = {"device": args.device, "machine": machine, **provenance(), "warp": wp.__version__,
                "cuda_graph": bool(device.is_cuda and not args.no_graph), **overrides}
         row.update(time_fling(env, prim, batch, args.seed, args.profile))
-        line = json.dumps(row)
-        print(line, flush=True)
-        if args.out:
-            Path(args.out).parent.mkdir(parents=True, exist_ok=True)
-            with open(args.out, "a") as f:
-                f.write(line + "\n")
+        record([row], args.out)
 
 
 if __name__ == "__main__":

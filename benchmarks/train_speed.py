@@ -21,7 +21,6 @@ epochs of 1,040 training samples (80 % of 1,300).
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import platform
 import tempfile
@@ -30,7 +29,7 @@ from pathlib import Path
 
 import numpy as np
 import torch
-from provenance import provenance
+from provenance import provenance, record
 
 
 class SyntheticTransitions(torch.utils.data.Dataset):
@@ -143,10 +142,7 @@ def main() -> None:
         "projected_100_epochs_min": round(100 * epoch_steps / steps_per_s / 60.0, 1),
         "trainable_params": sum(p.numel() for p in model.parameters() if p.requires_grad),
     }
-    print(json.dumps(row), flush=True)
-    if args.out:
-        with open(args.out, "a") as f:  # one JSON line per run, appended
-            f.write(json.dumps(row) + "\n")
+    record([row], args.out)  # one JSON line per run, appended
 
 
 if __name__ == "__main__":

@@ -20,6 +20,7 @@ from pathlib import Path
 import numpy as np
 
 from fcbv.eval.metrics import coverage_after, pad_trajectory, paired_difference
+from fcbv.io import atomic_write_bytes
 
 
 def final_coverages(results: dict, method: str, condition: str) -> tuple[np.ndarray, list]:
@@ -65,9 +66,7 @@ def main() -> None:
     text = "\n".join(lines) + "\n"
     print(text, end="")
     if args.out is not None:
-        tmp = args.out.with_suffix(args.out.suffix + ".tmp")
-        tmp.write_text(text)
-        tmp.replace(args.out)
+        atomic_write_bytes(args.out, lambda f: f.write(text.encode()))
 
 
 if __name__ == "__main__":
