@@ -90,6 +90,7 @@ class GarmentEnv:
         self.steps: np.ndarray = np.zeros(0, dtype=np.int64)
         self.seeds: list[int] = []
         self._scenes: dict = {}  # the ray-casting scenes of one state (scene())
+        self._positions: np.ndarray | None = None  # that state's particle positions on the host, (P, 3)
         self._scenes_of: tuple = ()  # that state: (simulator, its moves)
 
     @property
@@ -238,7 +239,7 @@ class GarmentEnv:
         if cast:
             grasp_points[cast], grasp_hit[cast] = self.raycast_each(pixels, envs=cast)
         given = [b for b, a in enumerate(actions) if a.points is not None]
-        positions = self.sim.positions() if given else None
+        positions = self._state_positions() if given else None
         for b in given:
             first, second = actions[b].points
             pick_place = actions[b].primitive is Primitive.PICK_PLACE
@@ -277,15 +278,29 @@ class GarmentEnv:
         are kept until the cloth moves (a step's frames, a reset), so the observation, a
         policy's look at the same state (the oracle's) and the step's ray casts share them."""
         self._require_reset()
-        if not (self._scenes_of and self._scenes_of[0] is self.sim and self._scenes_of[1] == self.sim.moves):
-            self._scenes, self._scenes_of = {}, (self.sim, self.sim.moves)
-        if env not in self._scenes:
+        if env not in self._state_cache():
             if env is None:
                 self._scenes[env] = self.camera.scene(self.batch, self.sim.particle_q)
             else:
-                positions = self.sim.positions()[self.batch.env_slice(env)]
+                positions = self._state_positions()[self.batch.env_slice(env)]
                 self._scenes[env] = self.camera.scene(self._single_batches[env], positions)
         return self._scenes[env]
+
+    def _state_cache(self) -> dict:
+        """The scenes of the current state, after forgetting those (and the host positions) of
+        an earlier one: the cloth moved, or the environment was reset onto another simulator."""
+        if not (self._scenes_of and self._scenes_of[0] is self.sim and self._scenes_of[1] == self.sim.moves):
+            self._scenes, self._positions, self._scenes_of = {}, None, (self.sim, self.sim.moves)
+        return self._scenes
+
+    def _state_positions(self) -> np.ndarray:
+        """The current particle positions ``(P, 3)`` on the host, copied from the simulator once
+        per state (a step's ray casts read them once per environment); read-only."""
+        self._state_cache()
+        if self._positions is None:
+            self._positions = self.sim.positions()
+            self._positions.setflags(write=False)
+        return self._positions
 
     def raycast_each(self, pixels: np.ndarray, envs: Sequence[int] | None = None) -> tuple[np.ndarray, np.ndarray]:
         """Grasp points behind pixels ``(B, K, 2)``, each environment cast on its own: points
@@ -302,7 +317,7 @@ class GarmentEnv:
         pixels = np.asarray(pixels, np.float64)
         if pixels.ndim != 3 or pixels.shape[::2] != (self.num_envs, 2):
             raise ValueError(f"pixels must have shape ({self.num_envs}, K, 2), got {pixels.shape}")
-        positions = self.sim.positions()
+        positions = self._state_positions()
         points, hits = [], []
         for b in envs:
             p, h = self.camera.raycast_pixels(self._single_batches[b], positions[self.batch.env_slice(b)], pixels[b : b + 1],
