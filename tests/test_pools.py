@@ -10,7 +10,7 @@ import torch
 import pytest
 
 from conftest import coarse_sim_config
-from fcbv.data.pools import DeformationPool, PoolConfig, build_pools, match_by_canonical
+from fcbv.data.pools import DeformationPool, PoolConfig, build_pools, front_share_by_state, match_by_canonical
 from fcbv.sim.camera import CameraConfig
 from fcbv.sim.env import GarmentEnv
 from fakes import tiny_network
@@ -73,6 +73,23 @@ def test_rerun_skips_garments_already_in_the_pool(pool: DeformationPool) -> None
     assert (pool.root / "garment-000.npz").stat().st_mtime_ns == before
 
 
+def test_front_share_is_near_one_flat_and_near_zero_turned_over(pool: DeformationPool, tmp_path: Path) -> None:
+    """The pool records, state by state, the share of visible points on the front layer; a flat
+    top shows its front, the same top turned over (180 degrees about its long axis) its back."""
+    from fcbv.data.shards import sha256_of
+
+    recorded = json.loads((pool.root / "pool.json").read_text())["front_share"]
+    assert recorded["garments"] == 2 and len(recorded["by_state"]) == 3
+    assert recorded["by_state"][0] > 0.9 and all(0.0 <= s <= 1.0 for s in recorded["by_state"])
+    flat = pool.positions(0)[0]
+    turned = flat * np.array([-1.0, 1.0, -1.0], np.float32) + np.array([0.0, 0.0, flat[:, 2].max()], np.float32)
+    np.savez(tmp_path / "garment-000.npz", positions=np.stack([flat, turned]))
+    (tmp_path / "pool.json").write_text(json.dumps(
+        {"settings": {}, "garments": {"0": {"file": "garment-000.npz", "states": 2, "sha256": sha256_of(tmp_path / "garment-000.npz")}}}))
+    shares = front_share_by_state(DeformationPool(tmp_path, pool.env))
+    assert shares.shape == (2,) and shares[0] > 0.9 and shares[1] < 0.1, shares
+
+
 def test_data_pools_command(tmp_path: Path, capsys) -> None:
     from fcbv.cli import main
 
@@ -82,7 +99,10 @@ def test_data_pools_command(tmp_path: Path, capsys) -> None:
         "sim:\n  garments:\n    edge_length: 0.05\n  camera:\n    num_points: 300\n"
     )
     assert main(["data", "pools", "--config", str(config)]) == 0
-    assert "1 garments, 2 states each" in capsys.readouterr().out
+    out = capsys.readouterr().out
+    assert "1 garments, 2 states each; visible front share by state: " in out
+    shares = [float(s) for s in out.split("by state: ")[1].split()]
+    assert len(shares) == 2 and shares[0] > 0.9
     assert (tmp_path / "pool" / "garment-450.npz").exists()
 
 

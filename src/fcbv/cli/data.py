@@ -40,7 +40,9 @@ def run_pools(cfg: Namespace) -> int:
 
     config = cfg.pools
     return run_job(config, build_pools, interrupted_message,
-                   lambda manifest: print(f"{config.out}: {len(manifest['garments'])} garments, {config.states} states each"))
+                   lambda manifest: print(f"{config.out}: {len(manifest['garments'])} garments, {config.states} states each; "
+                                          "visible front share by state: "
+                                          + " ".join(f"{s:.2f}" for s in manifest["front_share"]["by_state"])))
 
 
 def data_info_arguments(parser: ArgumentParser) -> None:

@@ -91,6 +91,11 @@ def build_pools(config: PoolConfig, progress: bool = True) -> dict:
         atomic_write_bytes(root / POOL_MANIFEST, lambda f: f.write(json.dumps(manifest, indent=1).encode()))
         if progress:
             print(f"{root}: {len(manifest['garments'])} / {len(ids)} garments", flush=True)
+    held = len(manifest["garments"])
+    if manifest.get("front_share", {}).get("garments") != held:  # new garments, or a pool older than the statistic
+        shares = front_share_by_state(DeformationPool(root, env), config.batch_size, config.seed)
+        manifest["front_share"] = {"garments": held, "by_state": [round(float(s), 4) for s in shares]}
+        atomic_write_bytes(root / POOL_MANIFEST, lambda f: f.write(json.dumps(manifest, indent=1).encode()))
     return manifest
 
 
@@ -159,6 +164,30 @@ class DeformationPool:
         batch = GarmentBatch.from_garments(garments)
         q = np.concatenate([self.positions(g)[k] for g, k in pairs])
         return self.env.camera.observe(batch, q, [np.random.default_rng(rng.integers(1 << 62)) for _ in pairs])
+
+
+def front_share_by_state(pool: "DeformationPool", batch_size: int = 8, seed: int = 0) -> np.ndarray:
+    """How much of the outside front a pool shows, state by state: for state index ``k``, the
+    share of the camera's points that lie on the garment's front layer (canonical side > 0),
+    averaged over the pool's garments. A flat top shows ~0.95 front; a state whose top has
+    flipped over shows its back, so a chain's shares say how often its actions flip the garment.
+
+    Args:
+        pool: The pool to render (one observation per garment and state, drawn with ``seed``).
+        batch_size: Observations rendered in one camera pass.
+
+    Returns:
+        Shape ``(S,)`` for states ``0 .. S - 1``, with ``S`` the fewest states of any garment.
+    """
+    states = min(pool.num_states(g) for g in pool.garment_ids)
+    pairs = [(g, k) for g in pool.garment_ids for k in range(states)]
+    rng = np.random.default_rng(seed)
+    shares = np.empty(len(pairs))
+    for start in range(0, len(pairs), batch_size):
+        chunk = pairs[start : start + batch_size]
+        for i, obs in enumerate(pool.observe(chunk, rng)):
+            shares[start + i] = np.mean(obs.canonical[:, 2] > 0)
+    return shares.reshape(len(pool.garment_ids), states).mean(axis=0)
 
 
 def match_by_canonical(a: np.ndarray, b: np.ndarray, side_weight: float = 1.0) -> tuple[np.ndarray, np.ndarray]:
