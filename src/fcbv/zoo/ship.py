@@ -131,15 +131,20 @@ def _training_data(config: Path) -> list[str]:
     return [str(r) for r in roots] if isinstance(roots, list) else []
 
 
+def _provenance_rows(entry: dict, data_roots: list[str], license_: str) -> list[str]:
+    """The rows both kinds of ``MODEL_CARD.md`` share: license, commit, training config and data."""
+    return [f"| license | {license_} |",
+            f"| commit | `{entry['commit']}` |",
+            f"| training config | `{entry['config']}` (shipped as `config.yaml`) |",
+            f"| training data | {', '.join(f'`{r}`' for r in data_roots) or 'see the config'} |"]
+
+
 def model_card(entry: dict, data_roots: list[str], license_: str) -> str:
     """``MODEL_CARD.md`` of a zoo entry: what it is, its data, config, commit and license, how
     it selects, and its metrics with 95 % intervals from the evaluation that measured them."""
     lines = [f"# {entry['name']} (version {entry['version']})", "", entry.get("description") or "FCBV-Net policy.", "",
              "| | |", "|---|---|",
-             f"| license | {license_} |",
-             f"| commit | `{entry['commit']}` |",
-             f"| training config | `{entry['config']}` (shipped as `config.yaml`) |",
-             f"| training data | {', '.join(f'`{r}`' for r in data_roots) or 'see the config'} |",
+             *_provenance_rows(entry, data_roots, license_),
              f"| ONNX graphs | N = {entry['num_points']} points |",
              f"| selection | {', '.join(f'`{k}: {v}`' for k, v in entry.get('selection', {}).items()) or 'PolicyConfig defaults'} |", ""]
     evaluation = entry.get("evaluation") or {}
@@ -417,10 +422,7 @@ def features_card(entry: dict, data_roots: list[str], sizes: dict[str, int], lic
              entry.get("description") or "F_feat, the dense geometric features, with the pre-training checkpoint to train it on.", "",
              "| | |", "|---|---|",
              "| kind | features: F_feat and its resumable pre-training |",
-             f"| license | {license_} |",
-             f"| commit | `{entry['commit']}` |",
-             f"| training config | `{entry['config']}` (shipped as `config.yaml`) |",
-             f"| training data | {', '.join(f'`{r}`' for r in data_roots) or 'see the config'} |",
+             *_provenance_rows(entry, data_roots, license_),
              f"| F_feat | D = {training['feature_dim']}, {training['parameters']:,} parameters |",
              f"| training | epoch {training['epoch']} (counted from 0), global step {training['global_step']} |",
              f"| resumed from | {resumed} |", "",
