@@ -13,7 +13,7 @@ import pytest
 SRC = Path(__file__).resolve().parents[1] / "src"
 
 #: Each layer of ``fcbv`` and the layers it may import (docs/architecture.md). The shared words
-#: (vocabulary, config, io, wandb_run) are below everything; the simulator knows nothing of learning;
+#: (vocabulary, config, io, wandb_run; wandb_run uses io) are below everything; the simulator knows nothing of learning;
 #: the networks need only the label semantics of the data; policies wrap networks and produce
 #: the simulator's actions; data collection runs policies; eval, zoo and the CLI sit on top (the
 #: trainer reads the zoo for ``--ckpt_path zoo:NAME``).
@@ -21,7 +21,7 @@ LAYERS: dict[str, set[str]] = {
     "vocabulary": set(),
     "io": set(),
     "config": set(),
-    "wandb_run": set(),  # whether and how a command logs to W&B
+    "wandb_run": {"io"},  # whether and how a command logs to W&B; its warning is one line (io.one_line)
     "sim": {"vocabulary", "io", "config", "wandb_run"},
     "data.labels": {"vocabulary", "io", "config", "wandb_run"},  # what an annotated transition's labels mean
     "models": {"vocabulary", "io", "config", "wandb_run", "data.labels"},

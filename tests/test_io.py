@@ -1,4 +1,5 @@
-"""Whole-or-nothing writes (fcbv.io): content, permissions of a plain open, nothing left on error."""
+"""Whole-or-nothing writes (fcbv.io): content, permissions of a plain open, nothing left on error;
+an error message as one line."""
 
 from __future__ import annotations
 
@@ -8,7 +9,7 @@ from pathlib import Path
 
 import pytest
 
-from fcbv.io import atomic_write_bytes, sha256_of
+from fcbv.io import atomic_write_bytes, one_line, sha256_of
 
 
 def test_an_atomic_write_has_ordinary_permissions_and_leaves_no_temporary(tmp_path: Path) -> None:
@@ -33,3 +34,9 @@ def test_a_failed_write_keeps_the_old_file_and_leaves_no_temporary(tmp_path: Pat
     with pytest.raises(RuntimeError, match="disk full"):
         atomic_write_bytes(tmp_path / "results.json", fails)
     assert (tmp_path / "results.json").read_text() == "old" and [p.name for p in tmp_path.iterdir()] == ["results.json"]
+
+
+def test_one_line_strips_and_joins_the_non_blank_lines() -> None:
+    assert one_line(ValueError("bad value\n  in \"a.yaml\", line 2:\n\n    key:  [1\n        ^\n")) == \
+        'bad value in "a.yaml", line 2: key:  [1 ^'
+    assert one_line(RuntimeError(" \n ")) == ""

@@ -1,5 +1,6 @@
 """Files written whole or not at all: a temporary file beside the target, flushed to disk, then
-an atomic rename; files get the permissions a plain ``open`` would give them. And their sha256."""
+an atomic rename; files get the permissions a plain ``open`` would give them. And their sha256,
+and an error message as the one line that goes into another message or onto stderr."""
 
 from __future__ import annotations
 
@@ -59,6 +60,11 @@ def unlink_quietly(path: Path) -> None:
         path.unlink()
     except FileNotFoundError:
         pass
+
+
+def one_line(message: object) -> str:
+    """``message`` as one line: its non-blank lines stripped and joined by spaces."""
+    return " ".join(part.strip() for part in str(message).splitlines() if part.strip())
 
 
 def check_writable(folder: str | Path, message: str = "output folder {folder!r} is not writable ({reason})") -> Path:

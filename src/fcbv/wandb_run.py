@@ -19,6 +19,8 @@ import sys
 from pathlib import Path
 from typing import Any, Callable
 
+from fcbv.io import one_line
+
 #: The W&B project every fcbv run logs to.
 PROJECT = "fcbv"
 
@@ -72,7 +74,7 @@ def log_run(what: str, log: Callable[[Any, Any], None], *, name: str, group: str
         return True
     except (Exception, KeyboardInterrupt) as error:
         _finish_quietly(run)
-        message = " ".join(str(error).split()) or type(error).__name__
+        message = one_line(error) or type(error).__name__
         print(f"fcbv: warning: W&B: {what} not logged ({message}); its files are written as they are", file=sys.stderr)
         return False
 

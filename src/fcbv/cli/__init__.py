@@ -29,7 +29,7 @@ from typing import Callable, Sequence
 
 from jsonargparse import ArgumentParser, Namespace
 
-from fcbv.cli.common import UsageError, one_line
+from fcbv.cli.common import UsageError
 from fcbv.cli.data import (collect_arguments, data_info_arguments, pools_arguments, relabel_arguments, run_collect,
                            run_data_info, run_pools, run_relabel)
 from fcbv.cli.demo import DEMO_CONFIG, DEMO_POLICIES, demo_arguments, run_demo
@@ -41,6 +41,7 @@ from fcbv.cli.train import (LIGHTNING_SUBCOMMANDS, features_eval_arguments, feat
                             run_features_export, run_lightning)
 from fcbv.cli.zoo import (run_zoo_add, run_zoo_add_features, run_zoo_clear, run_zoo_download, run_zoo_list, zoo_add_arguments,
                           zoo_add_features_arguments, zoo_clear_arguments, zoo_download_arguments, zoo_list_arguments)
+from fcbv.io import one_line
 
 __all__ = ["ACTIONS", "DEMO_CONFIG", "DEMO_POLICIES", "INFER_SCHEMA", "LIGHTNING_SUBCOMMANDS", "SUBCOMMANDS", "TRAIN_MODULES",
            "Subcommand", "UsageError", "build_parser", "main", "missing_extra_message", "parse_subcommand", "usage"]

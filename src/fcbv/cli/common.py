@@ -2,7 +2,8 @@
 2, the mapping of a library's known errors onto it, warnings as one line each, the device
 check, and the dataclass-group arguments.
 
-Only the standard library and jsonargparse are imported here; everything a handler needs
+Only the standard library, jsonargparse and :mod:`fcbv.io` (whose :func:`~fcbv.io.one_line`
+is the one-line form of a message) are imported here; everything a handler needs
 beyond that is imported inside it, so ``fcbv --help`` and ``fcbv demo`` stay light.
 """
 
@@ -14,17 +15,14 @@ from typing import Callable, Iterator, TypeVar
 
 from jsonargparse import ArgumentParser
 
+from fcbv.io import one_line
+
 C = TypeVar("C")
 T = TypeVar("T")
 
 
 class UsageError(Exception):
     """Bad user input; the message names the fault and ``main`` exits with code 2."""
-
-
-def one_line(message: object) -> str:
-    """``message`` as one line: its non-blank lines stripped and joined by spaces."""
-    return " ".join(part.strip() for part in str(message).splitlines() if part.strip())
 
 
 @contextmanager

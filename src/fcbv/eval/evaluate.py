@@ -28,7 +28,7 @@ from pathlib import Path
 import numpy as np
 
 from fcbv.config import check_ranges
-from fcbv.io import atomic_write_bytes, check_writable, sha256_of
+from fcbv.io import atomic_write_bytes, check_writable, one_line, sha256_of
 from fcbv.eval.diagnostics import DIAGNOSTICS_HEAD, diagnostics_rows, format_diagnostics, summarise_actions
 from fcbv.eval.metrics import drop80, pad_trajectory, paired_comparison, summarise
 from fcbv.eval.rollout import CrumpledStarts, crumpled_starts, rollout_with_log, trial_starts
@@ -146,7 +146,7 @@ def mesh_settings(folder: Path, names: list[str]) -> dict[str, dict]:
     try:
         settings = yaml.safe_load(source.read_text()) or {}
     except yaml.YAMLError as error:
-        raise GarmentError(f"{source}: not valid YAML ({' '.join(str(error).split())})") from None
+        raise GarmentError(f"{source}: not valid YAML ({one_line(error)})") from None
     if not isinstance(settings, dict):
         raise GarmentError(f"{source}: expected a mapping of mesh file name -> {{scale, up_axis}}, got {type(settings).__name__}")
     for name, entry in settings.items():

@@ -32,7 +32,7 @@ import shutil
 import tempfile
 from pathlib import Path
 
-from fcbv.io import atomic_write_bytes
+from fcbv.io import atomic_write_bytes, one_line
 from fcbv.zoo import ZooError, file_entry, manifest_path, read_manifest
 
 #: Zoo names are folder and cache names: lower-case letters, digits, dots, dashes, underscores.
@@ -399,16 +399,12 @@ def shipped_config(config: Path) -> tuple[bytes, str | None]:
     try:
         loaded = yaml.safe_load(raw)
     except yaml.YAMLError as error:
-        raise ZooError(f"config {config}: not valid YAML ({_one_line(error)})") from None
+        raise ZooError(f"config {config}: not valid YAML ({one_line(error)})") from None
     if not isinstance(loaded, dict) or not loaded.get("ckpt_path"):
         return raw, None
     resumed_from = str(loaded["ckpt_path"])
     loaded["ckpt_path"] = None
     return yaml.safe_dump(loaded, sort_keys=False).encode(), resumed_from
-
-
-def _one_line(error: BaseException) -> str:
-    return " ".join(str(error).split())
 
 
 def features_card(entry: dict, data_roots: list[str], sizes: dict[str, int], license_: str) -> str:
@@ -494,7 +490,7 @@ def add_features(checkpoint: str | Path, name: str, config: str | Path, *, versi
     try:
         model = load_pretrainer(checkpoint)
     except (ValueError, TypeError, RuntimeError) as error:
-        raise ZooError(f"{checkpoint}: its F_feat does not load ({_one_line(error)})") from None
+        raise ZooError(f"{checkpoint}: its F_feat does not load ({one_line(error)})") from None
     commit = source_commit()
     training = {"model_class": PRETRAINER_CLASS, "checkpoint": f"{name}.ckpt", "export": f"{name}.pt",
                 "epoch": metrics["epoch"], "global_step": metrics["global_step"], "feature_dim": model.features.dim,
