@@ -178,12 +178,11 @@ class GarmentEnv:
         self._require_reset()
         single = isinstance(action, Action)
         actions = [action] if single else list(action)
-        if len(actions) != self.num_envs:
-            raise ValueError(f"need one action per environment ({self.num_envs}), got {len(actions)}")
+        self._check_one_action_per_env(actions)
         actions = [a if isinstance(a, Action) else Action(**a) for a in actions]
-        pixels = np.array([[a.p1, a.p2] for a in actions], dtype=np.float64)
+        pixels = _action_pixels(actions)
         self.camera.validate_pixels(pixels)
-        grasp_points, grasp_hit, place_points = self.action_points(actions)
+        grasp_points, grasp_hit, place_points = self._action_points(actions, pixels)
         scripts = []
         for env, a in enumerate(actions):
             if a.primitive is Primitive.DONE or self.done[env]:
@@ -229,9 +228,17 @@ class GarmentEnv:
         points ``(B, 3)`` (see :meth:`step`'s ``info``). An action's own points are taken as
         they are; only the environments whose action has none are ray-cast."""
         self._require_reset()
+        self._check_one_action_per_env(actions)
+        return self._action_points(actions, _action_pixels(actions))
+
+    def _check_one_action_per_env(self, actions: Sequence) -> None:
+        """A ``ValueError`` unless there is one action per environment."""
         if len(actions) != self.num_envs:
             raise ValueError(f"need one action per environment ({self.num_envs}), got {len(actions)}")
-        pixels = np.array([[a.p1, a.p2] for a in actions], dtype=np.float64)
+
+    def _action_points(self, actions: Sequence[Action], pixels: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """:meth:`action_points` of ``actions`` already checked against the batch, given their
+        pixels ``(B, 2, 2)``."""
         grasp_points = np.zeros((self.num_envs, 2, 3), np.float32)
         grasp_hit = np.zeros((self.num_envs, 2), bool)
         place_points = self.table_points(pixels[:, 1])
@@ -343,6 +350,11 @@ class GarmentEnv:
     def _require_reset(self) -> None:
         if self.sim is None:
             raise RuntimeError("call GarmentEnv.reset(...) before stepping or observing")
+
+
+def _action_pixels(actions: Sequence[Action]) -> np.ndarray:
+    """The actions' ``p1`` and ``p2`` as ``(B, 2, 2)`` float64 pixels."""
+    return np.array([[a.p1, a.p2] for a in actions], dtype=np.float64)
 
 
 def _same_garments(a: GarmentBatch | None, b: GarmentBatch) -> bool:
