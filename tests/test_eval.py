@@ -191,6 +191,11 @@ def test_an_evaluation_resumes_with_the_rows_it_kept(tmp_path: Path, monkeypatch
     assert first == renamed != retrained
     monkeypatch.setattr(evaluation, "code_fingerprint", lambda: "other code")
     assert evaluation.method_fingerprint(MethodConfig("A", "fcbv", checkpoint=str(checkpoint)), config(tmp_path, methods)) != retrained
+    member = tmp_path / "member.ckpt"
+    member.write_bytes(b"member 1")
+    ensemble = evaluation.method_fingerprint(MethodConfig("A", "fcbv", checkpoint=str(checkpoint), ensemble=[str(member)]), config(tmp_path, methods))
+    member.write_bytes(b"member 2")
+    assert evaluation.method_fingerprint(MethodConfig("A", "fcbv", checkpoint=str(checkpoint), ensemble=[str(member)]), config(tmp_path, methods)) != ensemble
 
 
 @pytest.mark.parametrize("flags, message", [
@@ -216,6 +221,10 @@ def test_a_missing_checkpoint_fails_before_any_rollout(tmp_path: Path, capsys, m
     methods = f"[{{name: Random, policy: random}}, {{name: Late, policy: fcbv, checkpoint: {tmp_path}/none.ckpt}}]"
     assert main(["evaluate", "--evaluate.methods", methods, "--evaluate.workers", "2", "--evaluate.out", str(tmp_path / "eval")]) == 2
     assert f"no such file for method 'Late': checkpoint {tmp_path}/none.ckpt" in capsys.readouterr().err
+    (tmp_path / "one.ckpt").write_bytes(b"weights")
+    methods = f"[{{name: Both, policy: fcbv, checkpoint: {tmp_path}/one.ckpt, ensemble: [{tmp_path}/two.ckpt]}}]"
+    assert main(["evaluate", "--evaluate.methods", methods, "--evaluate.out", str(tmp_path / "eval")]) == 2
+    assert f"no such file for method 'Both': ensemble {tmp_path}/two.ckpt" in capsys.readouterr().err
 
 
 def test_ctrl_c_in_fcbv_evaluate_names_the_kept_methods_and_exits_130(tmp_path: Path, capsys, monkeypatch) -> None:

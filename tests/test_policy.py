@@ -11,7 +11,7 @@ import torch
 
 from fcbv.policy.select import (PAIR_HEADS, PolicyConfig, SelectingPolicy, best_pair, choose_candidates, decision_action, farthest_pair,
                                 place_pixel)
-from fcbv.policy.torch_backend import torch_policy
+from fcbv.policy.torch_backend import EnsembleBackend, torch_policy
 from fcbv.vocabulary import Primitive
 from fakes import fake_batch, trained_checkpoint
 
@@ -261,6 +261,76 @@ def test_torch_policy_from_a_checkpoint_acts_on_an_observation(features_file, tm
     action = policy.act(obs)
     if action.primitive is not Primitive.DONE:
         assert any(np.allclose(action.p1, px) for px in obs.pixels)
+
+
+class ScaledBackend(FixedBackend):
+    """FixedBackend whose NN_Q values are its descriptors' Q sum times ``scale``, with 3-wide
+    descriptors (so an ensemble of members of different widths can be told apart)."""
+
+    def __init__(self, logits, q, scale: float):
+        super().__init__(logits, q)
+        self.scale = scale
+
+    def scores(self, points, colors, pixels):
+        out = super().scores(points, colors, pixels)
+        out["descriptors"] = out["descriptors"][..., :3] * self.scale
+        return out
+
+    def pair_values(self, first, second):
+        assert first.shape[-1] == 3 and second.shape[-1] == 3
+        return first[:, 0] + second[:, 0]
+
+
+def test_ensemble_averages_logits_q_and_each_members_own_pair_values() -> None:
+    q1, q2 = np.zeros((4, 6), np.float32), np.zeros((4, 6), np.float32)
+    q1[0, 1], q2[0, 1] = 4.0, 2.0
+    a, b = FixedBackend([1, 0, 0, 0], q1), ScaledBackend([0, 3, 0, 0], q2, scale=10.0)
+    ensemble = EnsembleBackend([a, b])
+    obs = observation()
+    out = ensemble.scores(obs.points[None], obs.colors[None], obs.pixels[None])
+    np.testing.assert_allclose(out["logits"][0], [0.5, 1.5, 0, 0])
+    np.testing.assert_allclose(out["q"][0, 0, 1], 3.0)
+    assert out["descriptors"].shape == (1, 4, 6, 11 + 3)
+    d = out["descriptors"][0, 0]
+    # member a: 4 + 0 = 4; member b: its own descriptors, 10 * (2 + 0) = 20; the mean is 12
+    np.testing.assert_allclose(ensemble.pair_values(d[[1]], d[[0]]), [12.0])
+    with pytest.raises(ValueError, match="width 14"):
+        ensemble.pair_values(d[[1], :11], d[[0], :11])
+    with pytest.raises(RuntimeError, match="scores call"):
+        EnsembleBackend([a]).pair_values(d[[1]], d[[0]])
+    with pytest.raises(ValueError, match="at least one member"):
+        EnsembleBackend([])
+
+
+def test_an_ensemble_decides_by_the_mean_where_its_members_disagree() -> None:
+    """Member a ranks fling pair (1, 5) first, member b pair (2, 5); by their mean (2, 5) wins,
+    and the mean primitive logits pick Fling although b alone would Drag."""
+    q1, q2 = np.zeros((4, 6), np.float32), np.zeros((4, 6), np.float32)
+    q1[0, [1, 2, 5]] = [3.0, 2.0, 1.0]
+    q2[0, [1, 2, 5]] = [0.0, 4.0, 1.0]
+    a, b = FixedBackend([4, 0, 0, 0], q1), FixedBackend([0, 1, 0, 0], q2)
+    config = PolicyConfig(candidates=6, min_grasp_width=0.25)
+    obs = observation()
+    alone = [SelectingPolicy(m, config).decide([obs])[0] for m in (a, b)]
+    both = SelectingPolicy(EnsembleBackend([a, b]), config).decide([obs])[0]
+    assert alone[0]["primitive"] == "fling" and sorted(alone[0]["index"]) == [1, 5]
+    assert alone[1]["primitive"] == "drag"
+    assert both["primitive"] == "fling" and sorted(both["index"]) == [2, 5]
+
+
+def test_torch_policy_of_one_checkpoint_twice_decides_as_the_checkpoint(features_file, tmp_path: Path) -> None:  # noqa: F811
+    trained_checkpoint(features_file, tmp_path / "m.ckpt")
+    batch = fake_batch()
+    obs = SimpleNamespace(points=batch["points"][0].numpy(), colors=batch["colors"][0].numpy(), pixels=batch["pixels"][0].numpy())
+    config = PolicyConfig(candidates=8)
+    single = torch_policy(tmp_path / "m.ckpt", config).decide([obs])[0]
+    twice = torch_policy(tmp_path / "m.ckpt", config, ensemble=[tmp_path / "m.ckpt"])
+    assert isinstance(twice.backend, EnsembleBackend)
+    decision = twice.decide([obs])[0]
+    assert decision["primitive"] == single["primitive"] and decision["index"] == single["index"]
+    np.testing.assert_allclose(decision["probabilities"], single["probabilities"], rtol=1e-5)
+    if single["value"] is not None:
+        assert decision["value"] == pytest.approx(single["value"], rel=1e-5)
 
 
 def test_place_pixel_lays_on_the_point_or_mirrors_the_pick_through_it() -> None:

@@ -45,6 +45,7 @@ class MethodConfig:
     selection: PolicyConfig = field(default_factory=PolicyConfig)
     features: str | None = None  # ugm: the frozen F_feat export
     template_garment: int = 0  # ugm: the flat template garment (a training garment)
+    ensemble: list[str] = field(default_factory=list)  # fcbv: more checkpoints whose scores are averaged with checkpoint's (our choice; the paper decides with one network)
     oracle_place: str | None = None  # oracle: None (where a flap belongs) | point | mirror (confined to a place head over the cloud, see OraclePolicy)
 
 
@@ -99,7 +100,7 @@ def make_method(method: MethodConfig, config: EvalConfig):
 
     return make_policy(method.policy, checkpoint=method.checkpoint, features=method.features, selection=method.selection,
                        oracle_place=method.oracle_place, seed=config.seed, device=config.model_device,
-                       template_garment=method.template_garment, what=f"method {method.name!r}")
+                       template_garment=method.template_garment, ensemble=method.ensemble, what=f"method {method.name!r}")
 
 
 #: Mesh files a ``meshes`` folder contributes (by suffix, any case).
@@ -248,7 +249,8 @@ def interrupted_message(config: EvalConfig) -> str:
 def check_method_files(methods: list[MethodConfig]) -> None:
     """A ``ValueError`` naming every method whose checkpoint or features file is missing, before
     any rollout runs (with workers, a late method would otherwise fail after the others ran)."""
-    missing = [f"{m.name!r}: {key} {path}" for m in methods for key, path in (("checkpoint", m.checkpoint), ("features", m.features))
+    missing = [f"{m.name!r}: {key} {path}" for m in methods
+               for key, path in (("checkpoint", m.checkpoint), ("features", m.features), *(("ensemble", c) for c in m.ensemble))
                if path and not Path(path).is_file()]
     if missing:
         raise ValueError("no such file for method " + "; ".join(missing))
@@ -314,9 +316,15 @@ def method_fingerprint(method: MethodConfig, config: EvalConfig, shared: dict | 
     computed once for all methods of a run)."""
     settings = asdict(method)
     settings.pop("name")
+    def file(path):
+        return None if not path else {"path": path, "sha256": sha256_of(Path(path)) if Path(path).is_file() else None}
+
     for key in ("checkpoint", "features"):
-        path = settings.get(key)
-        settings[key] = None if not path else {"path": path, "sha256": sha256_of(Path(path)) if Path(path).is_file() else None}
+        settings[key] = file(settings.get(key))
+    if settings["ensemble"]:
+        settings["ensemble"] = [file(path) for path in settings["ensemble"]]
+    else:  # one network: the settings say so as they did before ensembles existed
+        del settings["ensemble"]
     settings.update(evaluation_settings(config) if shared is None else shared)
     return hashlib.sha256(json.dumps(settings, sort_keys=True, default=str).encode()).hexdigest()
 

@@ -14,6 +14,8 @@ policy is built, so the oracle and random actions need no torch.
 
 from __future__ import annotations
 
+from typing import Sequence
+
 from fcbv.policy.base import Policy
 from fcbv.policy.exploration import EpsilonMixture, RandomPolicy
 from fcbv.policy.oracle import NEEDED_LANDMARKS, OracleConfig, OraclePolicy
@@ -62,6 +64,7 @@ def make_policy(
     seed: int = 0,
     device: str = "cpu",
     template_garment: int = 0,
+    ensemble: Sequence[str] = (),
     what: str = "policy",
 ) -> Policy:
     """The policy ``name`` (:data:`POLICY_NAMES` or an alias).
@@ -78,6 +81,8 @@ def make_policy(
         seed: The random draws' seed (random actions, the mixture, UGM's template).
         device: Where a network runs.
         template_garment: ``ugm``: its flat template garment.
+        ensemble: ``fcbv``: more FCBV-Net checkpoints whose scores are averaged with
+            ``checkpoint``'s (:class:`~fcbv.policy.torch_backend.EnsembleBackend`).
         what: How errors name the policy (``"method 'FCBV-Net'"``, say).
     """
     name = canonical_name(name, what)
@@ -85,6 +90,8 @@ def make_policy(
         field, meaning = NEEDS[name]
         if not {"checkpoint": checkpoint, "features": features}[field]:
             raise ValueError(f"{what}: policy {name} needs {field}: {meaning}")
+    if ensemble and name != "fcbv":
+        raise ValueError(f"{what}: ensemble averages FCBV-Net checkpoints; policy {name} takes none")
     selection = selection or PolicyConfig()
     if name == "oracle":
         return OraclePolicy(oracle, place=oracle_place)
@@ -98,6 +105,5 @@ def make_policy(
         return UGMPolicyTransfer(features, template_garment, selection.num_points, device, seed)
     from fcbv.policy.torch_backend import sim_sf_policy, torch_policy
 
-    build = torch_policy if name == "fcbv" else sim_sf_policy
-    model = build(checkpoint, selection, device)
+    model = torch_policy(checkpoint, selection, device, ensemble=ensemble) if name == "fcbv" else sim_sf_policy(checkpoint, selection, device)
     return EpsilonMixture(model, epsilon, seed) if epsilon > 0 else model

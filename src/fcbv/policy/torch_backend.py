@@ -4,12 +4,13 @@ trained :class:`~fcbv.models.sim_sf.SimSF` scoring images."""
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Sequence
 
 import numpy as np
 import torch
 from torch.utils.data import default_collate
 
-from fcbv.policy.select import ImageSelectingPolicy, PolicyConfig, SelectingPolicy
+from fcbv.policy.select import ImageSelectingPolicy, PolicyConfig, ScoringBackend, SelectingPolicy
 
 
 class TorchBackend:
@@ -48,13 +49,60 @@ class TorchBackend:
         return self.model.pair_values(a, b).cpu().numpy()
 
 
+class EnsembleBackend:
+    """Scores with ``M`` back ends and averages them (our choice; the paper decides with one
+    network): for a cloud the members' primitive logits and Q maps are averaged,
+
+    .. math::
+        \bar z = \frac{1}{M}\sum_m z_m, \qquad \bar Q(p) = \frac{1}{M}\sum_m Q_m(p),
+
+    and a candidate pair's NN_Q value is the mean of the members' values, each member scoring
+    its own descriptors: ``descriptors`` are the members' side by side, ``(B, 4, N, D_1 + ... +
+    D_M)``, and :meth:`pair_values` splits them again. Every member sees the same cloud, so an
+    ensemble of networks trained alike averages out what one training run's noise adds to the
+    values that selection then maximises over.
+
+    Args:
+        members: At least one back end, each with ``scores`` and ``pair_values``.
+    """
+
+    def __init__(self, members: Sequence[ScoringBackend]) -> None:
+        if not members:
+            raise ValueError("an ensemble needs at least one member")
+        self.members = list(members)
+        self.widths: list[int] | None = None
+
+    def scores(self, points: np.ndarray, colors: np.ndarray, pixels: np.ndarray) -> dict[str, np.ndarray]:
+        """As one member's (``logits (B, 4)``, ``q (B, 4, N)``), averaged; ``descriptors``
+        ``(B, 4, N, sum D_m)``."""
+        outs = [m.scores(points, colors, pixels) for m in self.members]
+        self.widths = [o["descriptors"].shape[-1] for o in outs]
+        return {"logits": np.mean([o["logits"] for o in outs], axis=0), "q": np.mean([o["q"] for o in outs], axis=0),
+                "descriptors": np.concatenate([o["descriptors"] for o in outs], axis=-1)}
+
+    def pair_values(self, first: np.ndarray, second: np.ndarray) -> np.ndarray:
+        """Descriptor pairs ``(P, sum D_m)`` as :meth:`scores` gave them -> the members' mean
+        NN_Q value ``(P,)``."""
+        if self.widths is None:
+            raise RuntimeError("EnsembleBackend.pair_values needs the descriptors of a scores call")
+        if first.shape[-1] != sum(self.widths) or second.shape[-1] != sum(self.widths):
+            raise ValueError(f"descriptors of width {sum(self.widths)} expected (members {self.widths}), "
+                             f"got {first.shape[-1]} and {second.shape[-1]}")
+        cuts = np.cumsum(self.widths)[:-1]
+        values = [m.pair_values(a, b) for m, a, b in zip(self.members, np.split(first, cuts, axis=-1), np.split(second, cuts, axis=-1))]
+        return np.mean(values, axis=0)
+
+
 def torch_policy(checkpoint: str | Path, config: PolicyConfig | None = None, device: str = "cpu",
-                 points: bool = False) -> SelectingPolicy:
+                 points: bool = False, ensemble: Sequence[str | Path] = ()) -> SelectingPolicy:
     """The FCBV-Net policy of a checkpoint (loaded with ``weights_only``) on the torch back end;
-    ``points``: its actions carry their 3D points (:class:`SelectingPolicy`)."""
+    ``points``: its actions carry their 3D points (:class:`SelectingPolicy`); ``ensemble``: more
+    FCBV-Net checkpoints whose scores are averaged with ``checkpoint``'s (:class:`EnsembleBackend`)."""
     from fcbv.models.fcbv_net import FCBVNet
 
-    return SelectingPolicy(TorchBackend(FCBVNet.load_checkpoint(checkpoint), device), config, points=points)
+    backends = [TorchBackend(FCBVNet.load_checkpoint(c), device) for c in [checkpoint, *ensemble]]
+    backend = backends[0] if len(backends) == 1 else EnsembleBackend(backends)
+    return SelectingPolicy(backend, config, points=points)
 
 
 class ImageTorchBackend(TorchBackend):
