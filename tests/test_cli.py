@@ -254,6 +254,21 @@ def test_shipped_pool_configs_parse_into_their_settings(path: Path) -> None:
         assert list(pools.actions.primitive_weights) == text["actions"]["primitive_weights"]
 
 
+@pytest.mark.parametrize("path", sorted((Path(__file__).parents[1] / "configs" / "eval").glob("*.yaml")), ids=lambda p: p.stem)
+def test_shipped_evaluation_configs_parse_into_their_methods(path: Path) -> None:
+    """Every shipped evaluation config loads through `fcbv evaluate` into an EvalConfig with the
+    file's methods, checkpoints and ensembles, in order."""
+    from fcbv.cli import _rewrite_config_flags, build_parser
+
+    parser = build_parser("evaluate")
+    evaluation = parser.instantiate(parser.parse_args(_rewrite_config_flags("evaluate", ["--config", str(path)]))).evaluate
+    text = yaml.safe_load(path.read_text())
+    assert [m.name for m in evaluation.methods] == [m["name"] for m in text["methods"]]
+    assert [m.checkpoint for m in evaluation.methods] == [m.get("checkpoint") for m in text["methods"]]
+    assert [m.ensemble for m in evaluation.methods] == [m.get("ensemble", []) for m in text["methods"]]
+    assert set(text.get("paired_with", [])) <= {m.name for m in evaluation.methods}
+
+
 @pytest.mark.parametrize("command", [["fit", "--help"], ["export", "--ckpt", "model.ckpt", "--out", "exports/x", "--num_points", "100"]])
 def test_a_command_of_the_training_extras_says_how_to_install_them(command, tmp_path: Path) -> None:
     """Without the train extra (its modules blocked), a command that needs torch is one line
