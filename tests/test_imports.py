@@ -24,13 +24,14 @@ LAYERS: dict[str, set[str]] = {
     "wandb_run": {"io"},  # whether and how a command logs to W&B; its warning is one line (io.one_line)
     "sim": {"vocabulary", "io", "config", "wandb_run"},
     "data.labels": {"vocabulary", "io", "config", "wandb_run"},  # what an annotated transition's labels mean
-    "models": {"vocabulary", "io", "config", "wandb_run", "data.labels"},
-    "policy": {"vocabulary", "io", "config", "wandb_run", "sim", "models"},
-    "data": {"vocabulary", "io", "config", "wandb_run", "sim", "models", "policy"},
-    "eval": {"vocabulary", "io", "config", "wandb_run", "sim", "models", "policy", "data"},
-    "zoo": {"vocabulary", "io", "config", "wandb_run", "sim", "models", "policy", "data"},
-    "trainer": {"vocabulary", "io", "config", "wandb_run", "sim", "models", "policy", "data", "zoo"},
-    "cli": {"vocabulary", "io", "config", "wandb_run", "sim", "models", "policy", "data", "trainer", "eval", "zoo"},
+    "zoo.hub": {"io", "config"},  # the zoo's manifest, cache and downloads: a zoo:NAME reference resolved anywhere
+    "models": {"vocabulary", "io", "config", "wandb_run", "data.labels", "zoo.hub"},
+    "policy": {"vocabulary", "io", "config", "wandb_run", "sim", "models", "zoo.hub"},
+    "data": {"vocabulary", "io", "config", "wandb_run", "sim", "models", "policy", "zoo.hub"},
+    "eval": {"vocabulary", "io", "config", "wandb_run", "sim", "models", "policy", "data", "zoo.hub"},
+    "zoo": {"vocabulary", "io", "config", "wandb_run", "sim", "models", "policy", "data", "zoo.hub"},
+    "trainer": {"vocabulary", "io", "config", "wandb_run", "sim", "models", "policy", "data", "zoo", "zoo.hub"},
+    "cli": {"vocabulary", "io", "config", "wandb_run", "sim", "models", "policy", "data", "trainer", "eval", "zoo", "zoo.hub"},
 }
 
 
@@ -113,6 +114,8 @@ def _layer(module: str) -> str:
         return ""
     if parts[1] == "data" and len(parts) > 2 and parts[2] == "labels":
         return "data.labels"
+    if parts[1] == "zoo" and len(parts) > 2 and parts[2] in ("hub", "fetch"):
+        return "zoo.hub"
     return parts[1]
 
 

@@ -250,3 +250,50 @@ def test_zoo_add_features_ships_training_checkpoints_only(features_zoo: Path, pr
     with pytest.raises(zoo.ZooError, match="checkpoint .*none.ckpt: no such file"):
         ship.add_features(tmp_path / "none.ckpt", NAME, config, manifest=features_zoo)
     assert features_zoo.read_bytes() == before
+
+
+def test_fcbv_net_and_ugm_load_their_f_feat_by_zoo_name(features_zoo: Path, tmp_path: Path) -> None:
+    """``features: zoo:f-feat-tops`` fetches the entry's export alone (verified, into the cache)
+    and gives the same frozen F_feat as the shipped file; wrong entries are named."""
+    from fakes import tiny_net
+    from fcbv.eval.evaluate import MethodConfig, check_method_files
+    from fcbv.io import sha256_of
+    from fcbv.models.fcbv_net import FCBVNet
+    from fcbv.models.features import load_frozen_features
+    from fcbv.policy.ugm import UGMPolicyTransfer
+    from fcbv.zoo.hub import features_fingerprint
+
+    shipped_file = features_zoo.parent / NAME / "1" / f"{NAME}.pt"
+    shipped = load_frozen_features(shipped_file).state_dict()
+    for reference in (f"zoo:{NAME}", f"zoo:{NAME}@1"):
+        by_name = load_frozen_features(reference).state_dict()
+        assert by_name.keys() == shipped.keys() and all(torch.equal(by_name[k], shipped[k]) for k in shipped)
+    cached = sorted(p.name for p in (tmp_path / "cache").rglob("*") if p.is_file())
+    assert cached == [f"{NAME}.pt"]  # the export alone, not the training checkpoint
+    model = FCBVNet(f"zoo:{NAME}", net=tiny_net())
+    assert all(torch.equal(v, shipped[k]) for k, v in model.features.state_dict().items())
+    ugm = UGMPolicyTransfer(f"zoo:{NAME}")
+    assert all(torch.equal(v, shipped[k]) for k, v in ugm.features.state_dict().items())
+    assert features_fingerprint(f"zoo:{NAME}") == {"path": f"zoo:{NAME}@1", "sha256": sha256_of(shipped_file)}
+    check_method_files([MethodConfig("UGM", "ugm", features=f"zoo:{NAME}")])  # a zoo reference is no missing file
+    with pytest.raises(zoo.ZooError, match="fcbv-tiny v1 is a 'fcbv' entry, not a 'features' one"):
+        load_frozen_features("zoo:fcbv-tiny")
+    with pytest.raises(zoo.ZooError, match=r"f-feat-export v1: no F_feat export \(.pt\) among x.bin"):
+        load_frozen_features("zoo:f-feat-export")
+    with pytest.raises(zoo.ZooError, match="no model 'nope' in the zoo"):
+        FCBVNet("zoo:nope", net=tiny_net())
+
+
+def test_fcbv_fit_names_a_bad_f_feat_setting_before_building_the_model(features_zoo: Path, tmp_path: Path, monkeypatch, capsys) -> None:
+    monkeypatch.chdir(tmp_path)
+    config = pretrain_config(tmp_path / "pretrain.yaml")  # init_features: init.pt, which is not there
+    assert main(["fit", "--config", str(config)]) == 2
+    assert "fcbv fit: error: --model.init_args.init_features init.pt: no such F_feat export" in capsys.readouterr().err
+    assert main(["fit", "--config", str(config), "--model.init_args.init_features", "zoo:fcbv-tiny"]) == 2
+    assert ("fcbv fit: error: --model.init_args.init_features zoo:fcbv-tiny: fcbv-tiny v1 is a 'fcbv' entry, not a 'features' one"
+            in capsys.readouterr().err)
+    assert not (tmp_path / "run").exists()
+    # a zoo entry's export is a valid start: the stretch trains
+    monkeypatch.setenv("FCBV_TEST_FIT_START", str(tmp_path / "start.pt"))
+    assert main(["fit", "--config", str(config), "--model.init_args.init_features", f"zoo:{NAME}", "--trainer.max_epochs", "1"]) == 0
+    assert (tmp_path / "run" / "checkpoints" / "last.ckpt").is_file()

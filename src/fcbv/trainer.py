@@ -125,10 +125,32 @@ class FcbvCLI(LightningCLI):
                 # the checkpoint's weights replace the export a first stretch started from,
                 # which a fresh machine need not have
                 init_args.init_features = None
+        self._check_feature_files(config)
         self._default_logger_dir = None
         if config.trainer.get("logger") in (None, True):
             config.trainer.logger = None
             self._default_logger_dir = config.trainer.get("default_root_dir") or RUNS_DIR
+
+    def _check_feature_files(self, config) -> None:
+        """The model's F_feat settings (``features``, ``init_features``), each a file or a
+        ``zoo:NAME[@VERSION]`` features entry (fetched and verified here, once), or one line
+        naming the setting and what is wrong, exit code 2, before any model is built."""
+        from fcbv.zoo import ZooError, checkpoint_reference, resolve_features
+
+        init_args = config.model.get("init_args") if config.get("model") else None
+        if init_args is None:
+            return
+        for key in ("features", "init_features"):
+            value = init_args.get(key)
+            if value is None or (key == "features" and init_args.get("input_features") == "xyz"):
+                continue
+            try:
+                path = resolve_features(value)
+            except ZooError as error:
+                _fail(self.subcommand, f"--model.init_args.{key} {value}: {error}")
+            if checkpoint_reference(str(value)) is None and not path.is_file():
+                _fail(self.subcommand, f"--model.init_args.{key} {value}: no such F_feat export "
+                                       f"(write one with fcbv features export, or name a zoo entry: zoo:NAME)")
 
     def instantiate_classes(self) -> None:
         super().instantiate_classes()

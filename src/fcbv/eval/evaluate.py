@@ -43,7 +43,7 @@ class MethodConfig:
     policy: str  # a name of fcbv.policy.factory: fcbv | sim_sf | ugm | oracle | random | mixture
     checkpoint: str | None = None  # fcbv: the FCBV-Net checkpoint; sim_sf: the SimSF checkpoint
     selection: PolicyConfig = field(default_factory=PolicyConfig)
-    features: str | None = None  # ugm: the frozen F_feat export
+    features: str | None = None  # ugm: the frozen F_feat export, a file or a zoo features entry (zoo:NAME[@VERSION])
     template_garment: int = 0  # ugm: the flat template garment (a training garment)
     ensemble: list[str] = field(default_factory=list)  # fcbv: more checkpoints whose scores are averaged with checkpoint's (our choice; the paper decides with one network)
     oracle_place: str | None = None  # oracle: None (where a flap belongs) | point | mirror (confined to a place head over the cloud, see OraclePolicy)
@@ -249,9 +249,11 @@ def interrupted_message(config: EvalConfig) -> str:
 def check_method_files(methods: list[MethodConfig]) -> None:
     """A ``ValueError`` naming every method whose checkpoint or features file is missing, before
     any rollout runs (with workers, a late method would otherwise fail after the others ran)."""
+    from fcbv.zoo.hub import checkpoint_reference
+
     missing = [f"{m.name!r}: {key} {path}" for m in methods
                for key, path in (("checkpoint", m.checkpoint), ("features", m.features), *(("ensemble", c) for c in m.ensemble))
-               if path and not Path(path).is_file()]
+               if path and not (key == "features" and checkpoint_reference(path)) and not Path(path).is_file()]
     if missing:
         raise ValueError("no such file for method " + "; ".join(missing))
 
@@ -316,11 +318,13 @@ def method_fingerprint(method: MethodConfig, config: EvalConfig, shared: dict | 
     computed once for all methods of a run)."""
     settings = asdict(method)
     settings.pop("name")
+    from fcbv.zoo.hub import features_fingerprint
+
     def file(path):
         return None if not path else {"path": path, "sha256": sha256_of(Path(path)) if Path(path).is_file() else None}
 
-    for key in ("checkpoint", "features"):
-        settings[key] = file(settings.get(key))
+    settings["checkpoint"] = file(settings.get("checkpoint"))
+    settings["features"] = features_fingerprint(settings["features"]) if settings.get("features") else None
     if settings["ensemble"]:
         settings["ensemble"] = [file(path) for path in settings["ensemble"]]
     else:  # one network: the settings say so as they did before ensembles existed

@@ -402,8 +402,13 @@ def load_pretrainer(path: str | Path) -> FeaturePretrainer:
 
 
 def load_frozen_features(path: str | Path, map_location: str | torch.device = "cpu") -> FrozenFeatures:
-    """Load an :func:`export_features` file frozen; the checks name the file when it is not one."""
-    path = Path(path)
+    """Load an :func:`export_features` file frozen; the checks name the file when it is not one.
+    ``path`` may also name a zoo entry, ``zoo:NAME`` or ``zoo:NAME@VERSION`` (a ``features``
+    entry, e.g. ``zoo:f-feat-tops``): its export is downloaded and verified once
+    (:func:`fcbv.zoo.resolve_features`)."""
+    from fcbv.zoo.hub import resolve_features
+
+    path = resolve_features(path)
     if not path.is_file():
         raise FileNotFoundError(f"{path}: no such F_feat export (write one with `fcbv features export`)")
     try:
