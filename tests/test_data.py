@@ -262,7 +262,7 @@ def test_the_model_policy_collects_with_the_configs_selection_and_its_fingerprin
 
     seen = []
     monkeypatch.setattr(torch_backend, "torch_policy",
-                        lambda checkpoint, config, device: seen.append(config) or SimpleNamespace(name="fcbv"))
+                        lambda checkpoint, config, device, ensemble=(): seen.append(config) or SimpleNamespace(name="fcbv"))
     checkpoint = tmp_path / "model.ckpt"
     checkpoint.write_bytes(b"weights")
     config = CollectConfig(policy="model", checkpoint=str(checkpoint), epsilon=0.0, seed=3,
