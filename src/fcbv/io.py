@@ -62,6 +62,12 @@ def unlink_quietly(path: Path) -> None:
         pass
 
 
+def file_fingerprint(path: str | Path) -> dict:
+    """``{"path", "sha256"}`` of a file a run reads (``sha256`` ``None`` while the file is
+    missing): what of it decides the run's results."""
+    return {"path": str(path), "sha256": sha256_of(Path(path)) if Path(path).is_file() else None}
+
+
 def one_line(message: object) -> str:
     """``message`` as one line: its non-blank lines stripped and joined by spaces."""
     return " ".join(part.strip() for part in str(message).splitlines() if part.strip())

@@ -135,7 +135,7 @@ class FcbvCLI(LightningCLI):
         """The model's F_feat settings (``features``, ``init_features``), each a file or a
         ``zoo:NAME[@VERSION]`` features entry (fetched and verified here, once), or one line
         naming the setting and what is wrong, exit code 2, before any model is built."""
-        from fcbv.zoo import ZooError, checkpoint_reference, resolve_features
+        from fcbv.zoo import ZooError, resolve_features
 
         init_args = config.model.get("init_args") if config.get("model") else None
         if init_args is None:
@@ -148,7 +148,7 @@ class FcbvCLI(LightningCLI):
                 path = resolve_features(value)
             except ZooError as error:
                 _fail(self.subcommand, f"--model.init_args.{key} {value}: {error}")
-            if checkpoint_reference(str(value)) is None and not path.is_file():
+            if not path.is_file():  # a zoo reference resolves to its downloaded, verified file
                 _fail(self.subcommand, f"--model.init_args.{key} {value}: no such F_feat export "
                                        f"(write one with fcbv features export, or name a zoo entry: zoo:NAME)")
 

@@ -28,7 +28,7 @@ from pathlib import Path
 import numpy as np
 
 from fcbv.config import check_ranges
-from fcbv.io import atomic_write_bytes, check_writable, one_line, sha256_of
+from fcbv.io import atomic_write_bytes, check_writable, file_fingerprint, one_line, sha256_of
 from fcbv.eval.diagnostics import DIAGNOSTICS_HEAD, diagnostics_rows, format_diagnostics, summarise_actions
 from fcbv.eval.metrics import drop80, pad_trajectory, paired_comparison, summarise
 from fcbv.eval.rollout import CrumpledStarts, crumpled_starts, rollout_with_log, trial_starts
@@ -320,13 +320,10 @@ def method_fingerprint(method: MethodConfig, config: EvalConfig, shared: dict | 
     settings.pop("name")
     from fcbv.zoo.hub import features_fingerprint
 
-    def file(path):
-        return None if not path else {"path": path, "sha256": sha256_of(Path(path)) if Path(path).is_file() else None}
-
-    settings["checkpoint"] = file(settings.get("checkpoint"))
+    settings["checkpoint"] = file_fingerprint(settings["checkpoint"]) if settings.get("checkpoint") else None
     settings["features"] = features_fingerprint(settings["features"]) if settings.get("features") else None
     if settings["ensemble"]:
-        settings["ensemble"] = [file(path) for path in settings["ensemble"]]
+        settings["ensemble"] = [file_fingerprint(path) for path in settings["ensemble"]]
     else:  # one network: the settings say so as they did before ensembles existed
         del settings["ensemble"]
     settings.update(evaluation_settings(config) if shared is None else shared)

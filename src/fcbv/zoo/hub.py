@@ -416,12 +416,11 @@ def features_fingerprint(value: str | Path) -> dict:
     (``sha256`` ``None`` when it is missing), or for a ``zoo:`` reference the entry it resolves to
     now and its export's sha256 from the manifest, so a newer version of ``zoo:NAME`` is another
     fingerprint."""
-    from fcbv.io import sha256_of
+    from fcbv.io import file_fingerprint
 
     reference = checkpoint_reference(str(value))
     if reference is None:
-        path = Path(value)
-        return {"path": str(value), "sha256": sha256_of(path) if path.is_file() else None}
+        return file_fingerprint(value)
     entry = get_entry(*reference)
     return {"path": f"{CHECKPOINT_PREFIX}{entry.name}@{entry.version}", "sha256": export_file(entry).sha256}
 
