@@ -108,8 +108,8 @@ def tiny_net(feature_dim: int = 16, global_level: bool = False) -> FCBVConfig:
 
 
 def fake_batch(count: int = 4, n: int = 100, seed: int = 0) -> dict[str, torch.Tensor]:
-    """Fling (annotated, r 0.5), PickPlace (self-supervised, r 0.8), Done (annotated), Drag
-    (self-supervised, r 0.4)."""
+    """Fling (annotated, r 0.5, coverage 0.92 before it), PickPlace (self-supervised, r 0.8,
+    0.70), Done (annotated, 0.95), Drag (self-supervised, r 0.4, 0.88)."""
     g = torch.Generator().manual_seed(seed)
     points = torch.rand(count, n, 3, generator=g) * torch.tensor([0.5, 0.5, 0.05])
     pixels = points[..., :2] / 0.5 * SIZE  # inside the plane
@@ -122,7 +122,8 @@ def fake_batch(count: int = 4, n: int = 100, seed: int = 0) -> dict[str, torch.T
     return {
         "points": points, "colors": torch.rand(count, n, 3, generator=g), "pixels": pixels,
         "primitive": primitive, "p1": pixels[:, 3], "p2": pixels[:, 40], "reward": torch.tensor([0.5, 0.8, 0.0, 0.4][:count]),
-        "annotated": torch.tensor([True, False, True, False][:count]), "heatmaps": heatmaps, "heatmap_valid": valid,
+        "annotated": torch.tensor([True, False, True, False][:count]),
+        "coverage_before": torch.tensor([0.92, 0.70, 0.95, 0.88][:count]), "heatmaps": heatmaps, "heatmap_valid": valid,
     }
 
 

@@ -190,6 +190,25 @@ def test_class_loss_uses_the_same_gate_as_data_info() -> None:
     torch.testing.assert_close(loss, expected)
 
 
+def test_class_targets_make_the_annotated_labels_of_smooth_states_done() -> None:
+    import torch
+
+    from fcbv.data.labels import DONE_INDEX, class_targets
+
+    primitive = np.array([0, 2, 1, 2, 3, 0])  # fling, pick_place, drag, pick_place, done, fling
+    coverage = np.array([0.95, 0.86, 0.85, 0.60, 0.93, 0.90], dtype=np.float32)
+    annotated = np.array([True, True, True, True, True, False])
+    assert class_targets(primitive, coverage, annotated).tolist() == primitive.tolist()  # None: as executed
+    # at or above 0.85 an annotation is Done; below it, or self-supervised, it stays
+    expected = [DONE_INDEX, DONE_INDEX, DONE_INDEX, 2, DONE_INDEX, 0]
+    assert class_targets(primitive, coverage, annotated, 0.85).tolist() == expected
+    got = class_targets(torch.as_tensor(primitive), torch.as_tensor(coverage), torch.as_tensor(annotated), 0.85)
+    assert got.dtype == torch.int64 and got.tolist() == expected
+    assert class_targets(primitive, coverage, annotated, 1.0).tolist() == primitive.tolist()
+    with pytest.raises(ValueError, match="done_coverage must be in"):
+        class_targets(primitive, coverage, annotated, 1.5)
+
+
 def test_gate_scope_trusts_annotations_or_gates_every_label() -> None:
     from fcbv.data.labels import class_gate, gated_counts
 

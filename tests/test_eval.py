@@ -527,9 +527,13 @@ def test_done_at_the_threshold_holds_the_first_coverage_above_it(tmp_path: Path)
     assert s["final_cov_done_at_threshold"] == pytest.approx((0.85 + 0.82 + 0.79 + 0.81) / 4)
     assert s["difference"]["mean"] == pytest.approx((0.35 - 0.10) / 4)
     assert (s["difference"]["above"], s["difference"]["below"], s["trials_acting_past_threshold"]) == (1, 1, 2)
+    # the episodes end at 0.5, 0.92, 0.79, 0.81: two at or above 0.8; trial 1 reached it and lost it
+    assert s["end_cov"] == pytest.approx((0.5 + 0.92 + 0.79 + 0.81) / 4)
+    assert (s["ended_above"], s["lost_after_reaching"], s["trials"]) == (2, 1, 4)
     results = {"config": {"conditions": ["unseen"], "max_actions": 5, "threshold": 0.8, "final_actions": 5},
                "methods": {"Hand": {"unseen": {"diagnostics": summarise_actions([]), "trajectories": raw}}}}
     (tmp_path / "results.json").write_text(json.dumps(results))
     text = rewrite_diagnostics(tmp_path / "results.json").read_text()
-    assert "| method | condition | FinalCovH5 | with Done at 0.80 | difference | t | trials acting past it |" in text
-    assert "| Hand | unseen | 0.755 | 0.818 | +0.062" in text
+    assert ("| method | condition | FinalCovH5 | with Done at 0.80 | difference | t | trials acting past it | end coverage | "
+            "ending >= 0.80 | reached it, ended below |") in text
+    assert "| Hand | unseen | 0.755 | 0.818 | +0.062" in text and "| 2 | 0.755 | 2/4 | 1 |" in text

@@ -303,6 +303,34 @@ def test_class_weights_weigh_the_cross_entropy(features_file) -> None:
         FCBVNet(str(features_file), net=tiny_net(), class_weights="inverse")
 
 
+def test_done_coverage_relabels_the_class_target_only(features_file) -> None:
+    """With ``done_coverage`` the class loss and its accuracy read annotated labels of states at
+    or above it as Done (the fake batch's annotated Fling at 0.92), and nothing else changes."""
+    batch = fake_batch()
+    torch.manual_seed(0)
+    plain = FCBVNet(str(features_file), net=tiny_net())
+    torch.manual_seed(0)
+    relabelled = FCBVNet(str(features_file), net=tiny_net(), done_coverage=0.9)
+    relabelled.load_state_dict(plain.state_dict())
+    for model in (plain, relabelled):
+        model.eval()
+    torch.manual_seed(1)
+    terms, out = plain.losses(batch)
+    torch.manual_seed(1)
+    terms_done, out_done = relabelled.losses(batch)
+    assert relabelled.class_targets(batch).tolist() == [3, 2, 3, 1]
+    ce = F.cross_entropy(out_done["logits"], torch.tensor([3, 2, 3, 1]), reduction="none")
+    torch.testing.assert_close(terms_done["class"], (ce[0] + 0.01 * ce[1] + ce[2] + 0.01 * ce[3]) / 4)
+    assert abs(float(terms_done["class"].detach() - terms["class"].detach())) > 1e-4
+    for key in [f"heatmap_{h}" for h in HEADS] + ["value"]:
+        torch.testing.assert_close(terms_done[key], terms[key])
+    weights = balanced_class_weights(relabelled.class_targets(batch), batch["reward"], batch["annotated"], 0.3)
+    # Fling's label is Done now: 2 Done, 1 Drag, 1 PickPlace over K = 3 classes; Fling has none
+    assert weights.tolist() == pytest.approx([1.0, 4 / 3, 4 / 3, 2 / 3])
+    with pytest.raises(ValueError, match="done_coverage must be a coverage"):
+        FCBVNet(str(features_file), net=tiny_net(), done_coverage=0.0)
+
+
 def test_gradients_reach_every_trainable_part_and_never_f_feat(features_file) -> None:
     model = FCBVNet(str(features_file), net=tiny_net())
     model.train()

@@ -106,11 +106,13 @@ class TransitionDataset(Dataset):
         return transition_item(self.data, i, self.config, self.augment, rng, self.plan)
 
     def labels(self) -> dict[str, np.ndarray]:
-        """The items' ``primitive`` (int64), ``reward`` (float32) and ``annotated`` (bool), each
-        ``(len(self),)``, read from the columns (nothing is rendered or augmented)."""
+        """The items' ``primitive`` (int64), ``reward`` (float32), ``annotated`` (bool) and
+        ``coverage_before`` (float32), each ``(len(self),)``, read from the columns (nothing is
+        rendered or augmented)."""
         i = self.indices
         return {"primitive": self.data["primitive"][i].astype(np.int64), "reward": self.data["reward"][i].astype(np.float32),
-                "annotated": is_annotated(self.data["source"][i])}
+                "annotated": is_annotated(self.data["source"][i]),
+                "coverage_before": self.data["coverage_before"][i].astype(np.float32)}
 
 
 def transition_item(
@@ -162,6 +164,7 @@ def transition_item(
         "p1": torch.from_numpy(np.asarray(p1, np.float32)),
         "p2": torch.from_numpy(np.asarray(p2, np.float32)),
         "reward": torch.tensor(reward, dtype=torch.float32),
+        "coverage_before": torch.tensor(float(d["coverage_before"][i]), dtype=torch.float32),
         "annotated": torch.tensor(bool(is_annotated(d["source"][i]))),
         "heatmaps": torch.from_numpy(heatmaps),
         "heatmap_valid": torch.from_numpy(valid),

@@ -57,6 +57,34 @@ def class_gate(primitive: ArrayT, reward: ArrayT, annotated: ArrayT, threshold: 
     return (reward > threshold) | trusted
 
 
+def class_targets(primitive: ArrayT, coverage_before: ArrayT, annotated: ArrayT, done_coverage: float | None = None) -> ArrayT:
+    """The primitive class labels: the executed primitive, except that with ``done_coverage``
+    every annotated label whose state's coverage was already at or above it is Done.
+
+    The annotator (the oracle) acts on until its own Done threshold (0.92 coverage) with
+    precise late PickPlaces and Drags; a learned policy that imitates that choice keeps acting on
+    nearly smooth garments with actions it does not place as well. ``done_coverage`` gives
+    Done its own learning signal, the state's coverage (our choice; the paper says only that
+    its Done classification "utilizes a distinct learning signal"). The relabelled
+    transitions keep their actions for the Q maps and NN_Q; only the class target changes.
+
+    Args:
+        primitive: Executed primitive indices ``(T,)`` (integer array or tensor).
+        coverage_before: Coverage of each transition's state ``(T,)``.
+        annotated: Whether each label is an annotation ``(T,)`` (bool).
+        done_coverage: ``None`` (the executed primitive throughout) or a coverage in ``(0, 1]``.
+
+    Returns:
+        Primitive indices ``(T,)`` of the same kind as ``primitive``.
+    """
+    if done_coverage is None:
+        return primitive
+    if not 0.0 < done_coverage <= 1.0:
+        raise ValueError(f"done_coverage must be in (0, 1] (a coverage) or None, got {done_coverage}")
+    relabel = annotated & (coverage_before >= done_coverage)
+    return primitive + (DONE_INDEX - primitive) * relabel
+
+
 def gated_counts(data: dict[str, np.ndarray], threshold: float = CLASS_REWARD_THRESHOLD, scope: str = "self_supervised") -> dict[str, int]:
     """Per primitive, how many of a dataset's labels pass :func:`class_gate` (``data`` holds the
     shard fields ``primitive``, ``reward`` and ``source``, each ``(T,)``)."""

@@ -19,7 +19,9 @@ trials into, per primitive:
 (:data:`fcbv.data.info.COVERAGE_BANDS`): what a policy does, and what it gains, on a crumpled, a half-smoothed
 and a nearly flat garment; :func:`fling_widths` splits the Flings by grasp width;
 :func:`stopping_at_threshold` compares FinalCovH5 with what a Done at the first coverage at or
-above the threshold would have kept. ``diagnostics.md`` holds the four tables; ``python -m
+above the threshold would have kept, and says how episodes end: the coverage after the last
+action (Done or the budget), how many end at or above the threshold and how many reached it
+and lost it again. ``diagnostics.md`` holds the four tables; ``python -m
 fcbv.eval.diagnostics RESULTS_JSON`` writes it again from a run's ``results.json``.
 """
 
@@ -162,7 +164,10 @@ def stopping_at_threshold(trajectories: Sequence[Sequence[float]], max_actions: 
     """FinalCovH``final_actions`` of a condition's trials as run, and as it would be had each
     trial said Done at its first coverage ``>= threshold`` (:func:`~fcbv.eval.metrics.stopped_at`):
     both means, the paired difference (stopped minus as run) and how many trials acted on past
-    the threshold within the first ``final_actions`` actions."""
+    the threshold within the first ``final_actions`` actions. How the episodes end: ``end_cov``,
+    the mean coverage after each trial's last action (its Done or the ``max_actions`` budget),
+    ``ended_above``, the trials ending at or above ``threshold``, and ``lost_after_reaching``,
+    those that reached it and ended below it (a policy that does not stop in time)."""
     padded = np.stack([pad_trajectory(t, max_actions) for t in trajectories])
     stopped = stopped_at(padded, threshold)
     run, held = coverage_after(padded, final_actions), coverage_after(stopped, final_actions)
@@ -173,8 +178,11 @@ def stopping_at_threshold(trajectories: Sequence[Sequence[float]], max_actions: 
         d = float(held[0] - run[0])
         difference = {"mean": d, "ci95": float("nan"), "t": float("nan"), "above": int(d > 0), "equal": int(d == 0),
                       "below": int(d < 0), "trials": 1}
+    end, reached = padded[:, -1], (padded >= threshold).any(axis=1)
     return {"final_cov": float(run.mean()), "final_cov_done_at_threshold": float(held.mean()),
-            "difference": difference, "trials_acting_past_threshold": acted_on}
+            "difference": difference, "trials_acting_past_threshold": acted_on, "end_cov": float(end.mean()),
+            "ended_above": int((end >= threshold).sum()), "lost_after_reaching": int((reached & (end < threshold)).sum()),
+            "trials": len(end)}
 
 
 def _format_stopping(results: dict, conditions: Sequence[str]) -> str:
@@ -193,12 +201,16 @@ def _format_stopping(results: dict, conditions: Sequence[str]) -> str:
             s = stopping_at_threshold(trajectories, max_actions, threshold, final_actions)
             d = s["difference"]
             rows.append(f"| {name} | {condition} | {s['final_cov']:.3f} | {s['final_cov_done_at_threshold']:.3f} | "
-                        f"{d['mean']:+.3f} ± {d['ci95']:.3f} | {d['t']:.2f} | {s['trials_acting_past_threshold']} |")
+                        f"{d['mean']:+.3f} ± {d['ci95']:.3f} | {d['t']:.2f} | {s['trials_acting_past_threshold']} | "
+                        f"{s['end_cov']:.3f} | {s['ended_above']}/{s['trials']} | {s['lost_after_reaching']} |")
     return (f"\n### Done at the threshold\n\n| method | condition | FinalCovH{final_actions} | with Done at {threshold:.2f} | "
-            f"difference | t | trials acting past it |\n|---|---|---:|---:|---:|---:|---:|\n" + "\n".join(rows) + "\n"
+            f"difference | t | trials acting past it | end coverage | ending >= {threshold:.2f} | reached it, ended below |\n"
+            f"|---|---|---:|---:|---:|---:|---:|---:|---:|---:|\n" + "\n".join(rows) + "\n"
             f"\nFinalCovH{final_actions} as run, and had every trial said Done at its first coverage >= {threshold:.2f} "
             f"(that coverage kept): a positive difference is what acting on past the threshold lost, a negative one "
-            f"what it gained; trials acting past it: those whose coverage after {final_actions} actions differs.\n")
+            f"what it gained; trials acting past it: those whose coverage after {final_actions} actions differs. "
+            f"End coverage: after each trial's last action (its Done or the budget of {max_actions}); the last two "
+            f"columns count the trials that end at or above {threshold:.2f}, and those that reached it and ended below.\n")
 
 
 def _action_log_table(results: dict, conditions: Sequence[str], title: str, heads: Sequence[str],

@@ -30,7 +30,7 @@ from lightning.pytorch.utilities import rank_zero_info, rank_zero_warn
 from torch import Tensor, nn
 from torch_geometric.nn import MLP
 
-from fcbv.data.labels import class_gate
+from fcbv.data.labels import class_gate, class_targets
 from fcbv.models.features import FeatureExtractor, FrozenFeatures, load_frozen_features, read_lightning_checkpoint
 from fcbv.models.ops import centred_frame, gather_points, project_to_image
 from fcbv.models.plans import NetworkPlan, SamplingPlan, check_samples
@@ -455,6 +455,10 @@ class BimanualValueTask(L.LightningModule):
             almost no PickPlace of the oracle clears r > 0.3; :mod:`fcbv.data.labels`) or
             ``"all"`` (the paper's wording).
         self_supervised_class_weight: Paper: self-supervised class terms x 0.01.
+        done_coverage: ``None`` (paper: the class target is the executed primitive) or a
+            coverage: annotated labels of states at or above it are Done for the class loss and
+            W_class (:func:`fcbv.data.labels.class_targets`; our choice, an ablation switch: the
+            oracle acts on to 0.92 with late actions a learned policy does not place as well).
         class_weights: W_class, the CE weight per primitive (Fling, Drag, PickPlace, Done): four
             numbers, or ``"balanced"``, the inverse frequency of the labels that the class loss
             uses in the training split (:func:`balanced_class_weights`), computed at the start of
@@ -491,6 +495,7 @@ class BimanualValueTask(L.LightningModule):
         class_reward_threshold: float = 0.3,
         class_gate_scope: Literal["self_supervised", "all"] = "self_supervised",
         self_supervised_class_weight: float = 0.01,
+        done_coverage: float | None = None,
         class_weights: tuple[float, float, float, float] | Literal["balanced"] = "balanced",
         annotated_weights: tuple[float, float] = (0.5, 1.0),
         self_supervised_weights: tuple[float, float] = (0.04, 1.0),
@@ -505,6 +510,8 @@ class BimanualValueTask(L.LightningModule):
         logged_heatmaps: int = 4,
     ) -> None:
         super().__init__()
+        if done_coverage is not None and not 0.0 < done_coverage <= 1.0:
+            raise ValueError(f"done_coverage must be a coverage in (0, 1] or None, got {done_coverage}")
         if dynamic_weight not in ("prediction", "target"):
             raise ValueError(f"dynamic_weight must be 'prediction' or 'target', got {dynamic_weight!r}")
         if heatmap_average not in ("cell_max", "covered", "image"):
@@ -535,7 +542,7 @@ class BimanualValueTask(L.LightningModule):
                            f"transitions; this fit has none, so W_class stays {self.w_class.tolist()}")
             return
         labels = {k: torch.as_tensor(v) for k, v in labels.items()}
-        weights = balanced_class_weights(labels["primitive"], labels["reward"], labels["annotated"], self.hparams.class_reward_threshold,
+        weights = balanced_class_weights(self.class_targets(labels), labels["reward"], labels["annotated"], self.hparams.class_reward_threshold,
                                          self.hparams.class_gate_scope)
         self.w_class.copy_(weights)
         rank_zero_info("W_class (balanced over the training labels, " + ", ".join(p.value for p in PRIMITIVES) + "): "
@@ -552,6 +559,13 @@ class BimanualValueTask(L.LightningModule):
         raise NotImplementedError
 
     # ------------------------------------------------------------------ shared
+    def class_targets(self, batch: dict[str, Tensor]) -> Tensor:
+        """The primitive class targets ``(B,)`` of a batch (or of the training labels):
+        :func:`~fcbv.data.labels.class_targets` with this task's ``done_coverage``."""
+        if self.hparams.get("done_coverage") is None:
+            return batch["primitive"]
+        return class_targets(batch["primitive"], batch["coverage_before"], batch["annotated"].bool(), self.hparams.done_coverage)
+
     def pair_values(self, d1: Tensor, d2: Tensor) -> Tensor:
         """NN_Q logits for descriptor pairs ``(..., 11)``, ``(..., 11)`` -> ``(...)``."""
         return self.pair_head(torch.cat([d1, d2], dim=-1))
@@ -573,7 +587,7 @@ class BimanualValueTask(L.LightningModule):
         heatmap_terms = per_head.sum(0) / counts  # mean over the items that have each head
         pairs, targets, mask = self._pair_batch(batch, out["descriptors"], *self.pair_locations(batch, out))
         value = value_loss(self.pair_head(pairs), targets, mask)
-        classification = class_loss(out["logits"], batch["primitive"], batch["reward"], annotated, self.w_class,
+        classification = class_loss(out["logits"], self.class_targets(batch), batch["reward"], annotated, self.w_class,
                                     h.class_reward_threshold, h.self_supervised_class_weight, h.class_gate_scope)
         terms = {f"heatmap_{name}": heatmap_terms[i] for i, name in enumerate(HEADS)}
         terms["value"], terms["class"] = value, classification
@@ -592,7 +606,7 @@ class BimanualValueTask(L.LightningModule):
         terms, out = self.losses(batch)
         size = len(batch["reward"])
         self.log_dict({f"val/{k}": v for k, v in terms.items()}, batch_size=size)
-        accuracy = (out["logits"].argmax(-1) == batch["primitive"]).float().mean()
+        accuracy = (out["logits"].argmax(-1) == self.class_targets(batch)).float().mean()
         self.log("val/primitive_accuracy", accuracy, batch_size=size, prog_bar=True)
         pixels, allowed = self.pair_locations(batch, out)
         for head, error in grasp_errors(out["q"], pixels, allowed, batch).items():
