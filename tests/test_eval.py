@@ -537,3 +537,11 @@ def test_done_at_the_threshold_holds_the_first_coverage_above_it(tmp_path: Path)
     assert ("| method | condition | FinalCovH5 | with Done at 0.80 | difference | t | trials acting past it | end coverage | "
             "ending >= 0.80 | reached it, ended below |") in text
     assert "| Hand | unseen | 0.755 | 0.818 | +0.062" in text and "| 2 | 0.755 | 2/4 | 1 |" in text
+    # end coverage paired against a reference of paired_with, trial by trial
+    other = [[0.4, 0.6, 0.85], [0.5, 0.82, 0.9, 0.92, 0.92, 0.90], [0.3, 0.5, 0.6, 0.7, 0.75, 0.84], [0.6, 0.81]]
+    results["config"]["paired_with"] = ["Hand"]
+    results["methods"]["Other"] = {"unseen": {"diagnostics": summarise_actions([]), "trajectories": other}}
+    (tmp_path / "results.json").write_text(json.dumps(results))
+    text = rewrite_diagnostics(tmp_path / "results.json").read_text()
+    assert "End coverage paired against Hand, unseen garments (4 identical starts):" in text
+    assert "| Other | +0.095 ± " in text and "| 2/1/1 |" in text  # ends 0.85 0.90 0.84 0.81: +0.35, -0.02, +0.05, 0

@@ -210,7 +210,31 @@ def _format_stopping(results: dict, conditions: Sequence[str]) -> str:
             f"(that coverage kept): a positive difference is what acting on past the threshold lost, a negative one "
             f"what it gained; trials acting past it: those whose coverage after {final_actions} actions differs. "
             f"End coverage: after each trial's last action (its Done or the budget of {max_actions}); the last two "
-            f"columns count the trials that end at or above {threshold:.2f}, and those that reached it and ended below.\n")
+            f"columns count the trials that end at or above {threshold:.2f}, and those that reached it and ended below.\n"
+            + _format_paired_end(results, conditions))
+
+
+def _format_paired_end(results: dict, conditions: Sequence[str]) -> str:
+    """Per reference of the run's ``paired_with``: every other method's end coverage against it,
+    trial by trial on the identical starts (:func:`~fcbv.eval.metrics.paired_difference`)."""
+    config = results.get("config", {})
+    methods = results["methods"]
+    blocks = []
+    for reference in config.get("paired_with", []):
+        if reference not in methods:
+            continue
+        for condition in conditions:
+            base = [t[-1] for t in methods[reference][condition]["trajectories"]]
+            if len(base) < 2:
+                return ""
+            lines = [f"\nEnd coverage paired against {reference}, {condition} garments ({len(base)} identical starts):\n",
+                     "| method | Δ end coverage ↑ | t | above/equal/below |", "|---|---:|---:|---:|"]
+            for name, per in methods.items():
+                if name != reference:
+                    d = paired_difference(np.array([t[-1] for t in per[condition]["trajectories"]]), np.array(base))
+                    lines.append(f"| {name} | {d['mean']:+.3f} ± {d['ci95']:.3f} | {d['t']:.2f} | {d['above']}/{d['equal']}/{d['below']} |")
+            blocks.append("\n".join(lines) + "\n")
+    return "".join(blocks)
 
 
 def _action_log_table(results: dict, conditions: Sequence[str], title: str, heads: Sequence[str],
