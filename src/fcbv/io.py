@@ -5,10 +5,11 @@ and an error message as the one line that goes into another message or onto stde
 from __future__ import annotations
 
 import hashlib
+import json
 import os
 import tempfile
 from pathlib import Path
-from typing import Any, BinaryIO, Callable
+from typing import Any, BinaryIO, Callable, Mapping
 
 
 def sha256_of(path: Path) -> str:
@@ -66,6 +67,12 @@ def file_fingerprint(path: str | Path) -> dict:
     """``{"path", "sha256"}`` of a file a run reads (``sha256`` ``None`` while the file is
     missing): what of it decides the run's results."""
     return {"path": str(path), "sha256": sha256_of(Path(path)) if Path(path).is_file() else None}
+
+
+def settings_fingerprint(settings: Mapping) -> str:
+    """The sha256 of ``settings`` as canonical JSON (sorted keys; what JSON cannot hold as its
+    ``str``): equal settings, equal fingerprints, whatever their order."""
+    return hashlib.sha256(json.dumps(settings, sort_keys=True, default=str).encode()).hexdigest()
 
 
 def one_line(message: object) -> str:

@@ -14,7 +14,6 @@ can skip it while the others load.
 from __future__ import annotations
 
 import fcntl
-import hashlib
 import json
 import os
 import socket
@@ -27,7 +26,7 @@ from typing import Any, Iterable, Mapping
 
 import numpy as np
 
-from fcbv.io import atomic_write_bytes, sha256_of, unlink_quietly, write_temporary  # noqa: F401  (also imported from here)
+from fcbv.io import atomic_write_bytes, settings_fingerprint, sha256_of, unlink_quietly, write_temporary  # noqa: F401  (also imported from here)
 
 MANIFEST = "manifest.json"
 FORMAT_VERSION = 1
@@ -80,11 +79,6 @@ class ShardInfo:
     count: int
     sha256: str
     episodes: tuple[int, ...]
-
-
-def settings_fingerprint(settings: Mapping) -> str:
-    """The sha256 of ``settings`` as canonical JSON (sorted keys)."""
-    return hashlib.sha256(json.dumps(settings, sort_keys=True, default=str).encode()).hexdigest()
 
 
 def settings_differences(stored: Mapping, current: Mapping, keys: Iterable[str] | None = None) -> list[str]:

@@ -28,7 +28,7 @@ from pathlib import Path
 import numpy as np
 
 from fcbv.config import check_ranges
-from fcbv.io import atomic_write_bytes, check_writable, file_fingerprint, one_line, sha256_of
+from fcbv.io import atomic_write_bytes, check_writable, file_fingerprint, one_line, settings_fingerprint, sha256_of
 from fcbv.eval.diagnostics import DIAGNOSTICS_HEAD, diagnostics_rows, format_diagnostics, summarise_actions
 from fcbv.eval.metrics import drop80, pad_trajectory, paired_comparison, summarise
 from fcbv.eval.rollout import CrumpledStarts, crumpled_starts, rollout_with_log, trial_starts
@@ -327,7 +327,7 @@ def method_fingerprint(method: MethodConfig, config: EvalConfig, shared: dict | 
     else:  # one network: the settings say so as they did before ensembles existed
         del settings["ensemble"]
     settings.update(evaluation_settings(config) if shared is None else shared)
-    return hashlib.sha256(json.dumps(settings, sort_keys=True, default=str).encode()).hexdigest()
+    return settings_fingerprint(settings)
 
 
 def _kept_path(out: Path, method: MethodConfig) -> Path:
