@@ -205,7 +205,7 @@ def test_class_targets_make_the_annotated_labels_of_smooth_states_done() -> None
     got = class_targets(torch.as_tensor(primitive), torch.as_tensor(coverage), torch.as_tensor(annotated), 0.85)
     assert got.dtype == torch.int64 and got.tolist() == expected
     assert class_targets(primitive, coverage, annotated, 1.0).tolist() == primitive.tolist()
-    with pytest.raises(ValueError, match="done_coverage must be in"):
+    with pytest.raises(ValueError, match=r"done_coverage must be a coverage in \(0, 1\]"):
         class_targets(primitive, coverage, annotated, 1.5)
 
 

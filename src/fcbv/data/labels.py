@@ -57,6 +57,12 @@ def class_gate(primitive: ArrayT, reward: ArrayT, annotated: ArrayT, threshold: 
     return (reward > threshold) | trusted
 
 
+def check_done_coverage(done_coverage: float | None) -> None:
+    """A ``ValueError`` unless ``done_coverage`` is ``None`` or a coverage in ``(0, 1]``."""
+    if done_coverage is not None and not 0.0 < done_coverage <= 1.0:
+        raise ValueError(f"done_coverage must be a coverage in (0, 1] or None, got {done_coverage}")
+
+
 def class_targets(primitive: ArrayT, coverage_before: ArrayT, annotated: ArrayT, done_coverage: float | None = None) -> ArrayT:
     """The primitive class labels: the executed primitive, except that with ``done_coverage``
     every annotated label whose state's coverage was already at or above it is Done.
@@ -77,10 +83,9 @@ def class_targets(primitive: ArrayT, coverage_before: ArrayT, annotated: ArrayT,
     Returns:
         Primitive indices ``(T,)`` of the same kind as ``primitive``.
     """
+    check_done_coverage(done_coverage)
     if done_coverage is None:
         return primitive
-    if not 0.0 < done_coverage <= 1.0:
-        raise ValueError(f"done_coverage must be in (0, 1] (a coverage) or None, got {done_coverage}")
     relabel = annotated & (coverage_before >= done_coverage)
     return primitive + (DONE_INDEX - primitive) * relabel
 

@@ -30,7 +30,7 @@ from lightning.pytorch.utilities import rank_zero_info, rank_zero_warn
 from torch import Tensor, nn
 from torch_geometric.nn import MLP
 
-from fcbv.data.labels import class_gate, class_targets
+from fcbv.data.labels import check_done_coverage, class_gate, class_targets
 from fcbv.models.features import FeatureExtractor, FrozenFeatures, load_frozen_features, read_lightning_checkpoint
 from fcbv.models.ops import centred_frame, gather_points, project_to_image
 from fcbv.models.plans import NetworkPlan, SamplingPlan, check_samples
@@ -510,8 +510,7 @@ class BimanualValueTask(L.LightningModule):
         logged_heatmaps: int = 4,
     ) -> None:
         super().__init__()
-        if done_coverage is not None and not 0.0 < done_coverage <= 1.0:
-            raise ValueError(f"done_coverage must be a coverage in (0, 1] or None, got {done_coverage}")
+        check_done_coverage(done_coverage)
         if dynamic_weight not in ("prediction", "target"):
             raise ValueError(f"dynamic_weight must be 'prediction' or 'target', got {dynamic_weight!r}")
         if heatmap_average not in ("cell_max", "covered", "image"):
@@ -562,7 +561,7 @@ class BimanualValueTask(L.LightningModule):
     def class_targets(self, batch: dict[str, Tensor]) -> Tensor:
         """The primitive class targets ``(B,)`` of a batch (or of the training labels):
         :func:`~fcbv.data.labels.class_targets` with this task's ``done_coverage``."""
-        if self.hparams.get("done_coverage") is None:
+        if self.hparams.done_coverage is None:
             return batch["primitive"]
         return class_targets(batch["primitive"], batch["coverage_before"], batch["annotated"].bool(), self.hparams.done_coverage)
 
