@@ -5,6 +5,7 @@
 # spread of one training beside the factor), with the zoo's v6 as the bridge to the CPU-scale table
 # and random actions, on identical seeded unseen starts. diagnostics.md's "Done at the threshold" table has the end-of-episode coverage.
 # Seed 1 starts are validation; seed 0 starts, the CPU table's, test.
+#   bash examples/done_cpu.sh   (every stage below, resumably)
 #   fcbv collect --config configs/collect/cpu-oracle.yaml
 #   fcbv fit --config configs/fcbv-cpu.yaml [--config configs/fcbv-cpu-seed1.yaml]
 #   fcbv fit --config configs/fcbv-cpu.yaml --config configs/fcbv-cpu-done.yaml   (and configs/fcbv-cpu-done-seed1.yaml)
