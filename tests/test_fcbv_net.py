@@ -557,3 +557,81 @@ def test_the_shipped_zoo_checkpoint_loads_with_every_hyper_parameter(checkpoint:
                 loaded = {k: loaded[k] for k in value}
             assert (list(loaded) if isinstance(loaded, (list, tuple)) else loaded) == (
                 list(value) if isinstance(value, (list, tuple)) else value), key
+
+
+def _coverage_net() -> FCBVConfig:
+    net = tiny_net()
+    net.coverage_mlp = [16]
+    return net
+
+
+def test_the_coverage_head_regresses_each_states_coverage(features_file) -> None:
+    """``coverage (B,)`` beside the other outputs; its loss term is the MSE against the batch's
+    ``coverage_before``, weighted by ``lambda_coverage``; trained alone, the head fits four states."""
+    torch.manual_seed(0)
+    model = FCBVNet(str(features_file), net=_coverage_net(), lambda_coverage=100.0)
+    batch = fake_batch()
+    out = model(batch["points"], batch["colors"], batch["pixels"])
+    assert out["coverage"].shape == (4,)
+    torch.manual_seed(1)  # the value term draws random pairs
+    terms, out = model.losses(batch)
+    torch.testing.assert_close(terms["coverage"], F.mse_loss(out["coverage"], batch["coverage_before"]))
+    without = FCBVNet(str(features_file), net=tiny_net())
+    without.load_state_dict({k: v for k, v in model.state_dict().items() if not k.startswith("coverage_head.")})
+    torch.manual_seed(1)
+    plain, _ = without.losses(batch)
+    torch.testing.assert_close(terms["loss"], plain["loss"] + 100.0 * terms["coverage"])
+    model.hparams.trainable, model.hparams.lr = ["coverage_head"], 1e-2
+    model.start_fine_tuning()
+    before = terms["coverage"].item()
+    train_steps(model, batch, 100)
+    with torch.no_grad():
+        assert model.eval().losses(batch)[0]["coverage"].item() < 0.05 * before
+
+
+def test_a_coverage_head_and_its_loss_weight_come_together(features_file) -> None:
+    with pytest.raises(ValueError, match="coverage head .* lambda_coverage is 0"):
+        FCBVNet(str(features_file), net=_coverage_net())
+    with pytest.raises(ValueError, match="lambda_coverage is 1.0 but the network has no coverage head"):
+        FCBVNet(str(features_file), net=tiny_net(), lambda_coverage=1.0)
+
+
+def test_fine_tuning_fits_only_the_trainable_head_onto_a_trained_network(features_file, tmp_path: Path) -> None:
+    """``init_weights`` + ``trainable: [coverage_head]``: a fit starts from the trained network,
+    moves the new head only and leaves every other weight and batch-norm statistic as it was,
+    so the network's outputs but the coverage are those of the checkpoint it started from."""
+    import lightning as L
+
+    base, path = trained_checkpoint(features_file, tmp_path / "base.ckpt", steps=2)
+    model = FCBVNet(str(features_file), net=_coverage_net(), lambda_coverage=100.0, init_weights=str(path),
+                    trainable=["coverage_head"])
+    fresh_head = {k: v.clone() for k, v in model.coverage_head.state_dict().items()}
+    items = [{k: v[i] for k, v in fake_batch(seed=3).items()} for i in range(4)]
+    L.Trainer(max_steps=5, accelerator="cpu", logger=False, enable_checkpointing=False, enable_progress_bar=False,
+              enable_model_summary=False, limit_val_batches=0).fit(model, torch.utils.data.DataLoader(items, batch_size=2))
+    start = FCBVNet.load_checkpoint(path).state_dict()
+    after = model.state_dict()
+    for key, value in start.items():
+        if key != "w_class":  # recomputed from each fit's labels; it weighs the class loss only
+            torch.testing.assert_close(after[key], value, rtol=0, atol=0, msg=key)
+    assert any(not torch.equal(after[f"coverage_head.{k}"], v) for k, v in fresh_head.items())
+    assert all(p.requires_grad == n.startswith("coverage_head.") for n, p in model.named_parameters())
+    model.train()
+    assert not model.decoder.training and model.coverage_head.training
+    batch = fake_batch()
+    a = FCBVNet.load_checkpoint(path)(batch["points"], batch["colors"], batch["pixels"])
+    b = model.eval()(batch["points"], batch["colors"], batch["pixels"])
+    for key in a:
+        torch.testing.assert_close(a[key], b[key], rtol=0, atol=0, msg=key)
+
+
+def test_fine_tuning_settings_that_cannot_work_are_clear_errors(features_file, tmp_path: Path) -> None:
+    _, path = trained_checkpoint(features_file, tmp_path / "base.ckpt")
+    model = FCBVNet(str(features_file), net=_coverage_net(), lambda_coverage=1.0, init_weights=str(path), trainable=["decoder"])
+    with pytest.raises(ValueError, match=r"base.ckpt: does not fit this network \(modules without weights that do not train: \['coverage_head'\]"):
+        model.start_fine_tuning()
+    model = FCBVNet(str(features_file), net=tiny_net(), trainable=["coverage_head"])
+    with pytest.raises(ValueError, match=r"trainable names modules this network lacks: \['coverage_head'\]"):
+        model.start_fine_tuning()
+    with pytest.raises(ValueError, match="trainable must be None or a non-empty list"):
+        FCBVNet(str(features_file), net=tiny_net(), trainable="decoder")

@@ -108,7 +108,7 @@ def test_onnx_and_torch_policies_share_the_selection_and_its_grasp_width(exporte
                 assert np.linalg.norm(np.subtract(x["p1_xyz"], x["p2_xyz"])) >= config.min_grasp_width
 
 
-@pytest.mark.parametrize("variant", ["principal-frame F_feat", "global decoder level", "xyz in X_in"])
+@pytest.mark.parametrize("variant", ["principal-frame F_feat", "global decoder level", "xyz in X_in", "coverage head"])
 def test_model_variants_export_with_the_policy(features_file, framed_features_file, tmp_path: Path, variant: str) -> None:  # noqa: F811
     from fcbv.policy.export import export_onnx
     from fcbv.policy.onnx import OnnxBackend
@@ -120,6 +120,10 @@ def test_model_variants_export_with_the_policy(features_file, framed_features_fi
         net = tiny_net(feature_dim=16 + 3)
         net.input_xyz = True
         trained_checkpoint(features_file, tmp_path / "m.ckpt", steps=1, batch_size=2, net=net)
+    elif variant == "coverage head":
+        net = tiny_net()
+        net.coverage_mlp = [16]
+        trained_checkpoint(features_file, tmp_path / "m.ckpt", steps=1, batch_size=2, net=net, lambda_coverage=1.0)
     else:
         trained_checkpoint(framed_features_file, tmp_path / "m.ckpt", steps=1, batch_size=2)
     folder = export_onnx(tmp_path / "m.ckpt", tmp_path / "export", num_points=N)
@@ -127,7 +131,8 @@ def test_model_variants_export_with_the_policy(features_file, framed_features_fi
     args = [batch[k].numpy() for k in ("points", "colors", "pixels")]
     onnx_scores = OnnxBackend(folder).scores(*args)
     torch_scores = TorchBackend(FCBVNet.load_checkpoint(tmp_path / "m.ckpt")).scores(*args)
-    for key in ("logits", "q", "descriptors"):
+    assert onnx_scores.keys() == torch_scores.keys() == ({"logits", "q", "descriptors"} | ({"coverage"} if variant == "coverage head" else set()))
+    for key in torch_scores:
         assert np.abs(onnx_scores[key] - torch_scores[key]).max() <= 1e-4, key
 
 

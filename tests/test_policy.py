@@ -456,3 +456,50 @@ def test_more_draws_put_the_choice_nearer_the_value_under_the_noise() -> None:
             decision = SelectingPolicy(NoisyBumpBackend(trial), config).decide([obs])[0]
             errors[draws].append(abs(decision["p1"][0] - 100.0))
     assert np.mean(errors[8]) < 0.6 * np.mean(errors[1])
+
+
+class CoverageBackend(FixedBackend):
+    """:class:`FixedBackend` with a coverage head whose estimate is ``coverage``."""
+
+    def __init__(self, logits, q, coverage: float):
+        super().__init__(logits, q)
+        self.coverage = coverage
+
+    def scores(self, points, colors, pixels):
+        return {**super().scores(points, colors, pixels), "coverage": np.full(len(points), self.coverage, np.float32)}
+
+
+@pytest.mark.parametrize("estimate, expected", [(0.95, "done"), (0.90, "done"), (0.89, "fling")])
+def test_done_at_coverage_ends_the_episode_where_the_estimate_reaches_it(estimate: float, expected: str) -> None:
+    q = np.zeros((4, 6), np.float32)
+    q[0, 0], q[0, 5] = 2.0, 1.0
+    backend = CoverageBackend([5, 0, 0, 0], q, estimate)  # the primitive head says Fling
+    decision = SelectingPolicy(backend, PolicyConfig(candidates=6, min_grasp_width=0.0, done_at_coverage=0.9)).decide([observation()])[0]
+    assert decision["primitive"] == expected and decision["coverage_estimate"] == pytest.approx(estimate)
+    assert (decision["value"] is None) == (expected == "done")
+    # without the setting the estimate is recorded and the primitive head decides
+    plain = SelectingPolicy(backend, PolicyConfig(candidates=6, min_grasp_width=0.0)).decide([observation()])[0]
+    assert plain["primitive"] == "fling" and plain["coverage_estimate"] == pytest.approx(estimate)
+    # Done not allowed: the rule does not apply
+    fling = PolicyConfig(candidates=6, min_grasp_width=0.0, done_at_coverage=0.9, primitives=("fling",))
+    assert SelectingPolicy(backend, fling).decide([observation()])[0]["primitive"] == "fling"
+
+
+def test_done_at_coverage_needs_a_network_with_a_coverage_head() -> None:
+    backend = FixedBackend([5, 0, 0, 0], np.zeros((4, 6), np.float32))
+    with pytest.raises(ValueError, match="done_at_coverage needs a network with a coverage head"):
+        SelectingPolicy(backend, PolicyConfig(candidates=6, done_at_coverage=0.9)).act(observation())
+    with pytest.raises(ValueError, match="done_at_coverage must be a coverage"):
+        PolicyConfig(done_at_coverage=0.0)
+
+
+def test_ensembles_and_draws_average_the_coverage_estimate() -> None:
+    q = np.zeros((4, 6), np.float32)
+    a, b = CoverageBackend([1, 0, 0, 0], q, 0.8), CoverageBackend([1, 0, 0, 0], q, 0.9)
+    obs = observation()
+    np.testing.assert_allclose(EnsembleBackend([a, b]).scores(obs.points[None], obs.colors[None], obs.pixels[None])["coverage"], [0.85])
+    assert "coverage" not in EnsembleBackend([a, FixedBackend([1, 0, 0, 0], q)]).scores(obs.points[None], obs.colors[None], obs.pixels[None])
+    from fcbv.policy.select import average_draws
+
+    first, second = a.scores(obs.points[None], obs.colors[None], obs.pixels[None]), b.scores(obs.points[None], obs.colors[None], obs.pixels[None])
+    np.testing.assert_allclose(average_draws(first, obs.pixels[None], [(obs.pixels[None], second)])["coverage"], [0.85])

@@ -72,6 +72,7 @@ class FCBVConfig:
     rgb_mean: float = 0.5  # rgb_norm = (rgb - mean) / std; our choice
     rgb_std: float = 0.5
     input_xyz: bool = False  # our choice: X_in also holds each point's centred coordinates (paper: RGB + features)
+    coverage_mlp: list[int] | None = None  # our choice: hidden widths of a coverage head on the points' heights (CoverageHead); None: no head (paper)
 
     def __post_init__(self) -> None:
         if isinstance(self.decoder, dict):
@@ -141,6 +142,40 @@ class PrimitiveHead(nn.Module):
                                  f"{None if pos is None else tuple(pos.shape)}")
             pooled = torch.cat([pos.mean(dim=1), pooled], dim=-1)
         return self.mlp(pooled)
+
+
+class CoverageHead(nn.Module):
+    """The garment's coverage regressed from the heights of its points above the table (our
+    addition; the paper has no such head): how much of its flat area the observed garment
+    covers, the quantity every transition records (``coverage_before``), so each one is a label.
+
+    A crumpled garment stands taller than a flat one, and the heights are what the value
+    decoder cannot see: it reads the cloud in its centred frame, which removes the height
+    above the table. On the oracle's 1,300 CPU-scale transitions a ridge regression on the
+    heights' mean and standard deviation ranks states at 90 % coverage and above with AUC
+    0.994 (folds grouped by garment), one on the pooled features of the zoo's fcbv-cpu v6 (the
+    primitive head's input) with AUC 0.91 (``examples/coverage_cues.py``,
+    ``docs/results/coverage-cues/cues.json``). The head is an MLP on those two numbers,
+
+    .. math::
+        \hat c = \mathrm{MLP}\big(\operatorname{mean}_i z_i, \operatorname{std}_i z_i\big),
+
+    with ``z`` in centimetres (inputs of order one), trained with ``lambda_coverage * MSE``
+    (:class:`BimanualValueTask`). A policy can end an episode where the estimate passes a
+    threshold (``PolicyConfig.done_at_coverage``) beside the primitive head's Done, which
+    learns only from the states where an annotator said Done.
+
+    Shapes:
+        ``points (B, N, 3)`` in metres, z up from the table -> ``(B,)`` estimated coverage.
+    """
+
+    def __init__(self, hidden: list[int]) -> None:
+        super().__init__()
+        self.mlp = MLP([2, *hidden, 1], norm=None)
+
+    def forward(self, points: Tensor) -> Tensor:
+        z = 100.0 * points[..., 2]
+        return self.mlp(torch.stack([z.mean(dim=1), z.std(dim=1)], dim=-1)).squeeze(-1)
 
 
 class PairValueHead(nn.Module):
@@ -483,6 +518,15 @@ class BimanualValueTask(L.LightningModule):
             our choice (three heatmap sigmas).
         lr, weight_decay, lr_gamma: Paper: Adam 4e-4, 1e-6, ExponentialLR 0.97 per epoch.
         logged_heatmaps: Validation heatmaps logged as images (W&B) per epoch.
+        lambda_coverage: Weight of the coverage head's term ``MSE(estimate, coverage_before)``
+            (our addition, :class:`CoverageHead`); 0 (the paper) for a network without one.
+        init_weights: ``None``, or a checkpoint of this network whose weights a fit starts from
+            (loaded when the fit sets up; modules it lacks must be in ``trainable``). The
+            checkpoint this fit writes does not need the file again.
+        trainable: ``None`` (every module trains but the frozen F_feat), or the names of the
+            modules that train (e.g. ``[coverage_head]``): the others keep their weights and
+            stay in eval mode, so their batch-norm statistics do not move either. With
+            ``init_weights``, a head fitted onto a trained network that acts exactly as before.
     """
 
     hparams_ignore: tuple[str, ...] = ()
@@ -508,9 +552,16 @@ class BimanualValueTask(L.LightningModule):
         weight_decay: float = 1e-6,
         lr_gamma: float = 0.97,
         logged_heatmaps: int = 4,
+        lambda_coverage: float = 0.0,
+        init_weights: str | None = None,
+        trainable: list[str] | None = None,
     ) -> None:
         super().__init__()
         check_done_coverage(done_coverage)
+        if lambda_coverage < 0:
+            raise ValueError(f"lambda_coverage must be >= 0, got {lambda_coverage}")
+        if trainable is not None and (isinstance(trainable, str) or not trainable):
+            raise ValueError(f"trainable must be None or a non-empty list of module names, got {trainable!r}")
         if dynamic_weight not in ("prediction", "target"):
             raise ValueError(f"dynamic_weight must be 'prediction' or 'target', got {dynamic_weight!r}")
         if heatmap_average not in ("cell_max", "covered", "image"):
@@ -546,6 +597,62 @@ class BimanualValueTask(L.LightningModule):
         self.w_class.copy_(weights)
         rank_zero_info("W_class (balanced over the training labels, " + ", ".join(p.value for p in PRIMITIVES) + "): "
                        + ", ".join(f"{w:.3g}" for w in weights.tolist()))
+
+    def check_coverage_head(self) -> None:
+        """A coverage head needs its loss term and a loss term needs the head; a subclass calls
+        this once its modules exist."""
+        head = getattr(self, "coverage_head", None) is not None
+        if head and self.hparams.lambda_coverage <= 0:
+            raise ValueError("this network has a coverage head (net.coverage_mlp) but lambda_coverage is 0: set lambda_coverage > 0")
+        if not head and self.hparams.lambda_coverage > 0:
+            raise ValueError(f"lambda_coverage is {self.hparams.lambda_coverage} but the network has no coverage head: "
+                             "set net.coverage_mlp")
+
+    # ------------------------------------------------------------------ fine-tuning
+    def frozen_modules(self) -> list[str]:
+        """The child modules that ``trainable`` leaves out (none when it is ``None``); a name
+        of ``trainable`` that is no child module is an error."""
+        names = [name for name, _ in self.named_children()]
+        if self.hparams.trainable is None:
+            return []
+        unknown = [n for n in self.hparams.trainable if n not in names]
+        if unknown:
+            raise ValueError(f"trainable names modules this network lacks: {unknown} (its modules: {names})")
+        return [n for n in names if n not in self.hparams.trainable]
+
+    def train(self, mode: bool = True) -> "BimanualValueTask":
+        """As :meth:`torch.nn.Module.train`, with the modules that ``trainable`` leaves out kept
+        in eval mode."""
+        super().train(mode)
+        for name in self.frozen_modules():
+            getattr(self, name).eval()
+        return self
+
+    def start_fine_tuning(self) -> None:
+        """``init_weights`` loaded (modules it lacks must train) and the modules that
+        ``trainable`` leaves out frozen; called when a fit sets up, before the optimiser is built."""
+        frozen = self.frozen_modules()
+        path = self.hparams.init_weights
+        if path is not None:
+            _, state = read_lightning_checkpoint(path, type(self).__name__)
+            result = self.load_state_dict(state, strict=False)
+            fresh = sorted({key.split(".")[0] for key in result.missing_keys})
+            untrained = [name for name in fresh if self.hparams.trainable is None or name not in self.hparams.trainable]
+            if result.unexpected_keys or untrained:
+                raise ValueError(f"init_weights {path}: does not fit this network (modules without weights that do not train: "
+                                 f"{untrained}; weights this network lacks: {result.unexpected_keys[:5]})")
+            rank_zero_info(f"weights from {path}" + (f"; fresh: {', '.join(fresh)}" if fresh else ""))
+        for name in frozen:
+            for parameter in getattr(self, name).parameters():
+                parameter.requires_grad_(False)
+        if frozen:
+            self.train(self.training)
+            rank_zero_info(f"training only {', '.join(self.hparams.trainable)}; frozen: {', '.join(frozen)}")
+
+    def setup(self, stage: str) -> None:
+        """A fit starts with :meth:`start_fine_tuning`."""
+        if stage == "fit":
+            self.start_fine_tuning()
 
     # ------------------------------------------------------------------ hooks
     def forward_batch(self, batch: dict[str, Tensor]) -> dict[str, Tensor]:
@@ -593,6 +700,9 @@ class BimanualValueTask(L.LightningModule):
         terms["loss"] = (
             sum(w * heatmap_terms[i] for i, w in enumerate(h.lambda_heatmap)) + h.lambda_value * value + h.lambda_class * classification
         )
+        if "coverage" in out:
+            terms["coverage"] = F.mse_loss(out["coverage"], batch["coverage_before"].to(out["coverage"]))
+            terms["loss"] = terms["loss"] + h.lambda_coverage * terms["coverage"]
         return terms, out
 
     def training_step(self, batch: dict[str, Tensor], batch_idx: int) -> Tensor:
@@ -607,6 +717,8 @@ class BimanualValueTask(L.LightningModule):
         self.log_dict({f"val/{k}": v for k, v in terms.items()}, batch_size=size)
         accuracy = (out["logits"].argmax(-1) == self.class_targets(batch)).float().mean()
         self.log("val/primitive_accuracy", accuracy, batch_size=size, prog_bar=True)
+        if "coverage" in out:
+            self.log("val/coverage_mae", (out["coverage"] - batch["coverage_before"]).abs().mean(), batch_size=size)
         pixels, allowed = self.pair_locations(batch, out)
         for head, error in grasp_errors(out["q"], pixels, allowed, batch).items():
             self.log(f"val/grasp_px_{head}", error.mean(), batch_size=len(error))
@@ -727,6 +839,8 @@ class FCBVNet(BimanualValueTask):
         self.decoder = ValueDecoder(net)
         self.primitive_head = PrimitiveHead(net.decoder.set_abstractions[-1].mlp[-1], net.primitive_mlp)
         self.pair_head = PairValueHead(net.descriptor_dim, net.pair_mlp)
+        self.coverage_head = None if net.coverage_mlp is None else CoverageHead(net.coverage_mlp)
+        self.check_coverage_head()
 
     # ------------------------------------------------------------------ inference
     def forward(self, points: Tensor, colors: Tensor, pixels: Tensor, feature_samples: list[Tensor] | None = None,
@@ -751,12 +865,15 @@ class FCBVNet(BimanualValueTask):
             parts.append(points - points.mean(dim=1, keepdim=True))
         x_in = torch.cat(parts, dim=-1)
         q, embedding, (x_last, pos_last) = self.decoder(points, x_in, decoder_samples)
-        return {
+        out = {
             "logits": self.primitive_head(x_last, pos_last),
             "q": q,
             "embedding": embedding,
             "descriptors": descriptors(q, embedding, pixels, cfg.image_size),
         }
+        if self.coverage_head is not None:
+            out["coverage"] = self.coverage_head(points)
+        return out
 
     # ------------------------------------------------------------------ sampling plans
     def sampling_plan(self) -> SamplingPlan:
@@ -781,6 +898,7 @@ class FCBVNet(BimanualValueTask):
         use = getattr(self.trainer.datamodule, "use_sampling_plan", None)
         if callable(use):
             use(self.sampling_plan())
+        super().setup(stage)
 
     def batch_samples(self, batch: dict[str, Tensor]) -> tuple[list[Tensor] | None, list[Tensor] | None]:
         """The batch's ``feature_samples`` and ``decoder_samples`` (each ``[(B, S_k)]`` or

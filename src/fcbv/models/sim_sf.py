@@ -205,6 +205,7 @@ class SimSF(BimanualValueTask):
         self.primitive_head = PrimitiveHead(self.encoder.channels[-1], net.primitive_mlp, pos_channels=0)
         self.pair_head = PairValueHead(net.descriptor_dim, net.pair_mlp)
         self.register_buffer("pixels", pixel_centres(net.image_size), persistent=False)
+        self.check_coverage_head()  # no coverage head: lambda_coverage must stay 0
 
     # ------------------------------------------------------------------ inference
     def image_input(self, rgb: Tensor, depth: Tensor, mask: Tensor) -> Tensor:

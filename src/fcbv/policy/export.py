@@ -5,8 +5,8 @@
   decoder (``feature_level_k``, ``decoder_level_k``, ``(B, S_k)`` int64, computed outside the
   graph by :mod:`fcbv.policy.sampling`: an FPS loop would unroll into thousands of nodes; a
   decoder level equal to F_feat's is not a second input, :func:`sample_inputs`) ->
-  ``logits (B, 4)``, ``q (B, 4, N)``, ``descriptors (B, 4, N, 11)``. F_feat + ValueDecoderPN++ +
-  the primitive head.
+  ``logits (B, 4)``, ``q (B, 4, N)``, ``descriptors (B, 4, N, 11)`` and, from a network with a
+  coverage head, ``coverage (B,)``. F_feat + ValueDecoderPN++ + the primitive (and coverage) head.
 - ``pair_value.onnx``: NN_Q, ``first (P, 11)``, ``second (P, 11)`` -> ``value (P,)``.
 
 Batch and pair axes are dynamic; N is fixed at export. The set abstractions are exported with
@@ -54,7 +54,17 @@ class ScoresGraph(nn.Module):
     def forward(self, points: Tensor, colors: Tensor, pixels: Tensor, *samples: Tensor):
         levels = [samples[k] for k in self.slots]
         out = self.model(points, colors, pixels, levels[: self.feature_levels], levels[self.feature_levels :])
-        return out["logits"], out["q"], out["descriptors"]
+        return tuple(out[name] for name in self.outputs)
+
+    @property
+    def outputs(self) -> list[str]:
+        """The graph's outputs: ``logits``, ``q``, ``descriptors``, and ``coverage`` where the
+        network has a coverage head."""
+        return SCORE_OUTPUTS + (["coverage"] if self.model.coverage_head is not None else [])
+
+
+#: The outputs of every ``scores.onnx``.
+SCORE_OUTPUTS = ["logits", "q", "descriptors"]
 
 
 class PairGraph(nn.Module):
@@ -139,7 +149,7 @@ def export_onnx(checkpoint: str | Path, out: str | Path, num_points: int, camera
     names = ["points", "colors", "pixels", *sample_names]
     scores = ScoresGraph(model).eval()
     with torch.no_grad():
-        _export(scores, tuple(tensors), out / "scores.onnx", names, ["logits", "q", "descriptors"],
+        _export(scores, tuple(tensors), out / "scores.onnx", names, scores.outputs,
                 {"points": {0: batch}, "colors": {0: batch}, "pixels": {0: batch}, "samples": tuple({0: batch} for _ in sample_names)})
         d = scores(*tensors)[2][:, 0].reshape(-1, model.net_config.descriptor_dim)[:8]
         _export(PairGraph(model).eval(), (d, d.flip(0)), out / "pair_value.onnx", ["first", "second"], ["value"],
@@ -153,6 +163,7 @@ def export_onnx(checkpoint: str | Path, out: str | Path, num_points: int, camera
         "feature_samples": feature_samples,
         "decoder_samples": decoder_samples,
         "inputs": names,
+        "outputs": scores.outputs,
         "heads": list(HEADS),
         "primitives": list(PRIMITIVE_NAMES),
         "rgb": {"range": [0, 1], "mean": model.net_config.rgb_mean, "std": model.net_config.rgb_std},

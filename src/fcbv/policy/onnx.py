@@ -74,8 +74,8 @@ class OnnxBackend:
         samples = dict(zip(level_names(features, decoder), graph_samples(points, features, decoder)))
         feed = {"points": points.astype(np.float32), "colors": colors.astype(np.float32), "pixels": pixels.astype(np.float32)}
         feed.update((name, samples[name]) for name in self.spec["inputs"][3:])  # levels shared by both networks: one input
-        logits, q, descriptors = self.sessions["scores"].run(None, feed)
-        return {"logits": logits, "q": q, "descriptors": descriptors}
+        names = [output.name for output in self.sessions["scores"].get_outputs()]
+        return dict(zip(names, self.sessions["scores"].run(None, feed)))  # logits, q, descriptors[, coverage]
 
     def pair_values(self, first: np.ndarray, second: np.ndarray) -> np.ndarray:
         return self.sessions["pair_value"].run(None, {"first": first.astype(np.float32), "second": second.astype(np.float32)})[0]

@@ -44,6 +44,7 @@ class PolicyConfig:
     place: str = "point"  # our choice: point (lay it on the place head's point) | mirror (the pick mirrored through that point)
     primitives: tuple[str, ...] = PRIMITIVE_NAMES  # the primitives it may choose (the most likely of these); an ablation switch
     draws: int = 1  # our choice: 1 (one resampled cloud, as the paper); K > 1 averages the scores of K resampled clouds (average_draws)
+    done_at_coverage: float | None = None  # our choice: None (the primitive head alone says Done, the paper); c: also Done where the network's coverage estimate is >= c
 
     def __post_init__(self) -> None:
         if self.sampling not in SAMPLING_MODES:
@@ -62,14 +63,24 @@ class PolicyConfig:
             raise ValueError(f"draws must be >= 1, got {self.draws}")
         if self.draws > 1 and self.num_points is None:
             raise ValueError("draws > 1 averages over resampled clouds: set num_points")
+        if self.done_at_coverage is not None and not 0.0 < self.done_at_coverage <= 1.5:
+            raise ValueError(f"done_at_coverage must be a coverage in (0, 1.5] or None, got {self.done_at_coverage}")
         self.primitives = tuple(self.primitives)
         unknown = [p for p in self.primitives if p not in PRIMITIVE_NAMES]
         if unknown or not self.primitives:
             raise ValueError(f"primitives must be a non-empty subset of {', '.join(PRIMITIVE_NAMES)}, got {list(self.primitives)}")
 
 
-def choose_primitive(logits: np.ndarray, config: PolicyConfig) -> str:
-    """The most likely primitive of ``config.primitives`` under the ``(4,)`` primitive logits."""
+def choose_primitive(logits: np.ndarray, config: PolicyConfig, coverage: float | None = None) -> str:
+    """The most likely primitive of ``config.primitives`` under the ``(4,)`` primitive logits;
+    Done instead where ``config.done_at_coverage`` is set, Done is allowed and the network's
+    ``coverage`` estimate (its coverage head's output) is at or above it."""
+    if config.done_at_coverage is not None and "done" in config.primitives:
+        if coverage is None:
+            raise ValueError("done_at_coverage needs a network with a coverage head (net.coverage_mlp); "
+                             "this one gives no coverage estimate")
+        if np.float32(coverage) >= np.float32(config.done_at_coverage):  # in the network's float32
+            return "done"
     allowed = np.array([name in config.primitives for name in PRIMITIVE_NAMES])
     return PRIMITIVE_NAMES[int(np.argmax(np.where(allowed, np.asarray(logits, np.float64), -np.inf)))]
 
@@ -122,7 +133,7 @@ class ScoringBackend(Protocol):
 
     def scores(self, points: np.ndarray, colors: np.ndarray, pixels: np.ndarray) -> dict[str, np.ndarray]:
         """``(B, N, 3)``, ``(B, N, 3)``, ``(B, N, 2)`` -> ``logits (B, 4)``, ``q (B, 4, N)``,
-        ``descriptors (B, 4, N, 11)``."""
+        ``descriptors (B, 4, N, 11)`` and, from a network with a coverage head, ``coverage (B,)``."""
 
     def pair_values(self, first: np.ndarray, second: np.ndarray) -> np.ndarray:
         """Descriptor pairs ``(P, 11)``, ``(P, 11)`` -> NN_Q values ``(P,)``."""
@@ -277,9 +288,10 @@ def farthest_pair(points: np.ndarray, chunk: int = 1 << 20) -> tuple[int, int]:
 
 
 def select_action(logits: np.ndarray, q: np.ndarray, descriptors: np.ndarray, points: np.ndarray, backend: ScoringBackend,
-                  config: PolicyConfig, rng: np.random.Generator, valid: np.ndarray | None = None) -> dict:
-    """The most likely primitive and, unless Done, its best candidate pair over ``N`` locations
-    (points or pixels).
+                  config: PolicyConfig, rng: np.random.Generator, valid: np.ndarray | None = None,
+                  coverage: float | None = None) -> dict:
+    """The most likely primitive (:func:`choose_primitive`) and, unless Done, its best candidate
+    pair over ``N`` locations (points or pixels).
 
     Args:
         logits: ``(4,)`` primitive logits.
@@ -291,11 +303,13 @@ def select_action(logits: np.ndarray, q: np.ndarray, descriptors: np.ndarray, po
         config: Candidate and pair settings.
         rng: Draws stochastic candidates.
         valid: Optional ``(N,)`` bool: where candidates may lie.
+        coverage: The network's coverage estimate, where it has a coverage head.
 
     Returns:
-        ``primitive``, ``probabilities``, ``value`` (``None`` for Done), ``index`` ``(i, j)`` of
-        the pair's locations (``(-1, -1)`` for Done) and placeholders ``p1``/``p2`` (pixels) and
-        ``p1_xyz``/``p2_xyz`` that the caller fills.
+        ``primitive``, ``probabilities``, ``coverage_estimate`` (``coverage``), ``value``
+        (``None`` for Done), ``index`` ``(i, j)`` of the pair's locations (``(-1, -1)`` for
+        Done) and placeholders ``p1``/``p2`` (pixels) and ``p1_xyz``/``p2_xyz`` that the
+        caller fills.
     """
     points = np.asarray(points)
     if points.ndim != 2 or points.shape[-1] != 3:
@@ -303,8 +317,9 @@ def select_action(logits: np.ndarray, q: np.ndarray, descriptors: np.ndarray, po
     logits = np.asarray(logits, dtype=np.float64)
     probabilities = np.exp(logits - logits.max())
     probabilities /= probabilities.sum()
-    primitive = choose_primitive(logits, config)
+    primitive = choose_primitive(logits, config, coverage)
     decision = {"primitive": primitive, "probabilities": probabilities.tolist(), "value": None,
+                "coverage_estimate": None if coverage is None else float(coverage),
                 "p1": (0.0, 0.0), "p2": (0.0, 0.0), "p1_xyz": None, "p2_xyz": None, "index": (-1, -1)}
     if primitive != "done":
         heads = PAIR_HEADS[primitive]
@@ -380,7 +395,7 @@ class SelectingPolicy:
         out = []
         for b in range(len(points)):
             decision = select_action(scores["logits"][b], scores["q"][b], scores["descriptors"][b], points[b], self.backend,
-                                     self.config, rngs[b])
+                                     self.config, rngs[b], coverage=_estimate(scores, b))
             if maps:
                 decision.update(q=np.asarray(scores["q"][b]), pixels=np.asarray(pixels[b]))
             if decision["primitive"] != "done":
@@ -443,7 +458,8 @@ def average_draws(scores: dict[str, np.ndarray], pixels: np.ndarray,
         \bar q_h(i) = \frac{1}{K} \sum_{k=0}^{K-1} q^{(k)}_h\big(\mathrm{nn}_k(u_i)\big)
 
     Args:
-        scores: The first draw's ``logits (B, 4)``, ``q (B, 4, N)``, ``descriptors (B, 4, N, 11)``.
+        scores: The first draw's ``logits (B, 4)``, ``q (B, 4, N)``, ``descriptors (B, 4, N, 11)``
+            and, from a network with a coverage head, ``coverage (B,)`` (averaged as the logits).
         pixels: ``(B, N, 2)`` the first draw's pixels.
         more: ``(pixels (B, N', 2), scores)`` of each other draw.
     """
@@ -457,8 +473,17 @@ def average_draws(scores: dict[str, np.ndarray], pixels: np.ndarray,
             q[b] += np.asarray(other["q"][b], np.float64)[:, index]
             descriptors[b] += np.asarray(other["descriptors"][b], np.float64)[:, index]
     k = 1 + len(more)
-    return {"logits": (logits / k).astype(np.float32), "q": (q / k).astype(np.float32),
-            "descriptors": (descriptors / k).astype(np.float32)}
+    out = {"logits": (logits / k).astype(np.float32), "q": (q / k).astype(np.float32),
+           "descriptors": (descriptors / k).astype(np.float32)}
+    if "coverage" in scores:
+        out["coverage"] = np.mean([scores["coverage"], *(other["coverage"] for _, other in more)], axis=0).astype(np.float32)
+    return out
+
+
+def _estimate(scores: dict[str, np.ndarray], b: int) -> float | None:
+    """Observation ``b``'s coverage estimate in a scores dict, ``None`` where the network has no
+    coverage head."""
+    return None if "coverage" not in scores else float(scores["coverage"][b])
 
 
 class ImageScoringBackend(Protocol):
@@ -531,10 +556,11 @@ class ImageSelectingPolicy(SelectingPolicy):
         out = []
         for b, obs in enumerate(observations):
             valid = mask[b].ravel()
-            points = self.pixel_points(obs, pixels, valid) if choose_primitive(scores["logits"][b], self.config) != "done" \
+            coverage = _estimate(scores, b)
+            points = self.pixel_points(obs, pixels, valid) if choose_primitive(scores["logits"][b], self.config, coverage) != "done" \
                 else np.zeros((len(pixels), 3), np.float32)  # Done: no pair, no points needed
             decision = select_action(scores["logits"][b], scores["q"][b], scores["descriptors"][b], points, self.backend,
-                                     self.config, self.rng(obs), valid)
+                                     self.config, self.rng(obs), valid, coverage)
             if maps:
                 decision.update(q=np.asarray(scores["q"][b]), pixels=pixels)
             if decision["primitive"] != "done":

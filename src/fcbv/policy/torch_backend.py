@@ -35,7 +35,7 @@ class TorchBackend:
         t = [torch.from_numpy(np.ascontiguousarray(a, dtype=np.float32)) for a in (points, colors, pixels)]
         samples = {} if self.plan is None else self._samples(t[0])
         out = self.model(*(a.to(self.device) for a in t), **samples)
-        return {k: out[k].cpu().numpy() for k in ("logits", "q", "descriptors")}
+        return {k: out[k].cpu().numpy() for k in ("logits", "q", "descriptors", "coverage") if k in out}
 
     def _samples(self, points: torch.Tensor) -> dict[str, list[torch.Tensor]]:
         """The plan's samples of each cloud of ``points`` ``(B, N, 3)`` (CPU), stacked per level
@@ -73,12 +73,15 @@ class EnsembleBackend:
         self.widths: list[int] | None = None
 
     def scores(self, points: np.ndarray, colors: np.ndarray, pixels: np.ndarray) -> dict[str, np.ndarray]:
-        """As one member's (``logits (B, 4)``, ``q (B, 4, N)``), averaged; ``descriptors``
-        ``(B, 4, N, sum D_m)``."""
+        """As one member's (``logits (B, 4)``, ``q (B, 4, N)``, ``coverage (B,)`` where every
+        member has a coverage head), averaged; ``descriptors`` ``(B, 4, N, sum D_m)``."""
         outs = [m.scores(points, colors, pixels) for m in self.members]
         self.widths = [o["descriptors"].shape[-1] for o in outs]
-        return {"logits": np.mean([o["logits"] for o in outs], axis=0), "q": np.mean([o["q"] for o in outs], axis=0),
-                "descriptors": np.concatenate([o["descriptors"] for o in outs], axis=-1)}
+        out = {"logits": np.mean([o["logits"] for o in outs], axis=0), "q": np.mean([o["q"] for o in outs], axis=0),
+               "descriptors": np.concatenate([o["descriptors"] for o in outs], axis=-1)}
+        if all("coverage" in o for o in outs):  # the members' mean estimate, where every member has a coverage head
+            out["coverage"] = np.mean([o["coverage"] for o in outs], axis=0)
+        return out
 
     def pair_values(self, first: np.ndarray, second: np.ndarray) -> np.ndarray:
         """Descriptor pairs ``(P, sum D_m)`` as :meth:`scores` gave them -> the members' mean
