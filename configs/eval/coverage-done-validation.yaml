@@ -3,6 +3,8 @@
 # as shipped against the same network with a coverage head fitted onto it
 # (configs/fcbv-cpu-coverage-probe.yaml: every other weight is v6's, so until it says Done it acts
 # as v6 does), ending an episode where the head's estimate reaches 0.85, 0.90 or 0.95.
+# Chosen here: 0.90, the highest mean end coverage of the three (0.883; 0.879 at 0.85, 0.877 at
+# 0.95; docs/results/coverage-done-validation/diagnostics.md), the setting the zoo's fcbv-cpu v7 ships.
 #   fcbv fit --config configs/fcbv-cpu.yaml --config configs/fcbv-cpu-coverage-probe.yaml
 #   fcbv evaluate --config configs/eval/coverage-done-validation.yaml
 methods:
