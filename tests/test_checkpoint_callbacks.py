@@ -1,5 +1,5 @@
-"""Every training config writes two checkpoints: ``best.ckpt`` (the lowest validation loss,
-the one evaluated and shipped) and ``last.ckpt`` (the latest epoch, whatever its loss, the one a
+"""Every training config writes two checkpoints: ``best.ckpt`` (the lowest validation loss, or
+the validation error of a head fitted alone) and ``last.ckpt`` (the latest epoch, whatever its loss, the one a
 resumed run continues from). Lightning >= 2.6 writes ``save_last`` only when a top-k checkpoint
 is saved in the same step, so ``save_last`` alone would leave ``last.ckpt`` at the best epoch."""
 
@@ -18,11 +18,17 @@ CONFIGS = sorted(p for p in (Path(__file__).parents[1] / "configs").glob("*.yaml
                  if "ModelCheckpoint" in p.read_text())
 
 
+#: What the configs' best.ckpt monitors: the validation loss, or for a head fitted alone onto a
+#: trained network (configs/fcbv-cpu-coverage-probe.yaml) that head's own validation error.
+MONITORED = ("val/loss", "val/coverage_mae")
+
+
 class RisingValidationLoss(BoringModel):
-    """``val/loss`` = the epoch index: the first epoch is the best, every later one worse."""
+    """Every monitored metric = the epoch index: the first epoch is the best, every later one worse."""
 
     def validation_step(self, batch, batch_idx):
-        self.log("val/loss", float(self.current_epoch))
+        for key in MONITORED:
+            self.log(key, float(self.current_epoch))
         return super().validation_step(batch, batch_idx)
 
 
@@ -45,6 +51,9 @@ def step_of(path: Path) -> int:
 
 def test_there_are_training_configs_to_check() -> None:
     assert len(CONFIGS) >= 10
+    monitors = {c.get("init_args", {}).get("monitor") for p in CONFIGS for c in yaml.safe_load(p.read_text())["trainer"]["callbacks"]
+                if c["class_path"].endswith("ModelCheckpoint")}
+    assert monitors <= {None, *MONITORED}, monitors
 
 
 @pytest.mark.parametrize("config", CONFIGS, ids=lambda p: p.name)
