@@ -259,9 +259,11 @@ class FailingOracle(OraclePolicy):
 @pytest.mark.timeout(300)
 def test_a_failing_worker_stops_the_run_with_its_error_and_a_rerun_completes_it(tmp_path: Path) -> None:
     config = oracle_collect_config(tmp_path / "ds", target=9, workers=2)
-    with pytest.raises(CollectWorkerError, match=r"worker 1 failed on episodes \[6, 7\](.|\n)*the oracle broke"):
-        collect(config, policy=FailingOracle(episode=6), progress=False)  # batch 3: worker 1's second
-    assert {e for s in ShardWriter(config.out).shards for e in s.episodes} <= {0, 1, 2, 3, 4, 5}
+    # batch 1, worker 1's first: it fails on its first action, long before worker 0's batch 0 alone
+    # could reach the target (a failing batch the run might not need would race the target)
+    with pytest.raises(CollectWorkerError, match=r"worker 1 failed on episodes \[2, 3\](.|\n)*the oracle broke"):
+        collect(config, policy=FailingOracle(episode=2), progress=False)
+    assert {e for s in ShardWriter(config.out).shards for e in s.episodes} <= {0, 1}
     with pytest.raises(CollectWorkerError, match=r"worker 0 died \(exit code 3\)"):
         collect(config, policy=FailingOracle(episode=len(ShardWriter(config.out).episodes), exit_code=3), progress=False)
     collect(config, progress=False)
