@@ -86,7 +86,6 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--out", required=True, help="JSON file written (temp file + rename)")
     args = parser.parse_args(argv)
-    torch.set_num_threads(max(1, torch.get_num_threads()))
     data, _ = read_shards(args.data)
     model = FCBVNet.load_checkpoint(args.checkpoint)
     coverage = data["coverage_before"].astype(np.float64)

@@ -35,6 +35,7 @@ from fcbv.models.fcbv_net import FCBVNet
 from fcbv.models.pointnet2 import set_grouping
 from fcbv.policy.onnx import EXPORT_FORMAT
 from fcbv.policy.sampling import graph_samples, level_names
+from fcbv.policy.select import COVERAGE, SCORES
 from fcbv.wandb_run import artifact_name, folder_name, log_run
 
 
@@ -60,11 +61,7 @@ class ScoresGraph(nn.Module):
     def outputs(self) -> list[str]:
         """The graph's outputs: ``logits``, ``q``, ``descriptors``, and ``coverage`` where the
         network has a coverage head."""
-        return SCORE_OUTPUTS + (["coverage"] if self.model.coverage_head is not None else [])
-
-
-#: The outputs of every ``scores.onnx``.
-SCORE_OUTPUTS = ["logits", "q", "descriptors"]
+        return [*SCORES, *([COVERAGE] if self.model.coverage_head is not None else [])]
 
 
 class PairGraph(nn.Module):

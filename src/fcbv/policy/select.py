@@ -15,6 +15,10 @@ from fcbv.vocabulary import PAIR_HEADS, PRIMITIVE_NAMES, TWO_GRIPPER_PRIMITIVES,
 SAMPLING_MODES: tuple[str, ...] = ("spread", "topk", "stochastic")
 #: Where a PickPlace puts down what it picked (``PolicyConfig.place``, :func:`place_pixel`).
 PLACE_RULES: tuple[str, ...] = ("point", "mirror")
+#: What every back end's ``scores`` holds (:class:`ScoringBackend`); a network with a coverage
+#: head adds :data:`COVERAGE`.
+SCORES: tuple[str, ...] = ("logits", "q", "descriptors")
+COVERAGE = "coverage"
 
 
 @dataclass
@@ -475,15 +479,15 @@ def average_draws(scores: dict[str, np.ndarray], pixels: np.ndarray,
     k = 1 + len(more)
     out = {"logits": (logits / k).astype(np.float32), "q": (q / k).astype(np.float32),
            "descriptors": (descriptors / k).astype(np.float32)}
-    if "coverage" in scores:
-        out["coverage"] = np.mean([scores["coverage"], *(other["coverage"] for _, other in more)], axis=0).astype(np.float32)
+    if COVERAGE in scores:
+        out[COVERAGE] = np.mean([scores[COVERAGE], *(other[COVERAGE] for _, other in more)], axis=0).astype(np.float32)
     return out
 
 
 def _estimate(scores: dict[str, np.ndarray], b: int) -> float | None:
     """Observation ``b``'s coverage estimate in a scores dict, ``None`` where the network has no
     coverage head."""
-    return None if "coverage" not in scores else float(scores["coverage"][b])
+    return None if COVERAGE not in scores else float(scores[COVERAGE][b])
 
 
 class ImageScoringBackend(Protocol):

@@ -10,7 +10,7 @@ import numpy as np
 import torch
 from torch.utils.data import default_collate
 
-from fcbv.policy.select import ImageSelectingPolicy, PolicyConfig, ScoringBackend, SelectingPolicy
+from fcbv.policy.select import COVERAGE, SCORES, ImageSelectingPolicy, PolicyConfig, ScoringBackend, SelectingPolicy
 
 
 class TorchBackend:
@@ -35,7 +35,7 @@ class TorchBackend:
         t = [torch.from_numpy(np.ascontiguousarray(a, dtype=np.float32)) for a in (points, colors, pixels)]
         samples = {} if self.plan is None else self._samples(t[0])
         out = self.model(*(a.to(self.device) for a in t), **samples)
-        return {k: out[k].cpu().numpy() for k in ("logits", "q", "descriptors", "coverage") if k in out}
+        return {k: out[k].cpu().numpy() for k in (*SCORES, COVERAGE) if k in out}
 
     def _samples(self, points: torch.Tensor) -> dict[str, list[torch.Tensor]]:
         """The plan's samples of each cloud of ``points`` ``(B, N, 3)`` (CPU), stacked per level
@@ -79,8 +79,8 @@ class EnsembleBackend:
         self.widths = [o["descriptors"].shape[-1] for o in outs]
         out = {"logits": np.mean([o["logits"] for o in outs], axis=0), "q": np.mean([o["q"] for o in outs], axis=0),
                "descriptors": np.concatenate([o["descriptors"] for o in outs], axis=-1)}
-        if all("coverage" in o for o in outs):  # the members' mean estimate, where every member has a coverage head
-            out["coverage"] = np.mean([o["coverage"] for o in outs], axis=0)
+        if all(COVERAGE in o for o in outs):  # the members' mean estimate, where every member has a coverage head
+            out[COVERAGE] = np.mean([o[COVERAGE] for o in outs], axis=0)
         return out
 
     def pair_values(self, first: np.ndarray, second: np.ndarray) -> np.ndarray:
@@ -122,7 +122,7 @@ class ImageTorchBackend(TorchBackend):
         rgb_t = torch.from_numpy(np.ascontiguousarray(rgb)).to(self.device).permute(0, 3, 1, 2).float() / 255.0
         depth_t, mask_t = (torch.from_numpy(np.ascontiguousarray(a, dtype=np.float32))[:, None].to(self.device) for a in (depth, mask))
         out = self.model(rgb_t, depth_t, mask_t)
-        return {k: out[k].cpu().numpy() for k in ("logits", "q", "descriptors")}
+        return {k: out[k].cpu().numpy() for k in SCORES}
 
 
 def sim_sf_policy(checkpoint: str | Path, config: PolicyConfig | None = None, device: str = "cpu") -> ImageSelectingPolicy:
