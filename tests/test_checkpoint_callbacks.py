@@ -16,11 +16,9 @@ from lightning.pytorch.demos.boring_classes import BoringModel
 
 CONFIGS = sorted(p for p in (Path(__file__).parents[1] / "configs").glob("*.yaml")
                  if "ModelCheckpoint" in p.read_text())
-
-
-#: What the configs' best.ckpt monitors: the validation loss, or for a head fitted alone onto a
-#: trained network (configs/fcbv-cpu-coverage-probe.yaml) that head's own validation error.
-MONITORED = ("val/loss", "val/coverage_mae")
+#: What the configs' best.ckpt monitors: the validation loss or, for a head fitted alone onto a
+#: trained network, that head's own validation term (coverage error, pair-value loss).
+MONITORED = ("val/loss", "val/coverage_mae", "val/value")
 
 
 class RisingValidationLoss(BoringModel):

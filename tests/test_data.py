@@ -322,3 +322,65 @@ def test_ctrl_c_in_fcbv_data_relabel_says_what_is_stored_and_exits_130(tmp_path:
     monkeypatch.undo()
     assert main(args) == 0
     assert read_manifest(out)["count"] == 4
+
+
+def test_a_branching_collection_records_alternatives_simulated_from_the_same_state(tmp_path: Path) -> None:
+    from fcbv.data.collect import BRANCH_SUFFIX, RelabelConfig, relabel
+    from fcbv.sim.env import GarmentEnv
+    from fcbv.vocabulary import Action
+
+    config = small_collect_config(tmp_path / "branching", target=12, max_steps=2, branches=2, policy="oracle")
+    config = replace(config, selection=replace(config.selection, min_grasp_width=0.2))
+    collect(config, progress=False)
+    data, _ = read_shards(config.out)
+    branch = np.char.endswith(data["policy"].astype(str), BRANCH_SUFFIX)
+    assert branch.sum() == 2 * (~branch).sum()  # two alternatives per action (a Done would have none; the oracle says none here)
+    assert set(data["source"][branch]) == {"self_supervised"} and set(data["source"][~branch]) == {"annotated"}
+    env = GarmentEnv(config.sim)
+    for k in np.flatnonzero(branch):
+        main_k = np.flatnonzero(~branch & (data["episode"] == data["episode"][k]) & (data["step"] == data["step"][k]))
+        assert len(main_k) == 1
+        m = int(main_k[0])
+        assert data["primitive"][k] == data["primitive"][m] and data["coverage_before"][k] == data["coverage_before"][m]
+        np.testing.assert_array_equal(data["points"][k], data["points"][m])  # the same observed state
+        pts, px = data["points"][k], data["pixels"][k]
+        grasp = [int(np.argmin(np.linalg.norm(px - data[p][k], axis=1))) for p in ("p1", "p2")]
+        assert np.linalg.norm(pts[grasp[0]] - pts[grasp[1]]) >= 0.2  # Fling/Drag grippers apart in 3D
+        # replaying the episode to that step and taking the alternative gives the recorded outcome
+        env.reset(int(data["garment_id"][k]), seed=int(data["seed"][k]))
+        for s in range(int(data["step"][k])):
+            j = int(np.flatnonzero(~branch & (data["episode"] == data["episode"][k]) & (data["step"] == s))[0])
+            env.step(Action(list(Primitive)[int(data["primitive"][j])], tuple(data["p1"][j]), tuple(data["p2"][j])))
+        _, _, after, _ = env.step(Action(list(Primitive)[int(data["primitive"][k])], tuple(data["p1"][k]), tuple(data["p2"][k])))
+        assert abs(float(np.asarray(after).ravel()[0]) - float(data["coverage_after"][k])) < 1e-5
+    # a re-labelling replays a branching dataset along each episode's own actions
+    relabelled = relabel(RelabelConfig(source=config.out, out=str(tmp_path / "relabelled"), share=1.0, batch_size=4,
+                                       sim=config.sim), progress=False)
+    rel, _ = read_shards(relabelled.root)
+    np.testing.assert_allclose(rel["coverage_before"], data["coverage_before"], atol=1e-5)
+    with pytest.raises(ValueError, match="branches"):
+        collect(replace(config, branches=-1), progress=False)
+
+
+def test_alternative_actions_keep_the_primitive_and_the_grasp_width() -> None:
+    from types import SimpleNamespace
+
+    from fcbv.policy.exploration import alternative_actions
+    from fcbv.vocabulary import Action
+
+    rng = np.random.default_rng(0)
+    points = np.column_stack([rng.uniform(-0.3, 0.3, (200, 2)), rng.uniform(0.0, 0.05, 200)])
+    obs = SimpleNamespace(points=points, pixels=points[:, :2] * 100 + 96, mask=np.ones((192, 192), bool))
+    for primitive in ("fling", "drag"):
+        alternatives = alternative_actions(obs, Action(primitive, (1, 1), (2, 2)), 20, rng, min_width=0.35)
+        assert len(alternatives) == 20 and {a.primitive.value for a in alternatives} == {primitive}
+        for a in alternatives:
+            i, j = (int(np.argmin(np.linalg.norm(obs.pixels - np.asarray(p), axis=1))) for p in (a.p1, a.p2))
+            assert i != j and np.linalg.norm(points[i] - points[j]) >= 0.35
+    # wider than any pair: the two farthest-apart points
+    wide = alternative_actions(obs, Action("fling", (1, 1), (2, 2)), 3, rng, min_width=5.0)
+    ends = {tuple(np.round(p, 6)) for a in wide for p in (a.p1, a.p2)}
+    assert len(ends) == 2
+    places = alternative_actions(obs, Action("pick_place", (1, 1), (2, 2)), 5, rng)
+    assert all(a.primitive.value == "pick_place" and 0 <= min(a.p2) and max(a.p2) < 192 for a in places)
+    assert alternative_actions(obs, Action("done"), 5, rng) == []

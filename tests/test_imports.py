@@ -168,3 +168,18 @@ def test_the_networks_load_without_the_simulator_or_the_data_pipeline(module):
 def test_the_onnx_policy_needs_neither_torch_nor_the_simulator():
     loaded = _loaded_after("import fcbv.policy.onnx, fcbv.policy.cloud, fcbv.policy.depth")
     assert not loaded & {"torch", "lightning", "torch_geometric", *SIMULATOR_AND_DATA}, sorted(loaded & {"torch", *SIMULATOR_AND_DATA})
+
+
+def test_every_module_compiles_without_a_syntax_warning():
+    """An invalid escape in a docstring (``"\\frac"`` outside a raw string) is a SyntaxWarning
+    today and an error in a later Python, and turns ``\\b``, ``\\f`` into control characters in
+    the rendered math."""
+    import warnings
+
+    found = []
+    for path in sorted(SRC.rglob("*.py")):
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            compile(path.read_text(), str(path), "exec")
+        found += [f"{path.relative_to(SRC)}:{w.lineno}: {w.message}" for w in caught]
+    assert not found, found

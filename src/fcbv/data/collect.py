@@ -71,6 +71,7 @@ class CollectConfig:
     seed: int = 0
     device: str = "cpu"
     workers: int = 1  # processes simulating batches side by side (spawned, one Warp CPU thread each); 1: this process
+    branches: int = 0  # our choice: 0 (none); k: per state, k alternative actions of the policy's primitive, each simulated from a copy of the state and recorded (see run_episodes)
     sim: SimConfig = field(default_factory=SimConfig)
     oracle: OracleConfig = field(default_factory=OracleConfig)
 
@@ -117,6 +118,9 @@ def collection_settings(config: CollectConfig, policy: Policy) -> dict:
         settings["oracle"] = asdict(config.oracle)
     if name in ("mixture", *NEEDS):
         settings["epsilon"] = config.epsilon
+    if config.branches:  # absent when 0, so collections from before the setting keep their fingerprint
+        settings["branches"] = config.branches
+        settings["branch_min_width"] = config.selection.min_grasp_width
     if name in NEEDS and config.checkpoint:
         settings["checkpoint_sha256"] = sha256_of(Path(config.checkpoint))
         settings["selection"] = asdict(replace(config.selection, seed=config.seed))
@@ -145,6 +149,8 @@ def collect(config: CollectConfig, policy: Policy | None = None, progress: bool 
         raise ValueError(f"split must be 'train' or 'unseen', got {config.split!r}")
     if config.target < 0 or config.batch_size < 1 or config.max_steps < 1 or config.workers < 1:
         raise ValueError("target must be >= 0, batch_size, max_steps and workers >= 1")
+    if config.branches < 0:
+        raise ValueError(f"branches must be >= 0, got {config.branches}")
     given = policy
     policy = policy or make_policy(config)
     metadata = collection_settings(config, policy)
@@ -249,11 +255,23 @@ def _collect_in_parallel(pool: "_WorkerPool", config: CollectConfig, writer: Sha
 
 def run_episodes(env: GarmentEnv, policy: Policy, config: CollectConfig, episodes: Sequence[int]) -> list[dict]:
     """Run one batch of episodes to Done or ``max_steps``; one record per transition, in
-    episode-then-step order."""
+    episode-then-step order.
+
+    With ``config.branches = k`` every action but Done also gets ``k`` alternatives of its
+    primitive (:func:`fcbv.policy.exploration.alternative_actions`, Fling and Drag grasps at
+    least ``config.selection.min_grasp_width`` apart), each simulated from a copy of the state
+    the action started from, in a second environment, and recorded after that step's own
+    transition as a self-supervised transition of policy ``"<name>+branch"`` with the same
+    episode and step. The episode goes on from the action the policy took. The alternatives are
+    what the value head cannot learn from the policy's own rollouts: the outcomes of the pairs it
+    did not choose, from the same state.
+    """
     garments = [episode_garment(env, config, e) for e in episodes]
     seeds = [episode_seed(config, e) for e in episodes]
     per_episode: list[list[dict]] = [[] for _ in episodes]
-    for step in run_steps(env, policy, env.reset(garments, seed=seeds), config.max_steps):
+    acting = _RecordsStates(policy) if config.branches else policy
+    side = GarmentEnv(config.sim, device=config.device, registry=env.registry) if config.branches else None
+    for step in run_steps(env, acting, env.reset(garments, seed=seeds), config.max_steps):
         for b in np.flatnonzero(step.active):  # an episode's Done is recorded: it is a label too
             per_episode[b].append(
                 transition_record(
@@ -261,7 +279,55 @@ def run_episodes(env: GarmentEnv, policy: Policy, config: CollectConfig, episode
                     step.rewards[b], policy.source, policy.name, garments[b], seeds[b], step.index, episodes[b],
                 )
             )
+        if side is not None:
+            for b, record in _branch_records(side, env, acting.positions, step, config, garments, seeds, episodes, policy.name):
+                per_episode[b].append(record)
     return [r for ep in per_episode for r in ep]
+
+
+#: The policy name of a branching collection's alternatives is the acting policy's + this.
+BRANCH_SUFFIX = "+branch"
+
+
+class _RecordsStates:
+    """A policy that keeps, at every ``act``, the particle positions of its environment: the
+    states its actions start from, which a branching collection copies."""
+
+    def __init__(self, policy: Policy) -> None:
+        self.policy, self.name, self.source = policy, policy.name, policy.source
+        self.positions: list[np.ndarray] = []
+
+    def reset(self, env: GarmentEnv) -> None:
+        self.env = env
+        self.policy.reset(env)
+
+    def act(self, observations: Sequence[Observation]) -> list[Action]:
+        self.positions = self.env.garment_positions()
+        return self.policy.act(observations)
+
+
+def _branch_records(side: GarmentEnv, env: GarmentEnv, positions: list[np.ndarray], step, config: CollectConfig,
+                    garments: list[int], seeds: list[int], episodes: Sequence[int], name: str) -> list[tuple[int, dict]]:
+    """The alternatives of one step's actions (see :func:`run_episodes`), simulated together in
+    ``side``: ``(environment index, record)`` pairs."""
+    from fcbv.policy.exploration import alternative_actions
+
+    rows, actions = [], []
+    for b in np.flatnonzero(step.active):
+        rng = np.random.default_rng([config.seed, int(episodes[b]), int(step.index), 19])
+        for action in alternative_actions(step.observations[b], step.actions[b], config.branches, rng,
+                                          config.selection.min_grasp_width):
+            rows.append(int(b))
+            actions.append(action)
+    if not rows:
+        return []
+    side.reset([env.batch.garments[b] for b in rows], seed=[seeds[b] for b in rows], positions=[positions[b] for b in rows])
+    _, rewards, after, _ = side.step(actions)
+    return [
+        (b, transition_record(step.observations[b], action, step.coverage_before[b], after[k], rewards[k], "self_supervised",
+                              name + BRANCH_SUFFIX, garments[b], seeds[b], step.index, episodes[b]))
+        for k, (b, action) in enumerate(zip(rows, actions))
+    ]
 
 
 def transition_record(
@@ -545,7 +611,10 @@ def _relabel_batch(env: GarmentEnv, policy: OraclePolicy, data: dict, indices: S
 
 
 def _transition_of(data: dict, episode: int, step: int) -> int:
-    hits = np.nonzero((data["episode"] == episode) & (data["step"] == step))[0]
+    """The index of an episode's step on its own line (a branching collection's alternatives,
+    which share episode and step, are not)."""
+    main = ~np.char.endswith(np.asarray(data["policy"]).astype(str), BRANCH_SUFFIX)
+    hits = np.nonzero((data["episode"] == episode) & (data["step"] == step) & main)[0]
     if len(hits) != 1:
         raise ValueError(f"the source holds {len(hits)} transitions for episode {episode}, step {step}; it cannot be replayed")
     return int(hits[0])

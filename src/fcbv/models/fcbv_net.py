@@ -145,7 +145,7 @@ class PrimitiveHead(nn.Module):
 
 
 class CoverageHead(nn.Module):
-    """The garment's coverage regressed from the heights of its points above the table (our
+    r"""The garment's coverage regressed from the heights of its points above the table (our
     addition; the paper has no such head): how much of its flat area the observed garment
     covers, the quantity every transition records (``coverage_before``), so each one is a label.
 

@@ -9,6 +9,7 @@ from typing import Sequence
 import numpy as np
 
 from fcbv.policy.base import Policy, PrivilegedPolicy, episode_rng
+from fcbv.policy.select import farthest_pair
 from fcbv.sim.camera import Observation
 from fcbv.sim.env import GarmentEnv
 from fcbv.vocabulary import Action, Primitive
@@ -76,3 +77,47 @@ class EpsilonMixture(PrivilegedPolicy):
 
     def _explores(self, index: int, obs: Observation) -> bool:
         return bool(episode_rng(self.seed, self.salt, self.env, index, obs.points).random() < self.epsilon)
+
+
+def alternative_actions(obs: Observation, action: Action, count: int, rng: np.random.Generator,
+                        min_width: float = 0.0) -> list[Action]:
+    """``count`` other actions of ``action``'s primitive in the state of ``obs``: the
+    counterfactuals a branching collection simulates beside the action it takes.
+
+    A Fling or Drag takes a uniform observed point and a uniform one of the points at least
+    ``min_width`` metres from it in 3D (the observation's two farthest-apart points where the
+    first has no such partner), a PickPlace picks an observed point and places at a uniform pixel of the
+    image (as :class:`RandomPolicy`). Done has no alternatives (an empty list).
+
+    Args:
+        obs: The observation of the state (its ``points`` ``(N, 3)`` and their ``pixels`` ``(N, 2)``).
+        action: The action taken there.
+        count: How many alternatives.
+        rng: Draws them.
+        min_width: Metres between the two grippers of a Fling or Drag.
+    """
+    if count < 0:
+        raise ValueError(f"count must be >= 0, got {count}")
+    primitive = Primitive(action.primitive)
+    if primitive is Primitive.DONE or count == 0:
+        return []
+    points, pixels = np.asarray(obs.points, np.float64), np.asarray(obs.pixels, np.float64)
+    if len(points) < 2:
+        raise ValueError(f"an alternative {primitive.value} needs two observed points, the observation has {len(points)}")
+    out = []
+    for _ in range(count):
+        if primitive is Primitive.PICK_PLACE:
+            size = np.asarray(obs.mask).shape[-1]
+            pick = pixels[rng.integers(len(points))]
+            out.append(Action(primitive, tuple(map(float, pick)), tuple(map(float, rng.uniform(0.0, size - 1e-3, 2)))))
+            continue
+        first = int(rng.integers(len(points)))
+        far = np.flatnonzero(np.square(points - points[first]).sum(axis=1) >= min_width * min_width)
+        far = far[far != first]
+        if len(far) == 0:
+            a, b = farthest_pair(points)
+            out.append(Action(primitive, tuple(map(float, pixels[a])), tuple(map(float, pixels[b]))))
+            continue
+        second = int(far[rng.integers(len(far))])
+        out.append(Action(primitive, tuple(map(float, pixels[first])), tuple(map(float, pixels[second]))))
+    return out

@@ -50,7 +50,7 @@ class TorchBackend:
 
 
 class EnsembleBackend:
-    """Scores with ``M`` back ends and averages them (our choice; the paper decides with one
+    r"""Scores with ``M`` back ends and averages them (our choice; the paper decides with one
     network): for a cloud the members' primitive logits and Q maps are averaged,
 
     .. math::
