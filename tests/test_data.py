@@ -336,6 +336,8 @@ def test_a_branching_collection_records_alternatives_simulated_from_the_same_sta
     branch = np.char.endswith(data["policy"].astype(str), BRANCH_SUFFIX)
     assert branch.sum() == 2 * (~branch).sum()  # two alternatives per action (a Done would have none; the oracle says none here)
     assert set(data["source"][branch]) == {"self_supervised"} and set(data["source"][~branch]) == {"annotated"}
+    from fcbv.data.info import dataset_summary
+    assert dataset_summary(config.out)["policies"] == {"oracle": 4, "oracle+branch": 8}
     env = GarmentEnv(config.sim)
     for k in np.flatnonzero(branch):
         main_k = np.flatnonzero(~branch & (data["episode"] == data["episode"][k]) & (data["step"] == data["step"][k]))

@@ -38,7 +38,8 @@ def coverage_bands(action_log: Sequence[Sequence[dict]], edges: Sequence[float] 
 
 
 def dataset_summary(path: str | Path, class_reward_threshold: float = CLASS_REWARD_THRESHOLD) -> dict:
-    """Counts per primitive and source, how many labels per primitive pass the class loss's
+    """Counts per primitive, source and acting policy (a branching collection's alternatives
+    are ``"<policy>+branch"``), how many labels per primitive pass the class loss's
     reward gate (:func:`fcbv.data.labels.class_gate` with ``r_c = class_reward_threshold``, for
     each gate scope: annotations trusted, the default, and every label gated, the paper's), a
     reward histogram and the garments covered; bad shards are listed and left out."""
@@ -46,6 +47,7 @@ def dataset_summary(path: str | Path, class_reward_threshold: float = CLASS_REWA
     primitives = [p.value for p in Primitive]
     counts = np.bincount(data["primitive"].astype(np.int64), minlength=len(primitives)) if len(data["primitive"]) else np.zeros(len(primitives), int)
     sources, source_counts = np.unique(data["source"], return_counts=True)
+    policies, policy_counts = np.unique(np.asarray(data["policy"]).astype(str), return_counts=True)
     histogram, _ = np.histogram(data["reward"], bins=REWARD_BINS)
     return {
         "path": str(path),
@@ -53,6 +55,7 @@ def dataset_summary(path: str | Path, class_reward_threshold: float = CLASS_REWA
         "episodes": int(len(np.unique(data["episode"]))),
         "primitives": dict(zip(primitives, counts.tolist())),
         "sources": dict(zip(sources.tolist(), source_counts.tolist())),
+        "policies": dict(zip(policies.tolist(), policy_counts.tolist())),
         "class_reward_threshold": float(class_reward_threshold),
         "gated_primitives": gated_counts(data, class_reward_threshold, "self_supervised"),
         "gated_primitives_all": gated_counts(data, class_reward_threshold, "all"),
@@ -94,6 +97,7 @@ def format_summary(summary: dict) -> str:
     lines.append(f"            (r > {r_c} or annotated Done: the paper's gate on every label) "
                  + ", ".join(f"{k} {v}" for k, v in summary["gated_primitives_all"].items()))
     lines.append("sources:    " + ", ".join(f"{k} {v}" for k, v in summary["sources"].items()))
+    lines.append("policies:   " + ", ".join(f"{k} {v}" for k, v in summary["policies"].items()))
     lines.append(f"reward:     mean {summary['mean_reward']:.3f}; " + ", ".join(f"{k} {v}" for k, v in summary["reward_histogram"].items()))
     lines.append("coverage before each transition (transitions: per primitive count (mean coverage change)):")
     lines += [f"            {band_label(b)} {band_cell(b)}" for b in summary["coverage_bands"]]
