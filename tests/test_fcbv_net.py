@@ -635,3 +635,33 @@ def test_fine_tuning_settings_that_cannot_work_are_clear_errors(features_file, t
         model.start_fine_tuning()
     with pytest.raises(ValueError, match="trainable must be None or a non-empty list"):
         FCBVNet(str(features_file), net=tiny_net(), trainable="decoder")
+
+
+@pytest.mark.parametrize("trainable, kept", [(["pair_head"], {"value"}), (["coverage_head"], {"coverage"}),
+                                             (["primitive_head", "pair_head"], {"value", "class"})])
+def test_a_training_step_leaves_out_the_loss_terms_no_trainable_module_reaches(features_file, trainable, kept) -> None:
+    """With ``trainable``, a training step computes only the loss groups that reach a module
+    that trains: the others have no gradient, so the trained modules get the very gradients of
+    the whole loss, and the validation step still reports every term."""
+    torch.manual_seed(0)
+    model = FCBVNet(str(features_file), net=_coverage_net(), lambda_coverage=100.0, trainable=trainable)
+    model.start_fine_tuning()
+    assert model.trained_terms() == kept
+    batch = fake_batch()
+    grads = []
+    for terms_wanted in (None, model.trained_terms()):
+        model.zero_grad()
+        torch.manual_seed(1)  # the value term draws random pairs
+        terms, _ = model.losses(batch, terms_wanted)
+        terms["loss"].backward()
+        grads.append({n: p.grad.clone() for n, p in model.named_parameters() if p.requires_grad})
+    assert grads[0].keys() == grads[1].keys() and grads[0]
+    for name in grads[0]:
+        torch.testing.assert_close(grads[1][name], grads[0][name], msg=name)
+    torch.manual_seed(1)
+    partial, _ = model.losses(batch, model.trained_terms())
+    names = {"value": {"value"}, "class": {"class"}, "coverage": {"coverage"}}
+    assert set(partial) == {"loss"} | set().union(*(names[t] for t in kept))
+    full, _ = model.losses(batch)
+    assert {"heatmap_fling", "value", "class", "coverage", "loss"} <= set(full)
+    assert FCBVNet(str(features_file), net=tiny_net()).trained_terms() is None  # everything trains

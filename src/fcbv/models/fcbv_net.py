@@ -460,6 +460,11 @@ def _keep_w_class_absent_from_state(module: nn.Module, state_dict: dict, prefix:
     state_dict.setdefault(prefix + "w_class", module.w_class.detach().clone())
 
 
+#: The groups of loss terms: the four heatmap terms, NN_Q's value term, the class term and the
+#: coverage head's term.
+LOSS_TERMS: tuple[str, ...] = ("heatmap", "value", "class", "coverage")
+
+
 class BimanualValueTask(L.LightningModule):
     """The loss, optimiser and logging of a per-head value network trained on
     ``GarmentDataModule(mode="transitions")``: FCBV-Net and the Sim-SF baseline.
@@ -530,6 +535,9 @@ class BimanualValueTask(L.LightningModule):
     """
 
     hparams_ignore: tuple[str, ...] = ()
+    #: Per loss group (:data:`LOSS_TERMS`), the child modules whose weights it reaches; ``None``:
+    #: not declared, so every training step computes every group (:meth:`trained_terms`).
+    TERM_MODULES: dict[str, frozenset[str]] | None = None
 
     def __init__(
         self,
@@ -681,32 +689,49 @@ class BimanualValueTask(L.LightningModule):
         return pair_batch(d, pixels, batch, self.pair_heads, self.net_config.image_size, h.negative_pairs, h.mixed_pairs,
                           h.pair_min_pixels, allowed)
 
-    def losses(self, batch: dict[str, Tensor]) -> tuple[dict[str, Tensor], dict[str, Tensor]]:
-        """Every loss term of a batch, and the network outputs."""
+    def losses(self, batch: dict[str, Tensor], terms: set[str] | None = None) -> tuple[dict[str, Tensor], dict[str, Tensor]]:
+        """The loss terms of a batch, and the network outputs: every term, or only the groups
+        named in ``terms`` (of :data:`LOSS_TERMS`; ``"heatmap"`` is the four heads' terms)."""
         h = self.hparams
+        wanted = set(LOSS_TERMS) if terms is None else set(terms)
         out = self.forward_batch(batch)
         annotated = batch["annotated"].bool()
-        image, covered = self.heatmap_images(batch, out)
-        per_head = heatmap_bce(image, covered, batch["heatmaps"], batch["heatmap_valid"], annotated, h.annotated_weights,
-                               h.self_supervised_weights, h.dynamic_weight, h.heatmap_average)
-        counts = batch["heatmap_valid"].sum(0).clamp_min(1)
-        heatmap_terms = per_head.sum(0) / counts  # mean over the items that have each head
-        pairs, targets, mask = self._pair_batch(batch, out["descriptors"], *self.pair_locations(batch, out))
-        value = value_loss(self.pair_head(pairs), targets, mask)
-        classification = class_loss(out["logits"], self.class_targets(batch), batch["reward"], annotated, self.w_class,
-                                    h.class_reward_threshold, h.self_supervised_class_weight, h.class_gate_scope)
-        terms = {f"heatmap_{name}": heatmap_terms[i] for i, name in enumerate(HEADS)}
-        terms["value"], terms["class"] = value, classification
-        terms["loss"] = (
-            sum(w * heatmap_terms[i] for i, w in enumerate(h.lambda_heatmap)) + h.lambda_value * value + h.lambda_class * classification
-        )
-        if "coverage" in out:
-            terms["coverage"] = F.mse_loss(out["coverage"], batch["coverage_before"].to(out["coverage"]))
-            terms["loss"] = terms["loss"] + h.lambda_coverage * terms["coverage"]
-        return terms, out
+        result: dict[str, Tensor] = {}
+        total = out["q"].new_zeros(())
+        if "heatmap" in wanted:
+            image, covered = self.heatmap_images(batch, out)
+            per_head = heatmap_bce(image, covered, batch["heatmaps"], batch["heatmap_valid"], annotated, h.annotated_weights,
+                                   h.self_supervised_weights, h.dynamic_weight, h.heatmap_average)
+            counts = batch["heatmap_valid"].sum(0).clamp_min(1)
+            heatmap_terms = per_head.sum(0) / counts  # mean over the items that have each head
+            result.update({f"heatmap_{name}": heatmap_terms[i] for i, name in enumerate(HEADS)})
+            total = total + sum(w * heatmap_terms[i] for i, w in enumerate(h.lambda_heatmap))
+        if "value" in wanted:
+            pairs, targets, mask = self._pair_batch(batch, out["descriptors"], *self.pair_locations(batch, out))
+            result["value"] = value_loss(self.pair_head(pairs), targets, mask)
+            total = total + h.lambda_value * result["value"]
+        if "class" in wanted:
+            result["class"] = class_loss(out["logits"], self.class_targets(batch), batch["reward"], annotated, self.w_class,
+                                         h.class_reward_threshold, h.self_supervised_class_weight, h.class_gate_scope)
+            total = total + h.lambda_class * result["class"]
+        if "coverage" in wanted and "coverage" in out:
+            result["coverage"] = F.mse_loss(out["coverage"], batch["coverage_before"].to(out["coverage"]))
+            total = total + h.lambda_coverage * result["coverage"]
+        result["loss"] = total
+        return result, out
+
+    def trained_terms(self) -> set[str] | None:
+        """The loss groups a training step computes: ``None`` (all) unless ``trainable`` names
+        the modules that train, then the groups that reach one of them (:attr:`TERM_MODULES`).
+        A group that reaches none is a constant of the fit (no gradient), so leaving it out
+        changes no update; the validation step still computes every group."""
+        if self.hparams.trainable is None or self.TERM_MODULES is None:
+            return None
+        trained = set(self.hparams.trainable)
+        return {term for term, modules in self.TERM_MODULES.items() if modules & trained}
 
     def training_step(self, batch: dict[str, Tensor], batch_idx: int) -> Tensor:
-        terms, _ = self.losses(batch)
+        terms, _ = self.losses(batch, self.trained_terms())
         self.log_dict({f"train/{k}": v for k, v in terms.items() if k != "loss"}, batch_size=len(batch["reward"]))
         self.log("train/loss", terms["loss"], batch_size=len(batch["reward"]), prog_bar=True)
         return terms["loss"]
@@ -793,6 +818,9 @@ class FCBVNet(BimanualValueTask):
     """
 
     hparams_ignore = ("net", "features_network", "features_use_rgb", "features_principal_frame")
+    # F_feat (``features``) is frozen; the Q maps, embeddings and pooled features come from the decoder
+    TERM_MODULES = {"heatmap": frozenset({"decoder"}), "value": frozenset({"decoder", "pair_head"}),
+                    "class": frozenset({"decoder", "primitive_head"}), "coverage": frozenset({"coverage_head"})}
 
     def __init__(
         self,
