@@ -5,7 +5,9 @@ gained. For each checkpoint and each state with at least ``--min_pairs`` Fling o
 
 - the Spearman rank correlation, over the state's pairs, of NN_Q's value with the coverage gain;
 - the gain of NN_Q's best-valued pair minus the mean gain of the state's pairs (what choosing by
-  NN_Q wins over choosing one of them at random), beside the same for the best pair (the ceiling).
+  NN_Q wins over choosing one of them at random), beside the same for the best pair (the ceiling);
+- the same two for the pairs' grasp width (metres between the two points) as the score: how
+  much a rule as plain as "the wider, the better" tells.
 
 Each state's cloud is resampled to the model's N points, keeping the points the pairs grasp
 (the actions are observed points), so every pair is scored on its own points.
@@ -44,41 +46,55 @@ def point_index(pixels: np.ndarray, pixel: np.ndarray) -> int:
     return int(np.argmin(np.square(pixels - pixel).sum(axis=1)))
 
 
-def rank_one(model_path: str, data: dict, groups: list[np.ndarray], num_points: int, device: str, seed: int) -> dict:
+def summary(x: list[float]) -> dict:
+    """Mean, 95 % half-width (normal) and count."""
+    x = np.asarray(x, dtype=np.float64)
+    half = 1.96 * x.std(ddof=1) / np.sqrt(len(x)) if len(x) > 1 else float("nan")
+    return {"mean": float(x.mean()), "ci95": float(half), "n": int(len(x))}
+
+
+def ranking(scores: list[np.ndarray], gains: list[np.ndarray]) -> dict:
+    """Within-state Spearman of ``scores`` with ``gains`` (states where both vary) and the gain
+    of the best-scored pair minus the state's mean gain."""
+    rhos = [float(spearmanr(s, g)[0]) for s, g in zip(scores, gains) if np.ptp(s) > 0 and np.ptp(g) > 0]
+    wins = [float(g[np.argmax(s)] - g.mean()) for s, g in zip(scores, gains)]
+    return {"spearman": summary(rhos), "best_scored_minus_mean_gain": summary(wins)}
+
+
+def grasps_of(data: dict, group: np.ndarray) -> np.ndarray:
+    """``(len(group), 2)`` the observed points each pair grasps."""
+    pixels = data["pixels"][int(group[0])]
+    return np.array([[point_index(pixels, data[p][k]) for p in ("p1", "p2")] for k in group])
+
+
+def gains_of(data: dict, group: np.ndarray) -> np.ndarray:
+    return data["coverage_after"][group] - data["coverage_before"][group]
+
+
+def nn_q_values(model_path: str, data: dict, groups: list[np.ndarray], num_points: int, device: str, seed: int) -> list[np.ndarray]:
+    """NN_Q's value of every pair of every state, each state's cloud resampled to ``num_points``
+    with the grasped points kept."""
     from fcbv.models.fcbv_net import FCBVNet
     from fcbv.policy.torch_backend import TorchBackend
 
     backend = TorchBackend(FCBVNet.load_checkpoint(model_path), device)
     rng = np.random.default_rng(seed)
-    rhos, wins, ceilings = [], [], []
+    out = []
     for group in groups:
         first = int(group[0])
         points, pixels, colors = data["points"][first], data["pixels"][first], data["colors"][first] / 255.0
-        grasps = np.array([[point_index(pixels, data[p][k]) for p in ("p1", "p2")] for k in group])
+        grasps = grasps_of(data, group)
         needed = np.unique(grasps)
         rest = np.setdiff1d(np.arange(len(points)), needed)
         chosen = np.concatenate([needed, rng.choice(rest, num_points - len(needed), replace=False)])
         where = {int(v): i for i, v in enumerate(chosen)}
-        scores = backend.scores(points[chosen][None], colors[chosen][None], pixels[chosen][None])
-        d = scores["descriptors"][0]
+        d = backend.scores(points[chosen][None], colors[chosen][None], pixels[chosen][None])["descriptors"][0]
         values = []
         for k, (a, b) in zip(group, grasps):
             heads = PAIR_HEADS[list(Primitive)[int(data["primitive"][k])].value]
             values.append(float(backend.pair_values(d[heads[0], [where[int(a)]]], d[heads[1], [where[int(b)]]])[0]))
-        values = np.asarray(values)
-        gain = data["coverage_after"][group] - data["coverage_before"][group]
-        if np.ptp(values) > 0 and np.ptp(gain) > 0:
-            rhos.append(float(spearmanr(values, gain)[0]))
-        wins.append(float(gain[np.argmax(values)] - gain.mean()))
-        ceilings.append(float(gain.max() - gain.mean()))
-
-    def summary(x: list[float]) -> dict:
-        x = np.asarray(x)
-        half = 1.96 * x.std(ddof=1) / np.sqrt(len(x)) if len(x) > 1 else float("nan")
-        return {"mean": float(x.mean()), "ci95": float(half), "n": int(len(x))}
-
-    return {"checkpoint": model_path, "spearman": summary(rhos), "best_value_minus_mean_gain": summary(wins),
-            "best_pair_minus_mean_gain": summary(ceilings)}
+        out.append(np.asarray(values))
+    return out
 
 
 def main() -> None:
@@ -95,8 +111,13 @@ def main() -> None:
     groups = states(data, args.min_pairs)
     if not groups:
         raise SystemExit(f"{args.data}: no state with {args.min_pairs} or more Fling/Drag pairs (collect with branches > 0)")
+    gains = [gains_of(data, g) for g in groups]
+    widths = [np.linalg.norm(np.diff(data["points"][int(g[0])][grasps_of(data, g)], axis=1)[:, 0], axis=-1) for g in groups]
     results = {"data": args.data, "states": len(groups), "pairs": int(sum(map(len, groups))),
-               "models": [rank_one(c, data, groups, args.num_points, args.device, args.seed) for c in args.checkpoints]}
+               "best_pair_minus_mean_gain": summary([float(g.max() - g.mean()) for g in gains]),
+               "width": ranking(widths, gains),
+               "models": [{"checkpoint": c, **ranking(nn_q_values(c, data, groups, args.num_points, args.device, args.seed), gains)}
+                          for c in args.checkpoints]}
     text = json.dumps(results, indent=1)
     print(text)
     if args.out:
