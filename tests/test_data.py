@@ -325,7 +325,7 @@ def test_ctrl_c_in_fcbv_data_relabel_says_what_is_stored_and_exits_130(tmp_path:
 
 
 def test_a_branching_collection_records_alternatives_simulated_from_the_same_state(tmp_path: Path) -> None:
-    from fcbv.data.collect import BRANCH_SUFFIX, RelabelConfig, relabel
+    from fcbv.data.collect import RelabelConfig, main_line, relabel
     from fcbv.sim.env import GarmentEnv
     from fcbv.vocabulary import Action
 
@@ -333,7 +333,7 @@ def test_a_branching_collection_records_alternatives_simulated_from_the_same_sta
     config = replace(config, selection=replace(config.selection, min_grasp_width=0.2))
     collect(config, progress=False)
     data, _ = read_shards(config.out)
-    branch = np.char.endswith(data["policy"].astype(str), BRANCH_SUFFIX)
+    branch = ~main_line(data)
     assert branch.sum() == 2 * (~branch).sum()  # two alternatives per action (a Done would have none; the oracle says none here)
     assert set(data["source"][branch]) == {"self_supervised"} and set(data["source"][~branch]) == {"annotated"}
     from fcbv.data.info import dataset_summary

@@ -568,12 +568,13 @@ def _relabel_into(writer: ShardWriter, config: RelabelConfig, data: dict, chosen
     todo = [int(i) for i in chosen if int(i) not in done]  # a relabel "episode" is the source index
     env = GarmentEnv(config.sim, device=config.device)
     policy = OraclePolicy(config.oracle)
+    main = main_line(data)
     bar = _Progress(len(chosen), len(chosen) - len(todo), enabled=progress)
     start, rewards = time.perf_counter(), []
     try:
         for first in range(0, len(todo), config.batch_size):
             indices = todo[first : first + config.batch_size]
-            records = _relabel_batch(env, policy, data, indices)
+            records = _relabel_batch(env, policy, data, indices, main)
             writer.write(concatenate(records))
             rewards += [float(r["reward"]) for r in records]
             bar.update(len(chosen) - len(todo) + first + len(indices), float(np.mean(rewards)),
@@ -582,7 +583,7 @@ def _relabel_into(writer: ShardWriter, config: RelabelConfig, data: dict, chosen
         bar.close()
 
 
-def _relabel_batch(env: GarmentEnv, policy: OraclePolicy, data: dict, indices: Sequence[int]) -> list[dict]:
+def _relabel_batch(env: GarmentEnv, policy: OraclePolicy, data: dict, indices: Sequence[int], main: np.ndarray) -> list[dict]:
     garments = [int(data["garment_id"][i]) for i in indices]
     seeds = [int(data["seed"][i]) for i in indices]
     steps = [int(data["step"][i]) for i in indices]
@@ -591,7 +592,7 @@ def _relabel_batch(env: GarmentEnv, policy: OraclePolicy, data: dict, indices: S
         actions = []
         for b, i in enumerate(indices):
             if k < steps[b]:
-                j = _transition_of(data, int(data["episode"][i]), k)
+                j = _transition_of(data, int(data["episode"][i]), k, main)
                 actions.append(Action(list(Primitive)[int(data["primitive"][j])], tuple(data["p1"][j]), tuple(data["p2"][j])))
             else:
                 actions.append(Action("done"))  # its state is reached: it holds still
@@ -610,10 +611,14 @@ def _relabel_batch(env: GarmentEnv, policy: OraclePolicy, data: dict, indices: S
     ]
 
 
-def _transition_of(data: dict, episode: int, step: int) -> int:
-    """The index of an episode's step on its own line (a branching collection's alternatives,
-    which share episode and step, are not)."""
-    main = ~np.char.endswith(np.asarray(data["policy"]).astype(str), BRANCH_SUFFIX)
+def main_line(data: dict) -> np.ndarray:
+    """``(N,)`` bool: the transitions of a dataset that its episodes took, not a branching
+    collection's alternatives (policy ``"<name>+branch"``)."""
+    return ~np.char.endswith(np.asarray(data["policy"]).astype(str), BRANCH_SUFFIX)
+
+
+def _transition_of(data: dict, episode: int, step: int, main: np.ndarray) -> int:
+    """The index of an episode's step on its own line (``main``: :func:`main_line`)."""
     hits = np.nonzero((data["episode"] == episode) & (data["step"] == step) & main)[0]
     if len(hits) != 1:
         raise ValueError(f"the source holds {len(hits)} transitions for episode {episode}, step {step}; it cannot be replayed")
