@@ -386,3 +386,43 @@ def test_alternative_actions_keep_the_primitive_and_the_grasp_width() -> None:
     places = alternative_actions(obs, Action("pick_place", (1, 1), (2, 2)), 5, rng)
     assert all(a.primitive.value == "pick_place" and 0 <= min(a.p2) and max(a.p2) < 192 for a in places)
     assert alternative_actions(obs, Action("done"), 5, rng) == []
+
+
+class _SlopeBackend:
+    """Always Fling; every head's Q rises along x; NN_Q = the two Q values summed."""
+
+    name = "slope"
+
+    def scores(self, points, colors, pixels):
+        b, n = points.shape[:2]
+        q = np.repeat(points[:, None, :, 0], 4, axis=1).astype(np.float32)
+        d = np.zeros((b, 4, n, 11), np.float32)
+        d[..., 0] = q
+        return {"logits": np.tile(np.array([5, 0, 0, 0], np.float32), (b, 1)), "q": q, "descriptors": d}
+
+    def pair_values(self, first, second):
+        return first[:, 0] + second[:, 0]
+
+
+def test_candidate_branches_are_pairs_the_learned_policy_ranks(tmp_path: Path) -> None:
+    from types import SimpleNamespace
+
+    from fcbv.data.collect import main_line
+    from fcbv.policy.select import PolicyConfig, SelectingPolicy
+
+    selection = PolicyConfig(candidates=8, spread=0.05, min_grasp_width=0.2)
+    policy = SelectingPolicy(_SlopeBackend(), selection)
+    config = small_collect_config(tmp_path / "candidates", target=6, max_steps=1, branches=2, branch_pairs="candidates",
+                                  selection=selection)
+    collect(config, policy=policy, progress=False)
+    data, _ = read_shards(config.out)
+    branch = ~main_line(data)
+    assert branch.sum() == 4
+    for k in np.flatnonzero(branch):
+        obs = SimpleNamespace(points=data["points"][k], colors=data["colors"][k] / 255.0, pixels=data["pixels"][k])
+        pair = (tuple(map(float, data["p1"][k])), tuple(map(float, data["p2"][k])))
+        assert pair in policy.candidate_pairs(obs, "fling")
+    with pytest.raises(ValueError, match="draws the pairs a learned policy ranks"):
+        collect(replace(config, out=str(tmp_path / "random"), policy="random"), progress=False)
+    with pytest.raises(ValueError, match="branch_pairs must be one of"):
+        collect(replace(config, branch_pairs="best"), progress=False)

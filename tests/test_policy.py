@@ -503,3 +503,18 @@ def test_ensembles_and_draws_average_the_coverage_estimate() -> None:
 
     first, second = a.scores(obs.points[None], obs.colors[None], obs.pixels[None]), b.scores(obs.points[None], obs.colors[None], obs.pixels[None])
     np.testing.assert_allclose(average_draws(first, obs.pixels[None], [(obs.pixels[None], second)])["coverage"], [0.85])
+
+
+def test_candidate_pairs_are_the_pairs_nn_q_ranks_and_hold_the_grasp_width() -> None:
+    obs = grid_observation()
+    q = np.tile(sharp_blob(obs.points), (4, 1)) + obs.points[:, 0]  # a peak plus a slope along x
+    config = PolicyConfig(candidates=20, spread=0.04, min_grasp_width=0.15)
+    fling = SelectingPolicy(FixedBackend([5, 0, 0, 0], q), config)
+    pairs = fling.candidate_pairs(obs, "fling")
+    decision = fling.decide([obs])[0]
+    assert (decision["p1"], decision["p2"]) in pairs  # the chosen pair is one of them
+    index = {tuple(map(float, p)): k for k, p in enumerate(obs.pixels)}
+    widths = [np.linalg.norm(obs.points[index[a]] - obs.points[index[b]]) for a, b in pairs]
+    assert 0 < len(pairs) < 400 and min(widths) >= 0.15  # the narrow ones of the 20 x 20 are left out
+    assert len(SelectingPolicy(FixedBackend([0, 0, 5, 0], q), config).candidate_pairs(obs, "pick_place")) == 400
+    assert fling.candidate_pairs(obs, "done") == []

@@ -72,6 +72,7 @@ class CollectConfig:
     device: str = "cpu"
     workers: int = 1  # processes simulating batches side by side (spawned, one Warp CPU thread each); 1: this process
     branches: int = 0  # our choice: 0 (none); k: per state, k alternative actions of the policy's primitive, each simulated from a copy of the state and recorded (see run_episodes)
+    branch_pairs: str = "random"  # our choice: where the alternatives come from: random (observed points) | candidates (the pairs the learned policy's NN_Q ranks there)
     sim: SimConfig = field(default_factory=SimConfig)
     oracle: OracleConfig = field(default_factory=OracleConfig)
 
@@ -121,6 +122,8 @@ def collection_settings(config: CollectConfig, policy: Policy) -> dict:
     if config.branches:  # absent when 0, so collections from before the setting keep their fingerprint
         settings["branches"] = config.branches
         settings["branch_min_width"] = config.selection.min_grasp_width
+        if config.branch_pairs != "random":  # absent for the first rule, as above
+            settings["branch_pairs"] = config.branch_pairs
     if name in NEEDS and config.checkpoint:
         settings["checkpoint_sha256"] = sha256_of(Path(config.checkpoint))
         settings["selection"] = asdict(replace(config.selection, seed=config.seed))
@@ -151,8 +154,12 @@ def collect(config: CollectConfig, policy: Policy | None = None, progress: bool 
         raise ValueError("target must be >= 0, batch_size, max_steps and workers >= 1")
     if config.branches < 0:
         raise ValueError(f"branches must be >= 0, got {config.branches}")
+    if config.branch_pairs not in BRANCH_PAIRS:
+        raise ValueError(f"branch_pairs must be one of {', '.join(BRANCH_PAIRS)}, got {config.branch_pairs!r}")
     given = policy
     policy = policy or make_policy(config)
+    if config.branches and config.branch_pairs == "candidates":
+        _ranking_policy(policy)  # a policy without candidate pairs fails here, before any simulation
     metadata = collection_settings(config, policy)
     with FolderLock(config.out):
         writer = _open_writer(config.out, metadata)
@@ -258,19 +265,25 @@ def run_episodes(env: GarmentEnv, policy: Policy, config: CollectConfig, episode
     episode-then-step order.
 
     With ``config.branches = k`` every action but Done also gets ``k`` alternatives of its
-    primitive (:func:`fcbv.policy.exploration.alternative_actions`, Fling and Drag grasps at
-    least ``config.selection.min_grasp_width`` apart), each simulated from a copy of the state
+    primitive, each simulated from a copy of the state
     the action started from, in a second environment, and recorded after that step's own
     transition as a self-supervised transition of policy ``"<name>+branch"`` with the same
     episode and step. The episode goes on from the action the policy took. The alternatives are
     what the value head cannot learn from the policy's own rollouts: the outcomes of the pairs it
-    did not choose, from the same state.
+    did not choose, from the same state. ``config.branch_pairs`` says where they come from:
+
+    - ``"random"``: :func:`fcbv.policy.exploration.alternative_actions`, Fling and Drag grasps
+      at least ``config.selection.min_grasp_width`` apart;
+    - ``"candidates"``: ``k`` of the pairs the learned policy's NN_Q ranks in that state
+      (:meth:`fcbv.policy.select.SelectingPolicy.candidate_pairs`, drawn without replacement),
+      so the alternatives are the choices it has at decision time.
     """
     garments = [episode_garment(env, config, e) for e in episodes]
     seeds = [episode_seed(config, e) for e in episodes]
     per_episode: list[list[dict]] = [[] for _ in episodes]
     acting = _RecordsStates(policy) if config.branches else policy
     side = GarmentEnv(config.sim, device=config.device, registry=env.registry) if config.branches else None
+    ranker = _ranking_policy(policy) if config.branches and config.branch_pairs == "candidates" else None
     for step in run_steps(env, acting, env.reset(garments, seed=seeds), config.max_steps):
         for b in np.flatnonzero(step.active):  # an episode's Done is recorded: it is a label too
             per_episode[b].append(
@@ -280,13 +293,26 @@ def run_episodes(env: GarmentEnv, policy: Policy, config: CollectConfig, episode
                 )
             )
         if side is not None:
-            for b, record in _branch_records(side, env, acting.positions, step, config, garments, seeds, episodes, policy.name):
+            for b, record in _branch_records(side, env, acting.positions, step, config, garments, seeds, episodes, policy.name,
+                                             ranker):
                 per_episode[b].append(record)
     return [r for ep in per_episode for r in ep]
 
 
 #: The policy name of a branching collection's alternatives is the acting policy's + this.
 BRANCH_SUFFIX = "+branch"
+#: Where a branching collection's alternatives come from (``CollectConfig.branch_pairs``).
+BRANCH_PAIRS = ("random", "candidates")
+
+
+def _ranking_policy(policy: Policy):
+    """The learned policy whose candidate pairs a ``"candidates"`` branching draws from: the
+    acting policy, or the one an ε-mixture wraps."""
+    inner = getattr(policy, "base", policy)
+    if not hasattr(inner, "candidate_pairs"):
+        raise ValueError(f"branch_pairs 'candidates' draws the pairs a learned policy ranks; policy {policy.name!r} has none "
+                         "(use a model policy, or branch_pairs 'random')")
+    return inner
 
 
 class _RecordsStates:
@@ -307,18 +333,25 @@ class _RecordsStates:
 
 
 def _branch_records(side: GarmentEnv, env: GarmentEnv, positions: list[np.ndarray], step, config: CollectConfig,
-                    garments: list[int], seeds: list[int], episodes: Sequence[int], name: str) -> list[tuple[int, dict]]:
+                    garments: list[int], seeds: list[int], episodes: Sequence[int], name: str, ranker=None) -> list[tuple[int, dict]]:
     """The alternatives of one step's actions (see :func:`run_episodes`), simulated together in
-    ``side``: ``(environment index, record)`` pairs."""
+    ``side``: ``(environment index, record)`` pairs; ``ranker``: the policy whose candidate
+    pairs ``"candidates"`` draws from."""
     from fcbv.policy.exploration import alternative_actions
 
     rows, actions = [], []
     for b in np.flatnonzero(step.active):
         rng = np.random.default_rng([config.seed, int(episodes[b]), int(step.index), 19])
-        for action in alternative_actions(step.observations[b], step.actions[b], config.branches, rng,
-                                          config.selection.min_grasp_width):
-            rows.append(int(b))
-            actions.append(action)
+        if config.branch_pairs == "candidates":
+            primitive = Primitive(step.actions[b].primitive)
+            pairs = ranker.candidate_pairs(step.observations[b], primitive.value)
+            chosen = rng.choice(len(pairs), size=min(config.branches, len(pairs)), replace=False) if pairs else []
+            alternatives = [Action(primitive, *pairs[int(k)]) for k in chosen]
+        else:
+            alternatives = alternative_actions(step.observations[b], step.actions[b], config.branches, rng,
+                                               config.selection.min_grasp_width)
+        rows += [int(b)] * len(alternatives)
+        actions += alternatives
     if not rows:
         return []
     side.reset([env.batch.garments[b] for b in rows], seed=[seeds[b] for b in rows], positions=[positions[b] for b in rows])

@@ -410,6 +410,31 @@ class SelectingPolicy:
             out.append(decision)
         return out
 
+    def candidate_pairs(self, observation, primitive: str) -> list[tuple[tuple[float, float], tuple[float, float]]]:
+        """Every pair of ``primitive`` that this policy's NN_Q would rank on ``observation``:
+        the candidates of the primitive's two heads (:func:`choose_candidates`, on the cloud
+        resampled as :meth:`decide` resamples it), as ``(p1, p2)`` pixel pairs; for Fling and
+        Drag only two distinct points ``min_grasp_width`` to ``max_grasp_width`` apart (where
+        any such pair exists). A PickPlace's ``p2`` is the place head's point as scored (not
+        laid by ``config.place``). Done has none."""
+        if primitive not in PAIR_HEADS:
+            return []
+        rng = self.rng(observation)
+        points, colors, pixels = self._inputs([observation], [rng])
+        scores = self.backend.scores(points, colors, pixels)
+        q, p, px = scores["q"][0], points[0], pixels[0]
+        heads = PAIR_HEADS[primitive]
+        first = choose_candidates(q[heads[0]], self.config, rng, None, p)
+        second = choose_candidates(q[heads[1]], self.config, rng, None, p)
+        i, j = (a.ravel() for a in np.meshgrid(first, second, indexing="ij"))
+        if primitive in TWO_GRIPPER_PRIMITIVES:
+            width = np.where(i != j, np.linalg.norm(p[i] - p[j], axis=-1), -1.0)
+            keep = width >= self.config.min_grasp_width
+            if self.config.max_grasp_width is not None and (keep & (width <= self.config.max_grasp_width)).any():
+                keep &= width <= self.config.max_grasp_width
+            i, j = i[keep], j[keep]
+        return [(tuple(map(float, px[a])), tuple(map(float, px[b]))) for a, b in zip(i, j)]
+
     def lay(self, decision: dict, observation) -> None:
         """Move a PickPlace decision's ``p2`` (and ``p2_xyz``) to where ``config.place`` lays the
         pick (:func:`place_pixel`; inside the observation's image when it has one). Mirrored,
