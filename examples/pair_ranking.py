@@ -27,6 +27,7 @@ from scipy.stats import spearmanr
 
 from fcbv.data.shards import read_shards
 from fcbv.io import atomic_write_bytes
+from fcbv.policy.select import nearest_indices
 from fcbv.vocabulary import PAIR_HEADS, Primitive
 
 TWO_GRIPPERS = (list(Primitive).index(Primitive.FLING), list(Primitive).index(Primitive.DRAG))
@@ -39,11 +40,6 @@ def states(data: dict, min_pairs: int) -> list[np.ndarray]:
     keys = data["episode"].astype(np.int64) * 1000 + data["step"].astype(np.int64)
     groups = [np.flatnonzero(keep & (keys == k)) for k in np.unique(keys[keep])]
     return [g for g in groups if len(g) >= min_pairs]
-
-
-def point_index(pixels: np.ndarray, pixel: np.ndarray) -> int:
-    """The observed point whose pixel an action took (the nearest one; 0 px for collected data)."""
-    return int(np.argmin(np.square(pixels - pixel).sum(axis=1)))
 
 
 def summary(x: list[float]) -> dict:
@@ -62,9 +58,10 @@ def ranking(scores: list[np.ndarray], gains: list[np.ndarray]) -> dict:
 
 
 def grasps_of(data: dict, group: np.ndarray) -> np.ndarray:
-    """``(len(group), 2)`` the observed points each pair grasps."""
+    """``(len(group), 2)`` the observed points each pair grasps: those whose pixels the actions
+    took (the nearest ones; 0 px away for collected data)."""
     pixels = data["pixels"][int(group[0])]
-    return np.array([[point_index(pixels, data[p][k]) for p in ("p1", "p2")] for k in group])
+    return np.stack([nearest_indices(data[p][group], pixels) for p in ("p1", "p2")], axis=1)
 
 
 def gains_of(data: dict, group: np.ndarray) -> np.ndarray:

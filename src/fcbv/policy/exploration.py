@@ -104,10 +104,10 @@ def alternative_actions(obs: Observation, action: Action, count: int, rng: np.ra
     points, pixels = np.asarray(obs.points, np.float64), np.asarray(obs.pixels, np.float64)
     if len(points) < 2:
         raise ValueError(f"an alternative {primitive.value} needs two observed points, the observation has {len(points)}")
+    size = np.asarray(obs.mask).shape[-1] if primitive is Primitive.PICK_PLACE else None
     out = []
     for _ in range(count):
         if primitive is Primitive.PICK_PLACE:
-            size = np.asarray(obs.mask).shape[-1]
             pick = pixels[rng.integers(len(points))]
             out.append(Action(primitive, tuple(map(float, pick)), tuple(map(float, rng.uniform(0.0, size - 1e-3, 2)))))
             continue

@@ -203,6 +203,29 @@ def spread_candidates(q: np.ndarray, points: np.ndarray, count: int, spread: flo
     return np.asarray(chosen, dtype=np.int64)
 
 
+def grasp_widths(points: np.ndarray, i: np.ndarray, j: np.ndarray, min_width: float,
+                 max_width: float | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """The two-gripper rule on location pairs ``(i, j)`` (index arrays ``(P,)``) of ``points``
+    ``(N, 3)``: ``width`` ``(P,)``, metres between the two points (-1 where ``i == j``: one
+    location is never a pair), and ``allowed`` ``(P,)``, pairs at least ``min_width`` apart and,
+    where any of those is at most ``max_width`` apart, only those."""
+    width = np.where(i != j, np.linalg.norm(points[i] - points[j], axis=-1), -1.0)
+    allowed = width >= min_width
+    if max_width is not None and (allowed & (width <= max_width)).any():
+        allowed &= width <= max_width
+    return width, allowed
+
+
+def pair_candidates(q: np.ndarray, primitive: str, config: PolicyConfig, rng: np.random.Generator,
+                    valid: np.ndarray | None = None, points: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """The candidate locations of ``primitive``'s two heads (:data:`PAIR_HEADS`) under the
+    per-head Q ``(4, N)``: :func:`choose_candidates` of the first head, then of the second
+    (in that order, so stochastic draws come from ``rng`` alike wherever it is called)."""
+    heads = PAIR_HEADS[primitive]
+    return (choose_candidates(q[heads[0]], config, rng, valid, points),
+            choose_candidates(q[heads[1]], config, rng, valid, points))
+
+
 def best_pair(first: np.ndarray, second: np.ndarray, descriptors: np.ndarray, points: np.ndarray, heads: tuple[int, int],
               backend: ScoringBackend, min_width: float | None, garment: np.ndarray | None = None,
               max_width: float | None = None) -> tuple[int, int, float]:
@@ -234,10 +257,7 @@ def best_pair(first: np.ndarray, second: np.ndarray, descriptors: np.ndarray, po
     if min_width is None:
         best = int(np.argmax(values))
         return int(i[best]), int(j[best]), float(values[best])
-    width = np.where(i != j, np.linalg.norm(points[i] - points[j], axis=-1), -1.0)  # one location: never a pair
-    wide = width >= min_width
-    if max_width is not None and (wide & (width <= max_width)).any():
-        wide &= width <= max_width
+    width, wide = grasp_widths(points, i, j, min_width, max_width)
     if wide.any():
         best = int(np.argmax(np.where(wide, values, -np.inf)))
         return int(i[best]), int(j[best]), float(values[best])
@@ -327,8 +347,7 @@ def select_action(logits: np.ndarray, q: np.ndarray, descriptors: np.ndarray, po
                 "p1": (0.0, 0.0), "p2": (0.0, 0.0), "p1_xyz": None, "p2_xyz": None, "index": (-1, -1)}
     if primitive != "done":
         heads = PAIR_HEADS[primitive]
-        first = choose_candidates(q[heads[0]], config, rng, valid, points)
-        second = choose_candidates(q[heads[1]], config, rng, valid, points)
+        first, second = pair_candidates(q, primitive, config, rng, valid, points)
         two_grippers = primitive in TWO_GRIPPER_PRIMITIVES
         min_width = config.min_grasp_width if two_grippers else None
         max_width = config.max_grasp_width if two_grippers else None
@@ -422,17 +441,12 @@ class SelectingPolicy:
         rng = self.rng(observation)
         points, colors, pixels = self._inputs([observation], [rng])
         scores = self.backend.scores(points, colors, pixels)
-        q, p, px = scores["q"][0], points[0], pixels[0]
-        heads = PAIR_HEADS[primitive]
-        first = choose_candidates(q[heads[0]], self.config, rng, None, p)
-        second = choose_candidates(q[heads[1]], self.config, rng, None, p)
+        p, px = points[0], pixels[0]
+        first, second = pair_candidates(scores["q"][0], primitive, self.config, rng, None, p)
         i, j = (a.ravel() for a in np.meshgrid(first, second, indexing="ij"))
         if primitive in TWO_GRIPPER_PRIMITIVES:
-            width = np.where(i != j, np.linalg.norm(p[i] - p[j], axis=-1), -1.0)
-            keep = width >= self.config.min_grasp_width
-            if self.config.max_grasp_width is not None and (keep & (width <= self.config.max_grasp_width)).any():
-                keep &= width <= self.config.max_grasp_width
-            i, j = i[keep], j[keep]
+            _, allowed = grasp_widths(p, i, j, self.config.min_grasp_width, self.config.max_grasp_width)
+            i, j = i[allowed], j[allowed]
         return [(tuple(map(float, px[a])), tuple(map(float, px[b]))) for a, b in zip(i, j)]
 
     def lay(self, decision: dict, observation) -> None:
