@@ -133,6 +133,54 @@ def test_dense_grouping_equals_message_passing(clouds, norm) -> None:
         set_grouping(net, "sparse")
 
 
+@pytest.mark.parametrize("norm", ["batch_norm", None])
+def test_projecting_before_the_interpolation_computes_the_same_propagation(clouds, norm) -> None:
+    """``project_first`` (the first linear layer on the coarse points, then the k-NN
+    interpolation) gives what PointNet++'s order gives, in eval mode with non-trivial BatchNorm
+    statistics and in training mode, with the same gradients, at every level of the network
+    (the global level's single point included)."""
+    from fcbv.models.pointnet2 import set_propagation_order
+
+    torch.manual_seed(0)
+    config = tiny_network(in_channels=6)
+    config.norm = norm
+    net = PointNet2(config)
+    pos = clouds - clouds.mean(1, keepdim=True)
+    x = torch.cat([pos, torch.rand_like(pos)], -1)
+    net.train()
+    net(x, pos)  # running statistics away from (0, 1)
+    coarse = [1, *reversed([sa.samples for sa in config.set_abstractions])]
+    fine = [*reversed([sa.samples for sa in config.set_abstractions]), clouds.shape[1]]
+    for mode in (False, True):
+        outputs, grads = [], []
+        for order in ("interpolate_first", "project_first"):
+            set_propagation_order(net, order)
+            assert all(fp.projects_first(s, n) == (order == "project_first") for fp, s, n in zip(net.propagations, coarse, fine))
+            net.train(mode)
+            net.zero_grad()
+            torch.manual_seed(1)
+            out = net(x, pos)
+            out.square().sum().backward()
+            outputs.append(out.detach())
+            grads.append(torch.cat([p.grad.flatten() for p in net.parameters() if p.grad is not None]))
+        assert torch.allclose(outputs[1], outputs[0], atol=1e-5), mode
+        assert (grads[1] - grads[0]).abs().max() <= 1e-5 * grads[0].abs().max(), mode  # float rounding of sums in another order
+    with pytest.raises(ValueError, match="order must be one of"):
+        set_propagation_order(net, "sideways")
+
+
+def test_projecting_first_is_kept_only_where_it_saves_multiply_adds() -> None:
+    """A level whose coarse points are nearly as many as its fine ones, with a layer much wider
+    than its input, interpolates first even when asked to project first."""
+    from fcbv.models.pointnet2 import FeaturePropagation, PropagationConfig
+
+    fp = FeaturePropagation(4, 0, PropagationConfig(3, [256]), order="project_first")
+    assert not fp.projects_first(900, 1000)  # 900*4*256 + 1000*3*256 > 1000*4*256 + 1000*3*4
+    assert fp.projects_first(10, 1000)
+    fp.order = "interpolate_first"
+    assert not fp.projects_first(10, 1000)
+
+
 
 def test_principal_turn_is_the_eigenframe_and_ignores_the_cloud_s_turn() -> None:
     g = torch.Generator().manual_seed(0)

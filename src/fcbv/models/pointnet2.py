@@ -200,21 +200,77 @@ class GlobalSetAbstraction(nn.Module):
         return h.reshape(batch, count, -1).amax(dim=1)
 
 
+#: In which order a feature propagation applies its MLP's first linear layer: after the k-NN
+#: interpolation (PointNet++'s order), or to the coarse features before it, which is the same map
+#: (the interpolation is a convex combination of coarse rows, ``W sum_j w_j x_j + b = sum_j w_j
+#: (W x_j + b)`` when ``sum_j w_j = 1``) and costs ``S`` instead of ``N`` rows of the coarse
+#: part's product. The exported graph projects first where that is cheaper.
+PROPAGATION_ORDERS = ("interpolate_first", "project_first")
+
+
 class FeaturePropagation(nn.Module):
     """Coarse ``(x (B, S, C), pos (B, S, 3))`` to fine ``pos (B, N, 3)`` with skip features
-    ``(B, N, C_skip)`` -> ``(B, N, C')``."""
+    ``(B, N, C_skip)`` -> ``(B, N, C')``.
 
-    def __init__(self, in_channels: int, skip_channels: int, config: PropagationConfig, norm: str | None = "batch_norm") -> None:
+    ``order`` (one of :data:`PROPAGATION_ORDERS`) changes how, not what, is computed (outputs
+    agree to float rounding). With ``project_first`` the first linear layer (its eval-mode
+    BatchNorm folded in, :func:`first_layer_affine`) is split over the concatenation,
+    ``W [interp(x), skip] + b = interp(W_x x) + W_s skip + b``, and ``W_x`` runs on the ``S``
+    coarse points; where that would cost more multiply-adds than the usual order
+    (:meth:`projects_first`) the layer keeps the usual order.
+    """
+
+    def __init__(self, in_channels: int, skip_channels: int, config: PropagationConfig, norm: str | None = "batch_norm",
+                 order: str = "interpolate_first") -> None:
         super().__init__()
         self.k = config.k
+        self.in_channels = in_channels
         self.mlp = MLP([in_channels + skip_channels, *config.mlp], norm=norm)
+        self.order = order
+
+    @property
+    def order(self) -> str:
+        return self._order
+
+    @order.setter
+    def order(self, value: str) -> None:
+        if value not in PROPAGATION_ORDERS:
+            raise ValueError(f"order must be one of {', '.join(PROPAGATION_ORDERS)}, got {value!r}")
+        self._order = value
+
+    def projects_first(self, coarse: int, fine: int) -> bool:
+        """Whether ``order`` and the level's sizes put the first linear layer before the
+        interpolation: with ``project_first``, when ``S C H + N k H < N C H + N k C`` (the coarse
+        part's product and the interpolation's multiply-adds, ``H`` the layer's width)."""
+        if self.order != "project_first":
+            return False
+        c, h, k = self.in_channels, self.mlp.lins[0].out_channels, min(self.k, coarse)
+        return coarse * c * h + fine * k * h < fine * c * h + fine * k * c
 
     def forward(self, x: Tensor, pos: Tensor, pos_fine: Tensor, skip: Tensor | None) -> Tensor:
-        h = knn_interpolate(x, pos, pos_fine, min(self.k, pos.shape[1]))
+        k = min(self.k, pos.shape[1])
+        batch, count, _ = pos_fine.shape
+        if self.projects_first(pos.shape[1], count):
+            weight, bias, folded = first_layer_affine(self.mlp)
+            coarse = F.linear(x.reshape(-1, self.in_channels), weight[:, : self.in_channels]).reshape(batch, pos.shape[1], -1)
+            h = knn_interpolate(coarse, pos, pos_fine, k).reshape(batch * count, -1)
+            if skip is None:
+                h = h + bias
+            else:
+                h = h + F.linear(skip.reshape(batch * count, -1), weight[:, self.in_channels :], bias)
+            return mlp_after_first_linear(self.mlp, h, folded).reshape(batch, count, -1)
+        h = knn_interpolate(x, pos, pos_fine, k)
         if skip is not None:
             h = torch.cat([h, skip], dim=-1)
-        batch, count, _ = h.shape
         return self.mlp(h.reshape(batch * count, -1)).reshape(batch, count, -1)
+
+
+def set_propagation_order(module: nn.Module, order: str) -> nn.Module:
+    """Every :class:`FeaturePropagation` inside ``module`` applies its first layer in ``order``; returns ``module``."""
+    for m in module.modules():
+        if isinstance(m, FeaturePropagation):
+            m.order = order
+    return module
 
 
 class PointNet2(nn.Module):

@@ -10,7 +10,8 @@
 - ``pair_value.onnx``: NN_Q, ``first (P, 11)``, ``second (P, 11)`` -> ``value (P,)``.
 
 Batch and pair axes are dynamic; N is fixed at export. The set abstractions are exported with
-dense grouping (:func:`fcbv.models.pointnet2.set_grouping`; docs/inference.md says why).
+dense grouping (:func:`fcbv.models.pointnet2.set_grouping`; docs/inference.md says why) and the
+feature propagations' first layers before their interpolation (:func:`fcbv.models.pointnet2.set_propagation_order`).
 ``policy.json`` says what the graphs expect: N, the sample counts, the graph's inputs, the
 camera the pixels come from, the normalisation.
 PyG's ``PointNetConv`` exports only with the dynamo exporter (opset 18).
@@ -32,7 +33,7 @@ from torch import Tensor, nn
 from fcbv.io import atomic_write_bytes, sha256_of
 from fcbv.vocabulary import HEADS, PRIMITIVE_NAMES
 from fcbv.models.fcbv_net import FCBVNet
-from fcbv.models.pointnet2 import set_grouping
+from fcbv.models.pointnet2 import set_grouping, set_propagation_order
 from fcbv.policy.onnx import EXPORT_FORMAT
 from fcbv.policy.sampling import graph_samples, level_names
 from fcbv.policy.select import COVERAGE, SCORES
@@ -44,11 +45,13 @@ class ScoresGraph(nn.Module):
     level (:func:`sample_inputs`), so that the levels F_feat and the decoder share are one graph
     input and ONNX Runtime's common-subexpression elimination computes their neighbourhoods
     once. Set abstractions group densely (:data:`~fcbv.models.pointnet2.GROUPINGS`): the same
-    arithmetic as PyG's scatter-max, without ScatterElements."""
+    arithmetic as PyG's scatter-max, without ScatterElements. Feature propagations project
+    before they interpolate (:data:`~fcbv.models.pointnet2.PROPAGATION_ORDERS`): the same map,
+    with the coarse part of each first layer run on the coarse points."""
 
     def __init__(self, model: FCBVNet) -> None:
         super().__init__()
-        self.model = set_grouping(model, "dense")
+        self.model = set_propagation_order(set_grouping(model, "dense"), "project_first")
         _, self.slots = sample_inputs(*sample_counts(model))
         self.feature_levels = len(model.features.extractor.network.abstractions)
 
