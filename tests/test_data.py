@@ -426,3 +426,28 @@ def test_candidate_branches_are_pairs_the_learned_policy_ranks(tmp_path: Path) -
         collect(replace(config, out=str(tmp_path / "random"), policy="random"), progress=False)
     with pytest.raises(ValueError, match="branch_pairs must be one of"):
         collect(replace(config, branch_pairs="best"), progress=False)
+
+
+def test_data_info_splits_the_flings_by_garment_style(tmp_path: Path, capsys) -> None:
+    """Per style of the flung garments: the flings, their mean coverage change and the share that
+    gained nothing; styles read with the collection's recorded garment settings."""
+    from fcbv.data.info import dataset_summary
+    from fcbv.sim.garments import GarmentConfig, sample_params
+
+    by_style = {}
+    for g in range(450):
+        by_style.setdefault(sample_params(g, GarmentConfig())[0], []).append(g)
+    a, b = sorted(by_style)[:2]
+    data = fake_transitions(4)
+    names = [p.value for p in Primitive]
+    data["primitive"] = np.array([names.index(n) for n in ("fling", "fling", "fling", "drag")], dtype=np.int8)
+    data["garment_id"] = np.array([by_style[a][0], by_style[a][1], by_style[b][0], by_style[b][0]], dtype=np.int32)
+    data["coverage_before"] = np.array([0.4, 0.5, 0.5, 0.7], dtype=np.float32)
+    data["coverage_after"] = np.array([0.7, 0.51, 0.6, 0.9], dtype=np.float32)
+    ShardWriter(tmp_path / "ds").write(data)
+    styles = dataset_summary(tmp_path / "ds")["fling_styles"]
+    assert set(styles) == {a, b}
+    assert styles[a]["count"] == 2 and styles[a]["dcov_mean"] == pytest.approx(0.155, abs=1e-6) and styles[a]["no_gain"] == 0.5
+    assert styles[b] == {"count": 1, "dcov_mean": pytest.approx(0.1, abs=1e-6), "no_gain": 0.0}  # the drag is not a fling
+    assert main(["data", "info", str(tmp_path / "ds")]) == 0
+    assert f"{a} 2 (+0.155, 50 %)" in capsys.readouterr().out

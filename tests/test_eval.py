@@ -203,6 +203,8 @@ def test_an_evaluation_resumes_with_the_rows_it_kept(tmp_path: Path, monkeypatch
     (["--evaluate.batch_size", "0"], "EvalConfig.batch_size must be >= 1, got 0"),
     (["--evaluate.threshold", "80"], r"EvalConfig.threshold must be in \[0, 1\], got 80"),
     (["--evaluate.max_actions", "3"], r"EvalConfig.final_actions \(5\) must be <= max_actions \(3\)"),
+    (["--evaluate.methods", '[{"name": "O", "policy": "oracle", "oracle": {"landmark_reach": -0.1}}]'],
+     r"OracleConfig.landmark_reach must be >= 0, got -0.1"),
 ])
 def test_bad_evaluation_settings_exit_2_with_the_field(flags, message: str, capsys) -> None:
     import re
@@ -545,3 +547,45 @@ def test_done_at_the_threshold_holds_the_first_coverage_above_it(tmp_path: Path)
     text = rewrite_diagnostics(tmp_path / "results.json").read_text()
     assert "End coverage paired against Hand, unseen garments (4 identical starts):" in text
     assert "| Other | +0.095 ± " in text and "| 2/1/1 |" in text  # ends 0.85 0.90 0.84 0.81: +0.35, -0.02, +0.05, 0
+
+
+def test_diagnostics_split_the_trials_by_garment_style(tmp_path: Path) -> None:
+    """The style table reads each start's style off its garment id with the run's garment
+    settings (non-default ones included) and averages FinalCovH5 and end coverage per style; a
+    condition whose starts are not procedural tops has none."""
+    from dataclasses import asdict
+
+    from fcbv.eval.diagnostics import rewrite_diagnostics, trial_styles
+    from fcbv.sim.garments import GarmentConfig, sample_params
+
+    garments = GarmentConfig(base_seed=7)
+    by_style = {}
+    for g in range(450, 499):
+        by_style.setdefault(sample_params(g, garments)[0], []).append(g)
+    first, second = sorted(by_style)[:2]
+    starts = [[by_style[first][0], 0], [by_style[second][0], 1], [by_style[first][1], 2]]
+    raw = [[0.4, 0.6, 0.7, 0.8, 0.9, 0.9, 0.5], [0.5, 0.82, 0.9, 0.92, 0.92, 0.92], [0.3, 0.5]]
+    results = {"config": {"conditions": ["unseen"], "max_actions": 6, "final_actions": 5,
+                          "sim": {"garments": json.loads(json.dumps(asdict(garments)))}},
+               "methods": {"Hand": {"unseen": {"diagnostics": summarise_actions([]), "trajectories": raw, "starts": starts}}}}
+    assert trial_styles(results, "unseen") == [first, second, first]
+    (tmp_path / "results.json").write_text(json.dumps(results))
+    text = rewrite_diagnostics(tmp_path / "results.json").read_text()
+    assert f"| method | condition | {first} (2) | {second} (1) |" in text
+    # first: FinalCovH5 (0.9 + 0.5) / 2, end (0.5 + 0.5) / 2; second: 0.92 and 0.92
+    assert "| Hand | unseen | 0.70 / 0.50 | 0.92 / 0.92 |" in text
+    results["methods"]["Hand"]["unseen"]["starts"] = [["shirt.obj", 0], ["shirt.obj", 1], ["shirt.obj", 2]]
+    assert trial_styles(results, "unseen") is None
+    (tmp_path / "results.json").write_text(json.dumps(results))
+    assert "By garment style" not in rewrite_diagnostics(tmp_path / "results.json").read_text()
+
+
+def test_a_method_s_oracle_settings_reach_its_policy_and_its_fingerprint(tmp_path: Path) -> None:
+    from fcbv.eval import evaluate as evaluation
+    from fcbv.policy.oracle import OracleConfig
+
+    config = EvalConfig(out=str(tmp_path / "out"))
+    reaching = MethodConfig("O", "oracle", oracle=OracleConfig(landmark_reach=0.1))
+    assert evaluation.make_method(reaching, config).config.landmark_reach == 0.1
+    assert evaluation.make_method(MethodConfig("O", "oracle"), config).config == OracleConfig()
+    assert evaluation.method_fingerprint(reaching, config) != evaluation.method_fingerprint(MethodConfig("O", "oracle"), config)

@@ -145,3 +145,40 @@ def test_a_garment_without_landmarks_runs_with_every_policy_but_the_oracle(env, 
     obs, _, _, info = env.step(random.act(obs))
     obs, _, _, info = env.step([ScriptedPolicy().act(obs[0])])
     assert env.steps[0] == 2
+
+
+def test_a_hidden_shoulder_is_stood_in_for_by_the_nearest_visible_cloth_within_reach(env) -> None:
+    """With ``landmark_reach`` the oracle takes hold of a hidden landmark by the visible vertex
+    nearest to it in the flat pattern (within reach); without it, it falls back to the next
+    landmark pair (the hem corners)."""
+    from fcbv.policy.oracle import FLING_PAIRS
+
+    env.reset([0], seed=0, crumpled=False)
+    garment = env.batch.garments[0]
+    q = env.garment_positions()[0]
+    rest = garment.vertices
+    shoulder = garment.labels["left_shoulder"]
+    near = np.linalg.norm(rest[:, None] - rest[None, shoulder], axis=-1).min(axis=1)
+    visible = near > 0.03  # the shoulder and the cloth within 3 cm of it hidden
+    plain = Oracle(env)
+    assert plain._landmark_vertex(garment, q, visible, "left_shoulder") is None
+    pair = plain._landmark_pair(garment, q, visible, FLING_PAIRS)
+    assert set(pair) <= set(garment.labels["left_hem"]) | set(garment.labels["right_hem"])
+
+    reaching = Oracle(env, OracleConfig(landmark_reach=0.10))
+    stand_in = reaching._landmark_vertex(garment, q, visible, "left_shoulder")
+    assert visible[stand_in] and 0.03 < near[stand_in] <= 0.10
+    assert near[stand_in] == pytest.approx(near[visible].min())  # the nearest visible vertex
+    first, second = reaching._landmark_pair(garment, q, visible, FLING_PAIRS)
+    assert first == stand_in and second in set(garment.labels["right_shoulder"])
+    # a landmark with a visible vertex of its own is taken as before
+    assert reaching._landmark_vertex(garment, q, visible, "right_shoulder") == plain._landmark_vertex(garment, q, visible, "right_shoulder")
+    # out of reach: no stand-in
+    assert Oracle(env, OracleConfig(landmark_reach=0.02))._landmark_vertex(garment, q, visible, "left_shoulder") is None
+
+
+def test_oracle_settings_out_of_range_are_refused_by_name() -> None:
+    with pytest.raises(ValueError, match="OracleConfig.landmark_reach must be >= 0"):
+        OracleConfig(landmark_reach=-0.1)
+    with pytest.raises(ValueError, match="OracleConfig.fling_below must be"):
+        OracleConfig(fling_below=1.5)

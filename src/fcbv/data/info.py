@@ -8,7 +8,7 @@ from typing import Sequence
 import numpy as np
 
 from fcbv.data.labels import CLASS_REWARD_THRESHOLD, gated_counts
-from fcbv.data.shards import read_shards
+from fcbv.data.shards import read_manifest, read_shards
 from fcbv.vocabulary import Primitive
 
 #: Reward histogram bin edges (rewards lie in [0, 1)).
@@ -16,6 +16,8 @@ REWARD_BINS = (0.0, 0.1, 0.2, 0.3, 0.5, 0.7, 1.0)
 #: Our choice: band edges of the coverage before an action (crumpled | half-smoothed | nearly
 #: smooth | above the 0.8 threshold).
 COVERAGE_BANDS = (0.5, 0.65, 0.8)
+#: A fling that gains less coverage than this gained nothing (our choice, for ``fcbv data info``'s style line).
+NO_GAIN = 0.02
 
 
 def coverage_bands(action_log: Sequence[Sequence[dict]], edges: Sequence[float] = COVERAGE_BANDS) -> list[dict]:
@@ -63,8 +65,29 @@ def dataset_summary(path: str | Path, class_reward_threshold: float = CLASS_REWA
         "mean_reward": float(data["reward"].mean()) if len(data["reward"]) else 0.0,
         "coverage_bands": coverage_bands([transition_records(data)]),
         "garments": sorted(int(g) for g in np.unique(data["garment_id"])),
+        "fling_styles": fling_styles(path, data),
         "bad_shards": errors,
     }
+
+
+def fling_styles(path: str | Path, data: dict) -> dict:
+    """Per garment style (:func:`fcbv.sim.garments.garment_styles`, with the collection's recorded
+    garment settings): the Flings' ``count``, ``dcov_mean`` and ``no_gain``, the share that
+    gained less than :data:`NO_GAIN`. Empty when the dataset records no procedural garments."""
+    from fcbv.sim.garments import garment_styles
+
+    flings = np.asarray(data["primitive"]) == list(Primitive).index(Primitive.FLING)
+    if not flings.any():
+        return {}
+    settings = (read_manifest(path).get("metadata") or {}).get("sim", {}).get("garments")
+    ids = np.asarray(data["garment_id"], np.int64)[flings]
+    try:
+        styles = np.array(garment_styles(ids.tolist(), settings))
+    except (ValueError, TypeError):  # ids that are not registry garments (loaded meshes)
+        return {}
+    gain = (np.asarray(data["coverage_after"], np.float64) - np.asarray(data["coverage_before"], np.float64))[flings]
+    return {str(style): {"count": int((styles == style).sum()), "dcov_mean": float(gain[styles == style].mean()),
+                         "no_gain": float((gain[styles == style] < NO_GAIN).mean())} for style in sorted(set(styles))}
 
 
 def transition_records(data: dict) -> list[dict]:
@@ -103,6 +126,10 @@ def format_summary(summary: dict) -> str:
     lines += [f"            {band_label(b)} {band_cell(b)}" for b in summary["coverage_bands"]]
     garments = summary["garments"]
     lines.append(f"garments:   {len(garments)} ({', '.join(map(str, garments[:12]))}{' ...' if len(garments) > 12 else ''})")
+    if summary.get("fling_styles"):
+        lines.append(f"flings by garment style (count (mean coverage change, share gaining < {NO_GAIN:g})): "
+                     + ", ".join(f"{k} {v['count']} ({v['dcov_mean']:+.3f}, {100 * v['no_gain']:.0f} %)"
+                                 for k, v in summary["fling_styles"].items()))
     for error in summary["bad_shards"]:
         lines.append(f"bad shard:  {error}")
     return "\n".join(lines)

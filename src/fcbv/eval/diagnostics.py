@@ -21,7 +21,8 @@ and a nearly flat garment; :func:`fling_widths` splits the Flings by grasp width
 :func:`stopping_at_threshold` compares FinalCovH5 with what a Done at the first coverage at or
 above the threshold would have kept, and says how episodes end: the coverage after the last
 action (Done or the budget), how many end at or above the threshold and how many reached it
-and lost it again. ``diagnostics.md`` holds the four tables; ``python -m
+and lost it again; :func:`trial_styles` names each trial's garment style, and the last table
+gives FinalCovH and end coverage per style. ``diagnostics.md`` holds the five tables; ``python -m
 fcbv.eval.diagnostics RESULTS_JSON`` writes it again from a run's ``results.json``.
 """
 
@@ -156,7 +157,54 @@ def format_diagnostics(results: dict, conditions: Sequence[str]) -> str:
               "particle (two per fling or drag, one per pick_place). dCov: mean coverage change per action (count). "
               "See docs/results.md.\n")
     return ("\n".join(lines) + "\n" + legend + _format_bands(results, conditions) + _format_fling_widths(results, conditions)
-            + _format_stopping(results, conditions))
+            + _format_stopping(results, conditions) + _format_styles(results, conditions))
+
+
+def trial_styles(results: dict, condition: str) -> list[str] | None:
+    """The garment style of each trial of ``condition`` (``tshirt``, ``long_sleeve``, ...), read
+    off its start's garment id with the run's garment settings; ``None`` when the starts are not
+    procedural tops (a ``meshes`` condition) or the results do not hold them."""
+    from fcbv.sim.garments import garment_styles
+
+    starts = next(iter(results["methods"].values()))[condition].get("starts")
+    settings = results.get("config", {}).get("sim", {}).get("garments")
+    if not starts or settings is None or not all(isinstance(g, int) for g, _ in starts):
+        return None
+    return garment_styles([g for g, _ in starts], settings)
+
+
+def _format_styles(results: dict, conditions: Sequence[str]) -> str:
+    """FinalCovH and end coverage per garment style: which kinds of top a method fails on; empty
+    when no condition's starts are procedural tops with trajectories."""
+    config = results.get("config", {})
+    final_actions = config.get("final_actions", 5)
+    blocks = []
+    for condition in conditions:
+        styles = trial_styles(results, condition)
+        if styles is None:
+            continue
+        names = sorted(set(styles))
+        rows = []
+        for method, per in results["methods"].items():
+            trajectories = per[condition].get("trajectories")
+            if not trajectories:
+                return ""
+            max_actions = config.get("max_actions", max(len(t) for t in trajectories) - 1)
+            padded = np.stack([pad_trajectory(t, max_actions) for t in trajectories])
+            final, end = coverage_after(padded, final_actions), padded[:, -1]
+            cells = []
+            for name in names:
+                mask = np.array([s == name for s in styles])
+                cells.append(f"{final[mask].mean():.2f} / {end[mask].mean():.2f}")
+            rows.append(f"| {method} | {condition} | " + " | ".join(cells) + " |")
+        counts = {name: styles.count(name) for name in names}
+        blocks.append(f"| method | condition | " + " | ".join(f"{n} ({counts[n]})" for n in names) + " |\n|---|---|"
+                      + "---:|" * len(names) + "\n" + "\n".join(rows) + "\n")
+    if not blocks:
+        return ""
+    return ("\n### By garment style\n\n" + "\n".join(blocks)
+            + f"\nFinalCovH{final_actions} / end coverage (after each trial's last action), mean over the trials whose garment is "
+              f"of that style (their number in brackets).\n")
 
 
 def stopping_at_threshold(trajectories: Sequence[Sequence[float]], max_actions: int, threshold: float = 0.8,

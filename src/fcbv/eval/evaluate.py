@@ -32,6 +32,7 @@ from fcbv.io import atomic_write_bytes, check_writable, file_fingerprint, one_li
 from fcbv.eval.diagnostics import DIAGNOSTICS_HEAD, diagnostics_rows, format_diagnostics, summarise_actions
 from fcbv.eval.metrics import drop80, pad_trajectory, paired_comparison, summarise
 from fcbv.eval.rollout import CrumpledStarts, crumpled_starts, rollout_with_log, trial_starts
+from fcbv.policy.oracle import OracleConfig
 from fcbv.policy.select import PolicyConfig
 from fcbv.sim.env import GarmentEnv, SimConfig
 from fcbv.wandb_run import artifact_name, folder_name, log_run
@@ -47,6 +48,7 @@ class MethodConfig:
     template_garment: int = 0  # ugm: the flat template garment (a training garment)
     ensemble: list[str] = field(default_factory=list)  # fcbv: more checkpoints whose scores are averaged with checkpoint's (our choice; the paper decides with one network)
     oracle_place: str | None = None  # oracle: None (where a flap belongs) | point | mirror (confined to a place head over the cloud, see OraclePolicy)
+    oracle: OracleConfig = field(default_factory=OracleConfig)  # oracle: the annotator's thresholds (defaults: those that labelled the CPU data)
 
 
 @dataclass
@@ -99,7 +101,7 @@ def make_method(method: MethodConfig, config: EvalConfig):
     from fcbv.policy.factory import make_policy
 
     return make_policy(method.policy, checkpoint=method.checkpoint, features=method.features, selection=method.selection,
-                       oracle_place=method.oracle_place, seed=config.seed, device=config.model_device,
+                       oracle=method.oracle, oracle_place=method.oracle_place, seed=config.seed, device=config.model_device,
                        template_garment=method.template_garment, ensemble=method.ensemble, what=f"method {method.name!r}")
 
 

@@ -25,6 +25,7 @@ from typing import Sequence
 
 import numpy as np
 
+from fcbv.config import check_ranges
 from fcbv.policy.base import PrivilegedPolicy
 from fcbv.sim.camera import Observation
 from fcbv.sim.env import GarmentEnv
@@ -54,6 +55,11 @@ class OracleConfig:
     misplaced_distance: float = 0.06  # m: a vertex this far from its aligned flat position is folded over
     visible_tolerance: float = 0.015  # m: a vertex is visible when the camera ray of its pixel hits within this
     alignment_rounds: int = 3  # re-fits of the rigid alignment on the vertices that are in place
+    landmark_reach: float = 0.0  # m in the flat pattern: a hidden landmark is stood in for by the nearest visible vertex within this (0: only its own vertices)
+
+    def __post_init__(self) -> None:
+        check_ranges(self, fling_below="0..1", drag_below="0..1", done_coverage="0..1", misplaced_distance=">0",
+                     visible_tolerance=">0", alignment_rounds=">=0", landmark_reach=">=0")
 
 
 class Oracle:
@@ -115,20 +121,37 @@ class Oracle:
 
     def _landmark_pair(self, garment, q, visible, pairs) -> tuple[int, int] | None:
         """The first landmark pair whose two landmarks both have a visible vertex (the highest
-        visible one of each)."""
+        visible one of each, or the stand-in of :meth:`_landmark_vertex`)."""
         names = sorted({name for pair in pairs for name in pair})
         garment.require_labels(*names, needed_by="the oracle (it flings and drags by them)")
         for first, second in pairs:
             chosen = []
             for name in (first, second):
-                idx = garment.labels[name]
-                idx = idx[visible[idx]]
-                if len(idx) == 0:
+                vertex = self._landmark_vertex(garment, q, visible, name)
+                if vertex is None:
                     break
-                chosen.append(int(idx[np.argmax(q[idx, 2])]))
+                chosen.append(vertex)
             if len(chosen) == 2:
                 return chosen[0], chosen[1]
         return None
+
+    def _landmark_vertex(self, garment, q, visible, name: str) -> int | None:
+        """The highest visible vertex of landmark ``name``; when none is visible, the visible
+        vertex nearest to the landmark in the flat pattern, if it lies within
+        ``landmark_reach`` (where a person would take hold of a hidden shoulder: the cloth next
+        to it); else ``None``."""
+        idx = garment.labels[name]
+        seen = idx[visible[idx]]
+        if len(seen):
+            return int(seen[np.argmax(q[seen, 2])])
+        reach = self.config.landmark_reach
+        candidates = np.nonzero(visible)[0]
+        if reach <= 0 or len(candidates) == 0:
+            return None
+        rest = garment.vertices
+        distance = np.linalg.norm(rest[candidates, None, :] - rest[None, idx, :], axis=-1).min(axis=1)
+        nearest = int(np.argmin(distance))
+        return int(candidates[nearest]) if distance[nearest] <= reach else None
 
     def _farthest_visible_pair(self, garment, visible: np.ndarray) -> tuple[int, int]:
         """Two visible vertices far apart in the flat pattern (a greedy farthest-point pair)."""

@@ -37,7 +37,7 @@ from fcbv.sim.garments.params import (
 )
 from fcbv.sim.garments.procedural import _split_sewn_chords  # noqa: F401 (private; tests/test_garments.py imports it from here)
 from fcbv.sim.garments.procedural import generate_garment
-from fcbv.sim.garments.registry import GarmentRegistry, sample_params
+from fcbv.sim.garments.registry import GarmentRegistry, garment_styles, sample_params
 from fcbv.sim.garments.loader import GarmentScaleError, GarmentScaleWarning, load_garment
 
 __all__ = [
@@ -53,6 +53,7 @@ __all__ = [
     "GarmentScaleError",
     "GarmentScaleWarning",
     "ParamRanges",
+    "garment_styles",
     "generate_garment",
     "load_garment",
     "sample_params",

@@ -5,10 +5,12 @@ the 499 garments.
 
 from __future__ import annotations
 
+from typing import Sequence
+
 import numpy as np
 
 from fcbv.sim.garments.mesh import Garment, GarmentError
-from fcbv.sim.garments.params import SHARED_STYLES, UNSEEN_ONLY_STYLES, GarmentConfig, split_of_id
+from fcbv.sim.garments.params import SHARED_STYLES, UNSEEN_ONLY_STYLES, GarmentConfig, ParamRanges, split_of_id
 from fcbv.sim.garments.procedural import _outline_fault, _outline_pieces, _resample_outline, generate_garment
 
 
@@ -60,6 +62,19 @@ def _draw_params(rng: np.random.Generator, style: str, split: str, config: Garme
         params["sleeve_width"] = _uniform(rng, r.sleeve_width)
     params["sleeve_angle_deg"] = _uniform(rng, r.sleeve_angle_deg)
     return params
+
+
+def garment_styles(garment_ids: Sequence[int], settings: GarmentConfig | dict | None = None) -> list[str]:
+    """The style of each procedural garment id (``tshirt``, ``long_sleeve``, ...) under
+    ``settings``: a :class:`GarmentConfig`, its fields as plain data (a run's or a dataset's
+    recorded ``sim.garments``), or ``None`` for the defaults."""
+    if isinstance(settings, dict):
+        settings = dict(settings)
+        for split in ("train", "unseen"):
+            if isinstance(settings.get(split), dict):
+                settings[split] = ParamRanges(**settings[split])
+        settings = GarmentConfig(**settings)
+    return [sample_params(int(g), settings)[0] for g in garment_ids]
 
 
 def sample_params(garment_id: int, config: GarmentConfig | None = None) -> tuple[str, dict[str, float]]:
