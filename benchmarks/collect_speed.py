@@ -6,18 +6,18 @@
 Each (policy, batch size): one batch of episodes of ``--steps`` actions (crumple, observe,
 policy, primitive, observation, coverage, shard write), timed end to end by
 :func:`fcbv.data.collect.collect` into a temporary folder. A one-environment, one-action run
-first compiles the kernels, so every row is warm. Prints one JSON line per row; ``--out`` also
-writes them to a file.
+first compiles the kernels, so every row is warm. Prints one JSON line per row (the machine,
+the code measured and the settings) and appends them to ``--out`` (default
+``benchmarks/results/collect_speed.jsonl``; ``''`` writes none).
 """
 
 from __future__ import annotations
 
 import argparse
-import json
-import platform
 import tempfile
 import time
 from dataclasses import replace
+from pathlib import Path
 
 
 def measure(config, batch: int, steps: int, policy: str) -> dict:
@@ -41,27 +41,21 @@ def main() -> None:
     parser.add_argument("--batch", type=int, nargs="+", default=[1, 8])
     parser.add_argument("--policy", nargs="+", default=["oracle", "random"])
     parser.add_argument("--steps", type=int, default=4, help="actions per episode (collect config default)")
-    parser.add_argument("--out", help="also write the JSON lines here")
+    parser.add_argument("--out", default=str(Path(__file__).parent / "results" / "collect_speed.jsonl"),
+                        help="JSON lines file the rows are appended to ('' writes none)")
     args = parser.parse_args()
 
     import warp as wp
+    from provenance import provenance, record, warp_machine
 
     from fcbv.data.collect import CollectConfig
 
     wp.config.quiet = True
     config = CollectConfig(device=args.device)
     measure(config, 1, 1, "random")  # compile kernels, record graphs
-    device = wp.get_device(args.device)
-    name = device.name if device.is_cuda else f"{platform.processor() or platform.machine()} cpu"
-    rows = []
-    for policy in args.policy:
-        for batch in args.batch:
-            row = {"device": name, **measure(config, batch, args.steps, policy)}
-            rows.append(row)
-            print(json.dumps(row), flush=True)
-    if args.out:
-        with open(args.out, "w") as f:
-            f.write("".join(json.dumps(r) + "\n" for r in rows))
+    machine = {"device": warp_machine(wp.get_device(args.device)), **provenance()}
+    rows = [{**machine, **measure(config, batch, args.steps, policy)} for policy in args.policy for batch in args.batch]
+    record(rows, args.out)
 
 
 if __name__ == "__main__":

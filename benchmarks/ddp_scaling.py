@@ -8,7 +8,8 @@ CPU the gloo backend) for ``--warmup + --steps`` optimizer steps of batch 8 per 
 transitions (see ``train_speed.py``), then validates once. Rank 0 reports samples/s over the timed
 steps (all devices), the scaling efficiency against one device, and the validation loss (the same
 seed and data, so curves should agree within noise). ``--small`` uses configs/fcbv-cpu.yaml's
-network instead of the paper's.
+network instead of the paper's. Prints one JSON line per device count (with the settings and the
+code measured) and appends them to ``--out`` (default ``benchmarks/results/ddp_scaling.jsonl``).
 """
 
 from __future__ import annotations
@@ -19,6 +20,8 @@ import subprocess
 import sys
 import tempfile
 from pathlib import Path
+
+from provenance import provenance, record
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -72,7 +75,8 @@ def main() -> None:
     parser.add_argument("--steps", type=int, default=30)
     parser.add_argument("--warmup", type=int, default=5)
     parser.add_argument("--small", action="store_true")
-    parser.add_argument("--out")
+    parser.add_argument("--out", default=str(Path(__file__).parent / "results" / "ddp_scaling.jsonl"),
+                        help="JSON lines file the rows are appended to ('' writes none)")
     parser.add_argument("--n", type=int, help=argparse.SUPPRESS)  # internal: one run
     parser.add_argument("--workdir", help=argparse.SUPPRESS)
     args = parser.parse_args()
@@ -88,9 +92,8 @@ def main() -> None:
             row = json.loads((Path(tmp) / f"row-{n}.json").read_text())
             row["efficiency"] = round(row["samples_per_s"] / (n * rows[0]["samples_per_s"]), 3) if rows else 1.0
             rows.append(row)
-            print(json.dumps(row), flush=True)
-    if args.out:
-        Path(args.out).write_text("".join(json.dumps(r) + "\n" for r in rows))
+    settings = {"accelerator": args.accelerator, "steps": args.steps, "warmup": args.warmup, "small": args.small}
+    record([{**row, **settings, **provenance()} for row in rows], args.out)
 
 
 if __name__ == "__main__":
