@@ -240,3 +240,14 @@ class RecordFitStart(L.Callback):
 
         record = {**(self.record or {}), "end": {"global_step": trainer.global_step, "epoch": trainer.current_epoch}}
         torch.save(record, os.environ["FCBV_TEST_FIT_START"])
+
+
+def load_example(name: str):
+    """The module of ``examples/<name>.py`` (the examples are scripts, not a package)."""
+    import importlib.util
+    from pathlib import Path
+
+    spec = importlib.util.spec_from_file_location(name, Path(__file__).resolve().parents[1] / "examples" / f"{name}.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module

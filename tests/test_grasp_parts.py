@@ -2,23 +2,16 @@
 
 from __future__ import annotations
 
-import importlib.util
-from pathlib import Path
-
 import numpy as np
 import pytest
 
 from fcbv.sim.env import GarmentEnv
-
-EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "grasp_parts.py"
+from fakes import load_example
 
 
 @pytest.fixture(scope="module")
 def grasp_parts():
-    spec = importlib.util.spec_from_file_location("grasp_parts", EXAMPLE)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+    return load_example("grasp_parts")
 
 
 def test_an_oracle_fling_by_its_shoulders_is_read_as_both_shoulders(grasp_parts, coarse_config) -> None:

@@ -106,13 +106,9 @@ def test_squared_distances_match_the_definition(clouds) -> None:
     assert torch.allclose(squared_distances(a, b), (a[:, :, None] - b[:, None]).square().sum(-1), atol=1e-6)
 
 
-@pytest.mark.parametrize("norm", ["batch_norm", None])
-def test_dense_grouping_equals_message_passing(clouds, norm) -> None:
-    """The export's dense set abstraction (first layer per point, BatchNorm folded) computes what
-    PyG's PointNetConv computes, in eval mode with non-trivial BatchNorm statistics and in
-    training mode (batch statistics, gradients)."""
-    from fcbv.models.pointnet2 import set_grouping
-
+def warmed_network(clouds: torch.Tensor, norm: str | None) -> tuple[PointNet2, torch.Tensor, torch.Tensor]:
+    """A tiny PointNet++ on xyz + rgb whose BatchNorm statistics (with ``norm``) are away from
+    (0, 1), with its input ``x`` and centred ``pos``."""
     torch.manual_seed(0)
     config = tiny_network(in_channels=6)
     config.norm = norm
@@ -120,7 +116,18 @@ def test_dense_grouping_equals_message_passing(clouds, norm) -> None:
     pos = clouds - clouds.mean(1, keepdim=True)
     x = torch.cat([pos, torch.rand_like(pos)], -1)
     net.train()
-    net(x, pos)  # running statistics away from (0, 1)
+    net(x, pos)
+    return net, x, pos
+
+
+@pytest.mark.parametrize("norm", ["batch_norm", None])
+def test_dense_grouping_equals_message_passing(clouds, norm) -> None:
+    """The export's dense set abstraction (first layer per point, BatchNorm folded) computes what
+    PyG's PointNetConv computes, in eval mode with non-trivial BatchNorm statistics and in
+    training mode (batch statistics, gradients)."""
+    from fcbv.models.pointnet2 import set_grouping
+
+    net, x, pos = warmed_network(clouds, norm)
     for mode in (False, True):
         net.train(mode)
         torch.manual_seed(1)
@@ -141,16 +148,9 @@ def test_projecting_before_the_interpolation_computes_the_same_propagation(cloud
     (the global level's single point included)."""
     from fcbv.models.pointnet2 import set_propagation_order
 
-    torch.manual_seed(0)
-    config = tiny_network(in_channels=6)
-    config.norm = norm
-    net = PointNet2(config)
-    pos = clouds - clouds.mean(1, keepdim=True)
-    x = torch.cat([pos, torch.rand_like(pos)], -1)
-    net.train()
-    net(x, pos)  # running statistics away from (0, 1)
-    coarse = [1, *reversed([sa.samples for sa in config.set_abstractions])]
-    fine = [*reversed([sa.samples for sa in config.set_abstractions]), clouds.shape[1]]
+    net, x, pos = warmed_network(clouds, norm)
+    samples = [sa.samples for sa in net.config.set_abstractions]
+    coarse, fine = [1, *reversed(samples)], [*reversed(samples), clouds.shape[1]]
     for mode in (False, True):
         outputs, grads = [], []
         for order in ("interpolate_first", "project_first"):

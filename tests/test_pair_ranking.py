@@ -2,23 +2,16 @@
 
 from __future__ import annotations
 
-import importlib.util
-from pathlib import Path
-
 import numpy as np
 import pytest
 
 from fcbv.vocabulary import Primitive
-
-EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "pair_ranking.py"
+from fakes import load_example
 
 
 @pytest.fixture(scope="module")
 def pair_ranking():
-    spec = importlib.util.spec_from_file_location("pair_ranking", EXAMPLE)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+    return load_example("pair_ranking")
 
 
 def test_states_group_the_fling_and_drag_pairs_of_one_episode_step(pair_ranking) -> None:
