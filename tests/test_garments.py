@@ -462,3 +462,15 @@ def test_chords_between_seam_vertices_are_split() -> None:
     interior, counts = edge_face_counts(new_tris)
     shared_interior = interior[counts == 2]
     assert not np.any(sewn[shared_interior[:, 0]] & sewn[shared_interior[:, 1]])
+
+
+def test_garment_styles_are_the_registry_s_for_repeated_ids_and_recorded_settings() -> None:
+    from dataclasses import asdict
+
+    from fcbv.sim.garments import GarmentConfig, garment_styles, sample_params
+
+    ids = [460, 3, 460, 7, 3]
+    assert garment_styles(ids) == [sample_params(g)[0] for g in ids]
+    other = GarmentConfig(base_seed=7)
+    recorded = asdict(other)  # as a run or a dataset records it: plain data
+    assert garment_styles(ids, recorded) == garment_styles(ids, other) == [sample_params(g, other)[0] for g in ids]

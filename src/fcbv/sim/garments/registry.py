@@ -67,14 +67,17 @@ def _draw_params(rng: np.random.Generator, style: str, split: str, config: Garme
 def garment_styles(garment_ids: Sequence[int], settings: GarmentConfig | dict | None = None) -> list[str]:
     """The style of each procedural garment id (``tshirt``, ``long_sleeve``, ...) under
     ``settings``: a :class:`GarmentConfig`, its fields as plain data (a run's or a dataset's
-    recorded ``sim.garments``), or ``None`` for the defaults."""
+    recorded ``sim.garments``), or ``None`` for the defaults. Each distinct id is drawn once
+    (a dataset repeats its garments)."""
     if isinstance(settings, dict):
         settings = dict(settings)
         for split in ("train", "unseen"):
             if isinstance(settings.get(split), dict):
                 settings[split] = ParamRanges(**settings[split])
         settings = GarmentConfig(**settings)
-    return [sample_params(int(g), settings)[0] for g in garment_ids]
+    ids = [int(g) for g in garment_ids]
+    style = {g: sample_params(g, settings)[0] for g in dict.fromkeys(ids)}
+    return [style[g] for g in ids]
 
 
 def sample_params(garment_id: int, config: GarmentConfig | None = None) -> tuple[str, dict[str, float]]:
