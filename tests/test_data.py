@@ -451,3 +451,19 @@ def test_data_info_splits_the_flings_by_garment_style(tmp_path: Path, capsys) ->
     assert styles[b] == {"count": 1, "dcov_mean": pytest.approx(0.1, abs=1e-6), "no_gain": 0.0}  # the drag is not a fling
     assert main(["data", "info", str(tmp_path / "ds")]) == 0
     assert f"{a} 2 (+0.155, 50 %)" in capsys.readouterr().out
+
+
+def test_data_info_names_recorded_garment_settings_it_cannot_read(tmp_path: Path) -> None:
+    """A dataset whose recorded garment settings are not GarmentConfig's fields is an error that
+    names the dataset and the field; ids beyond the registry (loaded meshes) just have no styles."""
+    from fcbv.data.info import fling_styles
+
+    data = fake_transitions(2)
+    data["primitive"] = np.zeros(2, dtype=np.int8)  # two flings
+    data["garment_id"] = np.array([3, 4], dtype=np.int32)
+    ShardWriter(tmp_path / "odd", metadata={"sim": {"garments": {"edge_length": 0.025, "sleeve_colour": "red"}}}).write(data)
+    with pytest.raises(ValueError, match=r"odd: the recorded garment settings .*sleeve_colour"):
+        fling_styles(tmp_path / "odd", data)
+    data["garment_id"] = np.array([100_000, 100_001], dtype=np.int32)
+    ShardWriter(tmp_path / "meshes").write(data)
+    assert fling_styles(tmp_path / "meshes", data) == {}

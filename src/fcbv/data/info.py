@@ -73,8 +73,14 @@ def dataset_summary(path: str | Path, class_reward_threshold: float = CLASS_REWA
 def fling_styles(path: str | Path, data: dict) -> dict:
     """Per garment style (:func:`fcbv.sim.garments.garment_styles`, with the collection's recorded
     garment settings): the Flings' ``count``, ``dcov_mean`` and ``no_gain``, the share that
-    gained less than :data:`NO_GAIN`. Empty when the dataset records no procedural garments."""
-    from fcbv.sim.garments import garment_styles
+    gained less than :data:`NO_GAIN`. Empty when the flung garments are not procedural ones (ids
+    beyond the registry: garments loaded from meshes).
+
+    Raises:
+        ValueError: the recorded garment settings are not fields of this version's
+            :class:`~fcbv.sim.garments.GarmentConfig`, so the styles cannot be drawn as collected.
+    """
+    from fcbv.sim.garments import GarmentError, garment_styles
 
     flings = np.asarray(data["primitive"]) == list(Primitive).index(Primitive.FLING)
     if not flings.any():
@@ -83,8 +89,11 @@ def fling_styles(path: str | Path, data: dict) -> dict:
     ids = np.asarray(data["garment_id"], np.int64)[flings]
     try:
         styles = np.array(garment_styles(ids.tolist(), settings))
-    except (ValueError, TypeError):  # ids that are not registry garments (loaded meshes)
+    except GarmentError:  # ids beyond the procedural registry: garments loaded from meshes
         return {}
+    except TypeError as error:
+        raise ValueError(f"{path}: the recorded garment settings (manifest metadata sim.garments) are not those of "
+                         f"GarmentConfig ({error}), so the garments' styles cannot be drawn as collected") from error
     gain = (np.asarray(data["coverage_after"], np.float64) - np.asarray(data["coverage_before"], np.float64))[flings]
     return {str(style): {"count": int((styles == style).sum()), "dcov_mean": float(gain[styles == style].mean()),
                          "no_gain": float((gain[styles == style] < NO_GAIN).mean())} for style in sorted(set(styles))}
