@@ -11,6 +11,7 @@ often each pair of landmarks was grasped and what those actions gained.
     python examples/grasp_parts.py --policy oracle --style long_sleeve --seeds 0 1 --out docs/results/grasp-parts/oracle.json
     python examples/grasp_parts.py --policy oracle --landmark_reach 0.10 --style long_sleeve --seeds 0 1 --out .../oracle-reach.json
     python examples/grasp_parts.py --policy fcbv --checkpoint checkpoints/fcbv-cpu/7/fcbv-cpu.ckpt --style long_sleeve --seeds 0 1 --out .../v7.json
+    python examples/grasp_parts.py --policy fcbv --checkpoint runs/fcbv-cpu/checkpoints/last.ckpt --done_at_coverage none --out .../m.json
     python examples/grasp_parts.py --summary docs/results/grasp-parts/*.json
 """
 
@@ -96,6 +97,8 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--policy", choices=["oracle", "fcbv"], default="oracle")
     parser.add_argument("--checkpoint", help="--policy fcbv: the FCBV-Net checkpoint")
+    parser.add_argument("--done_at_coverage", type=lambda v: None if v == "none" else float(v), default=0.90,
+                        help="--policy fcbv: selection.done_at_coverage (v7's 0.90); none for a network without a coverage head")
     parser.add_argument("--landmark_reach", type=float, default=0.0, help="--policy oracle: OracleConfig.landmark_reach (m)")
     parser.add_argument("--style", default="long_sleeve", help="the unseen garments of this style")
     parser.add_argument("--seeds", type=int, nargs="+", default=[0, 1], help="crumple seeds; every garment with each")
@@ -126,7 +129,7 @@ def main() -> None:
     starts = [(g, s) for s in args.seeds for g in garments]
     if args.policy == "fcbv":
         policy = make_policy("fcbv", checkpoint=args.checkpoint,
-                             selection=PolicyConfig(num_points=1024, min_grasp_width=0.40, done_at_coverage=0.90))
+                             selection=PolicyConfig(num_points=1024, min_grasp_width=0.40, done_at_coverage=args.done_at_coverage))
     else:
         policy = make_policy("oracle", oracle=OracleConfig(landmark_reach=args.landmark_reach))
     rows = rollout(policy, env, starts, args.max_actions)
