@@ -35,8 +35,7 @@ import numpy as np
 from fcbv.io import atomic_write_bytes
 
 
-def moved_pair(points: np.ndarray, pixels: np.ndarray, pair: tuple[int, int], jitter: float,
-               rng: np.random.Generator) -> tuple[int, int]:
+def moved_pair(points: np.ndarray, pair: tuple[int, int], jitter: float, rng: np.random.Generator) -> tuple[int, int]:
     """``pair``'s two observed-point indices, each replaced by a uniform other observed point
     within ``jitter`` metres of it (kept where it has none). ``points`` ``(N, 3)``."""
     out = []
@@ -65,7 +64,7 @@ def state_rollouts(env, side, garment: int, seed: int, pairs: int, rollouts: int
     for m, action in enumerate(drawn):
         pair = (index_of[tuple(action.p1)], index_of[tuple(action.p2)])
         for r in range(rollouts):
-            a, b = pair if r < 2 else moved_pair(points, pixels, pair, jitter, rng)
+            a, b = pair if r < 2 else moved_pair(points, pair, jitter, rng)
             actions.append(Action(Primitive.FLING, tuple(map(float, pixels[a])), tuple(map(float, pixels[b]))))
             keys.append((m, r, a, b))
     side.reset([garment] * len(actions), seed=[seed] * len(actions), positions=[positions] * len(actions))

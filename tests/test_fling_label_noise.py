@@ -44,11 +44,11 @@ def test_a_moved_grasp_stays_within_the_jitter_on_another_point(noise) -> None:
     points = rng.uniform(0.0, 0.1, (500, 3))  # dense: every point has neighbours within 2 cm
     for _ in range(20):
         pair = tuple(int(i) for i in rng.choice(500, 2, replace=False))
-        moved = noise.moved_pair(points, points[:, :2], pair, 0.02, rng)
+        moved = noise.moved_pair(points, pair, 0.02, rng)
         for a, b in zip(pair, moved):
             assert a != b and np.linalg.norm(points[a] - points[b]) <= 0.02
     lonely = np.array([[0.0, 0.0, 0.0], [1.0, 0.0, 0.0]])
-    assert noise.moved_pair(lonely, lonely[:, :2], (0, 1), 0.02, rng) == (0, 1)  # no neighbour: kept
+    assert noise.moved_pair(lonely, (0, 1), 0.02, rng) == (0, 1)  # no neighbour: kept
 
 
 def test_a_start_repeats_its_drawn_pairs_exactly_in_the_simulator(noise, coarse_config) -> None:
