@@ -7,20 +7,31 @@
 #               plain configs/pretrain-cpu.yaml against + configs/pretrain-cpu-curriculum.yaml
 #               (deformation levels and tolerant matching); the start is evaluated too
 #   rgb:        from random weights: xyz only against + configs/pretrain-cpu-rgb.yaml (xyz + rgb)
+#   canonical:  second stages from the shipped drag-only F_feat, as curriculum: plain against
+#               + configs/pretrain-cpu-canonical.yaml (the canonical-coordinate term L_can)
 # Every stage skips what is done, so a killed run, started again, continues. About an hour on a
 # 2-core CPU (the pools ~20 min, once; the two fits ~30 min together; the evaluations ~10 min).
-# Usage: bash examples/features_ablation_cpu.sh {curriculum|rgb}   (outputs under runs/features-<ablation>/)
+# On a GPU (DEVICE=cuda:0) the same runs take minutes: the pools are simulated there, the fits
+# train there with WORKERS DataLoader workers each rendering pairs (default 4).
+# Usage: [DEVICE=cuda:0] bash examples/features_ablation_cpu.sh {curriculum|rgb|canonical}   (outputs under runs/features-<ablation>/)
 set -euo pipefail
-ABLATION=${1:-}; FCBV=${FCBV:-fcbv}; ROOT=runs/features-$ABLATION
+ABLATION=${1:-}; FCBV=${FCBV:-fcbv}; ROOT=runs/features-$ABLATION; DEVICE=${DEVICE:-cpu}
 case "$ABLATION" in
   curriculum) A=plain; B=curriculum; OVERLAY=configs/pretrain-cpu-curriculum.yaml; INIT=(--model.init_args.init_features runs/f_feat-cpu.pt) ;;
+  canonical) A=plain; B=canonical; OVERLAY=configs/pretrain-cpu-canonical.yaml; INIT=(--model.init_args.init_features runs/f_feat-cpu.pt) ;;
   rgb) A=xyz; B=rgb; OVERLAY=configs/pretrain-cpu-rgb.yaml; INIT=() ;;
-  *) echo "usage: $0 {curriculum|rgb}" >&2; exit 2 ;;
+  *) echo "usage: $0 {curriculum|rgb|canonical}" >&2; exit 2 ;;
 esac
-export OMP_NUM_THREADS=1   # two processes, one core each
+if [ "$DEVICE" = cpu ]; then
+  export OMP_NUM_THREADS=1   # two processes, one core each
+  POOL=(); TRAIN=(); EVAL=()
+else
+  POOL=(--pools.device "$DEVICE"); EVAL=(--features.device "$DEVICE")
+  TRAIN=(--trainer.accelerator gpu --trainer.devices 1 --data.init_args.num_workers "${WORKERS:-4}")
+fi
 mkdir -p $ROOT
 [ -f runs/f_feat-cpu.pt ] || $FCBV features export --ckpt checkpoints/fcbv-cpu/6/fcbv-cpu.ckpt --out runs/f_feat-cpu.pt
-pool() { $FCBV data pools --config "configs/data/$1.yaml" > "$ROOT/$1.log" 2>&1; }   # resumes; a built pool returns at once
+pool() { $FCBV data pools --config "configs/data/$1.yaml" "${POOL[@]}" > "$ROOT/$1.log" 2>&1; }   # resumes; a built pool returns at once
 pool pools-cpu-train & p1=$!
 { pool pools-cpu-unseen; pool pools-cpu-drag-unseen; } & p2=$!
 wait $p1 $p2
@@ -30,7 +41,7 @@ fit() {  # NAME [CONFIG...]: one pre-training; a killed fit resumes from its las
   for c in "$@"; do configs+=(--config "$c"); done
   mkdir -p $run; local last; last=$(find $run -name last.ckpt | head -1)
   [ -n "$last" ] && resume=(--ckpt_path "$last")
-  $FCBV fit --config configs/pretrain-cpu.yaml "${configs[@]}" "${INIT[@]}" \
+  $FCBV fit --config configs/pretrain-cpu.yaml "${configs[@]}" "${INIT[@]}" "${TRAIN[@]}" \
     --trainer.default_root_dir $run --trainer.enable_progress_bar false "${resume[@]}" > $ROOT/$name.log 2>&1
   touch $run/done
 }
@@ -44,11 +55,11 @@ done
 evaluate() {  # NAME POOL FEATURES: the correspondence table of one F_feat on one unseen pool
   [ -f $ROOT/$1/eval-$2/table.md ] || $FCBV features eval --features.features $3 \
     --features.pool data/pools-cpu-$2/unseen --features.out $ROOT/$1/eval-$2 \
-    --features.sim.garments.edge_length 0.025 --features.sim.camera.num_points 1024 > $ROOT/$1-eval-$2.log 2>&1
+    --features.sim.garments.edge_length 0.025 --features.sim.camera.num_points 1024 "${EVAL[@]}" > $ROOT/$1-eval-$2.log 2>&1
 }
 names=($A $B)
-{ evaluate $A chain $ROOT/$A/f_feat.pt; evaluate $A drag $ROOT/$A/f_feat.pt; [ "$ABLATION" = curriculum ] && evaluate start chain runs/f_feat-cpu.pt || true; } & p1=$!
-{ evaluate $B chain $ROOT/$B/f_feat.pt; evaluate $B drag $ROOT/$B/f_feat.pt; [ "$ABLATION" = curriculum ] && evaluate start drag runs/f_feat-cpu.pt || true; } & p2=$!
+{ evaluate $A chain $ROOT/$A/f_feat.pt; evaluate $A drag $ROOT/$A/f_feat.pt; [ "${INIT[*]}" ] && evaluate start chain runs/f_feat-cpu.pt || true; } & p1=$!
+{ evaluate $B chain $ROOT/$B/f_feat.pt; evaluate $B drag $ROOT/$B/f_feat.pt; [ "${INIT[*]}" ] && evaluate start drag runs/f_feat-cpu.pt || true; } & p2=$!
 wait $p1 $p2
-[ "$ABLATION" = curriculum ] && names=(start "${names[@]}")
+[ "${INIT[*]}" ] && names=(start "${names[@]}")
 for name in "${names[@]}"; do for p in chain drag; do echo "== $name on $p"; cat $ROOT/$name/eval-$p/table.md; done; done

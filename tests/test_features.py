@@ -13,7 +13,7 @@ from torch.utils.data import DataLoader
 
 from fcbv.models.pointnet2 import PointNet2Config
 from fcbv.models.features import (
-    FeatureExtractor, FeaturePretrainer, export_features, info_nce, info_nce_dense, load_frozen_features, match_accuracy,
+    FeatureExtractor, FeaturePretrainer, canonical_regression_loss, export_features, info_nce, info_nce_dense, load_frozen_features, match_accuracy,
     sample_correspondences,
 )
 from fakes import SheetPairs, tiny_network, turn_about_z
@@ -292,3 +292,42 @@ def test_pretrainer_trains_on_stand_ins_only_when_tolerant(negatives: int | None
         losses[tolerance].backward()
         assert torch.isfinite(losses[tolerance])
     assert losses[None].item() != pytest.approx(losses[0.1].item())
+
+
+def test_canonical_regression_loss_is_the_side_weighted_l1() -> None:
+    predicted = torch.tensor([[[0.1, 0.2, 1.0], [0.5, 0.5, -1.0]]])
+    truth = torch.tensor([[[0.4, 0.6, 1.0], [0.5, 0.5, 1.0]]])
+    loss, uv_error = canonical_regression_loss(predicted, truth, side_weight=0.5)
+    assert loss.item() == pytest.approx(((0.3 + 0.4) + 0.5 * 2.0) / 2)
+    assert uv_error.item() == pytest.approx(0.5 / 2)
+
+
+def test_canonical_term_teaches_the_features_where_points_lie(tmp_path: Path) -> None:
+    """With ``lambda_canonical`` the probe's (u, v) error on a sheet's deformations falls far below
+    what constant guessing gives, and the probe leaves the export: F_feat alone, same features,
+    and a pre-trainer without the term has no probe (so earlier checkpoints load unchanged)."""
+    L.seed_everything(0)
+    assert FeaturePretrainer(network=tiny_network()).canonical_probe is None
+    with pytest.raises(ValueError, match="lambda_canonical"):
+        FeaturePretrainer(network=tiny_network(), lambda_canonical=-1.0)
+    model = FeaturePretrainer(network=tiny_network(), lambda_cd=0.0, lambda_co=0.0, lambda_canonical=1.0, lr=3e-3)
+    data = SheetPairs(count=64, items=4)
+    batch = next(iter(DataLoader(data, batch_size=len(data))))
+    canonical = torch.cat([batch["canonical_a"], batch["canonical_b"]])
+    guess = (canonical[..., :2] - canonical[..., :2].mean(dim=(0, 1))).norm(dim=-1).mean().item()
+
+    def uv_error() -> float:
+        model.eval()
+        with torch.no_grad():
+            fa, fb = model._pair_features(batch)
+            return canonical_regression_loss(model.canonical_probe(torch.cat([fa, fb])), canonical, 1.0)[1].item()
+
+    trainer = L.Trainer(max_epochs=100, accelerator="cpu", logger=False, enable_checkpointing=False,
+                        enable_progress_bar=False, enable_model_summary=False)
+    trainer.fit(model, DataLoader(data, batch_size=4, shuffle=True))
+    after = uv_error()
+    assert after < 0.4 * guess, (after, guess)
+    frozen = load_frozen_features(export_features(model, tmp_path / "f.pt"))
+    pts = batch["points_a"][:1]
+    torch.testing.assert_close(frozen(pts), model(pts))
+    assert not any("probe" in k for k in frozen.state_dict())

@@ -6,8 +6,11 @@ together the features of corresponding points on two deformations of one garment
 garments matched by canonical coordinates, each an InfoNCE over the dot-product similarity
 divided by a temperature with ``M - 1`` negatives drawn from the other cloud. Negatives closer
 to the anchor's correspondence than ``negative_min_distance`` in canonical coordinates are left
-out, so near-correspondences are not pushed away. After pre-training F_feat is exported alone
-(:func:`export_features`) and loaded frozen (:func:`load_frozen_features`) everywhere downstream.
+out, so near-correspondences are not pushed away. An optional term, L_can (our choice, off in
+the paper's recipe), regresses every point's canonical coordinates from its features through a
+linear probe, so the features must say where on the flat garment a point lies. After
+pre-training F_feat is exported alone (:func:`export_features`, without the probe) and loaded
+frozen (:func:`load_frozen_features`) everywhere downstream.
 """
 
 from __future__ import annotations
@@ -176,6 +179,29 @@ def sample_correspondences(
     return out | {"negative": negative, "negative_valid": apart}
 
 
+def canonical_regression_loss(predicted: Tensor, canonical: Tensor, side_weight: float) -> tuple[Tensor, Tensor]:
+    r"""L_can of one batch of clouds and the mean ``(u, v)`` error.
+
+    .. math::
+        L_{can} = \frac{1}{BN} \sum_{b, i} \lVert (\hat c_{bi} - c_{bi}) \odot (1, 1, w_s) \rVert_1
+
+    with ``c_bi = (u, v, side)`` the canonical coordinates of point ``i`` of cloud ``b`` and ``w_s`` the
+    ``side_weight`` (as in :func:`canonical_distances`).
+
+    Args:
+        predicted: ``(B, N, 3)`` the probe's output.
+        canonical: ``(B, N, 3)`` the points' canonical coordinates.
+        side_weight: Scale of the front/back axis.
+
+    Returns:
+        ``(loss, uv_error)``, scalars; ``uv_error`` is the mean Euclidean ``(u, v)`` error.
+    """
+    scale = predicted.new_tensor([1.0, 1.0, side_weight])
+    loss = ((predicted - canonical) * scale).abs().sum(-1).mean()
+    uv_error = (predicted[..., :2] - canonical[..., :2]).norm(dim=-1).mean()
+    return loss, uv_error
+
+
 def nearest_by_features(features_a: Tensor, features_b: Tensor, query: Tensor) -> Tensor:
     """For ``query`` ``(B, Q)`` points of A, the index in B of the highest dot product.
     Features ``(B, N, D)``."""
@@ -222,7 +248,11 @@ class FeaturePretrainer(L.LightningModule):
             matches only either way, so it compares across settings.
         negative_min_distance: Negatives nearer than this (canonical) are left out; our choice 0.1.
         side_weight: Scale of the front/back canonical axis; 1 keeps the layers apart.
-        accuracy_distance: Validation: a match within this many metres is correct (issue: 3 cm).
+        lambda_canonical: Weight of L_can (:func:`canonical_regression_loss`): a linear probe
+            ``D -> 3`` on the features regresses each point's canonical ``(u, v, side)``, on
+            both clouds of every pair. ``0`` (default, the paper's recipe): no probe. The probe
+            is dropped on export; the features keep what it taught them.
+        accuracy_distance: Validation: a match within this many metres is correct (3 cm).
         lr, weight_decay: Adam; our choice (the paper gives the policy's, not the pre-trainer's).
         init_features: An F_feat export (``fcbv features export``) to start from instead of
             random weights (a later curriculum stage, e.g. drag-only pools first); its network
@@ -243,6 +273,7 @@ class FeaturePretrainer(L.LightningModule):
         match_tolerance: float | None = None,
         negative_min_distance: float = 0.1,
         side_weight: float = 1.0,
+        lambda_canonical: float = 0.0,
         accuracy_distance: float = 0.03,
         lr: float = 1e-3,
         weight_decay: float = 1e-6,
@@ -251,10 +282,14 @@ class FeaturePretrainer(L.LightningModule):
         super().__init__()
         if match_tolerance is not None and match_tolerance < match_max_distance:
             raise ValueError(f"match_tolerance ({match_tolerance}) must be at least match_max_distance ({match_max_distance}) or null")
+        if lambda_canonical < 0:
+            raise ValueError(f"lambda_canonical must be >= 0, got {lambda_canonical}")
         # the network config is stored as plain data so that checkpoints load with weights_only
         self.save_hyperparameters(ignore=["network"])
         self.hparams["network"] = asdict(network)
         self.features = FeatureExtractor(network, use_rgb, principal_frame)
+        # the L_can probe exists only when its term does, so checkpoints without it load as before
+        self.canonical_probe = nn.Linear(network.out_channels, 3) if lambda_canonical > 0 else None
         if init_features is not None:
             start = load_frozen_features(init_features).extractor
             if start.settings() != self.features.settings():
@@ -296,6 +331,12 @@ class FeaturePretrainer(L.LightningModule):
             mask = valid & rows[:, None]
             terms[name] = (per_anchor * mask).sum() / mask.sum().clamp_min(1)
         loss = h.lambda_cd * terms["lcd"] + h.lambda_co * terms["lco"]
+        if self.canonical_probe is not None:
+            canonical = torch.cat([batch["canonical_a"], batch["canonical_b"]])
+            terms["lcan"], uv_error = canonical_regression_loss(self.canonical_probe(torch.cat([fa, fb])), canonical,
+                                                                h.side_weight)
+            loss = loss + h.lambda_canonical * terms["lcan"]
+            self.log(f"{stage}/canonical_uv_error", uv_error, batch_size=size)
         self.log_dict({f"{stage}/{k}": v for k, v in terms.items()}, batch_size=size)
         self.log(f"{stage}/loss", loss, prog_bar=True, batch_size=size)
         if h.match_tolerance is not None:  # share of trained anchors that are stand-ins
