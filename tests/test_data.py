@@ -32,6 +32,25 @@ def test_shard_round_trip_is_exact(tmp_path: Path) -> None:
     assert ShardWriter(tmp_path).episodes == {0, 1, 2, 3, 4}  # reopened from the manifest
 
 
+def test_canonical_coordinates_are_kept_where_every_shard_has_them(tmp_path: Path) -> None:
+    """The optional ``canonical`` field round-trips (as float16) and is read only where every
+    shard of the read holds it: a folder continued from one collected without it reads as before.
+    A field that is neither required nor optional is refused by name."""
+    a, b = fake_transitions(3, 0), fake_transitions(2, 3)
+    a["canonical"] = np.random.default_rng(0).random(a["points"].shape).astype(np.float32)
+    writer = ShardWriter(tmp_path / "with", {"policy": "oracle"})
+    writer.write(a)
+    data, _ = read_shards(tmp_path / "with")
+    np.testing.assert_array_equal(data["canonical"], a["canonical"].astype(np.float16))
+    writer = ShardWriter(tmp_path / "mixed", {"policy": "oracle"})
+    writer.write(b)
+    writer.write(a)
+    data, _ = read_shards(tmp_path / "mixed")
+    assert "canonical" not in data and len(data["points"]) == 5
+    with pytest.raises(ValueError, match=r"unknown fields \['normals'\]"):
+        writer.write({**b, "normals": b["points"]})
+
+
 @pytest.mark.parametrize("damage", ["flip", "truncate"])
 def test_a_bad_shard_is_named_and_the_others_still_load(tmp_path: Path, damage: str) -> None:
     writer = ShardWriter(tmp_path)
@@ -75,6 +94,10 @@ def test_killed_collector_resumes_to_the_target_without_duplicates(tmp_path: Pat
     assert len(keys) == 7
     assert not list(Path(config.out).glob(f"{TEMP_PREFIX}*"))
     assert set(data["source"]) == {"self_supervised"}
+    # every recorded point keeps its canonical (u, v, side) on the flat garment
+    assert data["canonical"].shape == data["points"].shape
+    uv, side = data["canonical"][..., :2].astype(np.float32), data["canonical"][..., 2]
+    assert uv.min() >= 0.0 and uv.max() <= 1.0 and uv.std() > 0.1 and set(np.unique(np.rint(side))) <= {-1.0, 0.0, 1.0}
 
 
 def test_collect_and_data_info_commands(tmp_path: Path, capsys) -> None:

@@ -14,7 +14,7 @@ from fcbv.data.augment import AugmentConfig
 from fcbv.data.datamodule import TransitionConfig, transition_item
 from fcbv.models.features import FeatureExtractor, export_features
 from fcbv.models.fcbv_net import CoordinateFeatures, FCBVNet
-from fakes import camera_consistent_transitions, fake_batch, tiny_net, tiny_network
+from fakes import camera_consistent_transitions, fake_batch, fake_transitions, tiny_net, tiny_network
 
 SIZE = 192
 
@@ -175,3 +175,68 @@ def test_primitives_ablation_config_differs_only_in_the_allowed_primitives() -> 
     assert "pick_place" in base.primitives and ablation.primitives == ("fling", "drag", "done")
     assert {k for k in base.__dict__ if base.__dict__[k] != ablation.__dict__[k]} == {"primitives"}
     assert raw["methods"][0]["checkpoint"] == raw["methods"][1]["checkpoint"] and raw["paired_with"] == [raw["methods"][0]["name"]]
+
+
+def test_canonical_ablation_reads_the_items_canonical_coordinates_unturned(tmp_path: Path) -> None:
+    """Transitions that hold canonical coordinates give items whose ``canonical`` is the same
+    subsample as their points, untouched by the augmentation (as F_feat's observed-frame
+    features); the ``canonical`` ablation feeds exactly those to the decoder, refuses a batch
+    without them, and its checkpoint loads alone."""
+    from fcbv.data.shards import present_fields
+
+    data = camera_consistent_transitions(4)
+    data["canonical"] = np.random.default_rng(0).random(data["points"].shape).astype(np.float16)
+    assert "canonical" in present_fields([data]) and "canonical" not in present_fields([data, fake_transitions(2)])
+    config = TransitionConfig(heatmap_size=SIZE, num_points=48)
+    augment = AugmentConfig(rotation=(1.0, 1.0), flip_probability=1.0)
+    turned = transition_item(data, 1, config, augment, np.random.default_rng(3))
+    plain = transition_item(data, 1, config, None, np.random.default_rng(3))
+    full = data["points"][1]
+    keep = [int(np.flatnonzero((full == p.numpy()).all(axis=1))[0]) for p in plain["points"]]
+    assert torch.equal(plain["canonical"], torch.from_numpy(data["canonical"][1][keep].astype(np.float32)))
+    assert torch.equal(turned["canonical"], plain["canonical"])
+    model = FCBVNet(net=tiny_net(feature_dim=3), input_features="canonical")
+    assert model.needs_canonical
+    batch = {k: v[None] for k, v in turned.items()}
+    assert torch.equal(decoder_features(model, batch), batch["canonical"])
+    with pytest.raises(ValueError, match="canonical coordinates"):
+        model(batch["points"], batch["colors"], batch["pixels"])
+    torch.save({"hyper_parameters": dict(model.hparams), "state_dict": model.state_dict()}, tmp_path / "m.ckpt")
+    loaded = FCBVNet.load_checkpoint(tmp_path / "m.ckpt")
+    out_a = model.eval()(batch["points"], batch["colors"], batch["pixels"], canonical=batch["canonical"])
+    out_b = loaded(batch["points"], batch["colors"], batch["pixels"], canonical=batch["canonical"])
+    assert torch.allclose(out_a["q"], out_b["q"], atol=1e-6)
+
+
+def test_canonical_policy_passes_the_observations_canonical_coordinates() -> None:
+    """The torch policy of a ``canonical`` model resamples each observation's canonical
+    coordinates with its points and hands them to the network; an observation without them
+    (a camera's) is a clear error, and models that do not read them get the three arrays as
+    before."""
+    from types import SimpleNamespace
+
+    from fcbv.policy.select import PolicyConfig, SelectingPolicy
+    from fcbv.policy.torch_backend import TorchBackend
+
+    torch.manual_seed(0)
+    model = FCBVNet(net=tiny_net(feature_dim=3), input_features="canonical")
+    seen = []
+    model.features.register_forward_hook(lambda module, args, out: seen.append(out.clone()))
+    backend = TorchBackend(model)
+    assert backend.needs_canonical
+    rng = np.random.default_rng(1)
+    n = 64
+    obs = SimpleNamespace(points=rng.uniform(-0.3, 0.3, (n, 3)).astype(np.float32), colors=rng.random((n, 3)).astype(np.float32),
+                          pixels=rng.uniform(0, SIZE, (n, 2)).astype(np.float32), canonical=rng.random((n, 3)).astype(np.float32),
+                          mask=None)
+    policy = SelectingPolicy(backend, PolicyConfig(num_points=32, min_grasp_width=0.0))
+    inputs = policy._inputs([obs], [policy.rng(obs)])
+    assert len(inputs) == 4
+    rows = [int(np.flatnonzero((obs.points == p).all(axis=1))[0]) for p in inputs[0][0]]
+    np.testing.assert_array_equal(inputs[3][0], obs.canonical[rows])
+    policy.decide([obs])
+    assert torch.equal(seen[-1][0], torch.from_numpy(inputs[3][0]))
+    with pytest.raises(ValueError, match="canonical coordinates"):
+        policy.decide([SimpleNamespace(**{**vars(obs), "canonical": None})])
+    assert len(SelectingPolicy(TorchBackend(FCBVNet(net=tiny_net(feature_dim=3), input_features="xyz")),
+                               PolicyConfig(num_points=32))._inputs([obs], [policy.rng(obs)])) == 3

@@ -371,12 +371,14 @@ def transition_record(
 
     A shard stores an action's pixels, not 3D points (:attr:`~fcbv.vocabulary.Action.points`):
     a recorded episode is replayed from its pixels (:func:`relabel`), which reproduces the state
-    only if the pixels are what was executed, so an action with points is refused."""
+    only if the pixels are what was executed, so an action with points is refused. A simulated
+    observation's canonical coordinates (privileged: no camera gives them) are kept too, for
+    the ablations that read them (:data:`fcbv.data.shards.OPTIONAL_FIELDS`)."""
     if action.points is not None:
         raise ValueError(f"a dataset records an action's pixels only, and this {action.primitive.value} carries 3D points "
                          f"{action.points}: its episode would not replay from the pixels; collect with a policy whose "
                          "actions have no points (the default)")
-    return {
+    record = {
         "points": obs.points,
         "colors": np.round(obs.colors * 255.0).astype(np.uint8),
         "pixels": obs.pixels,
@@ -396,6 +398,9 @@ def transition_record(
         "step": step,
         "episode": episode,
     }
+    if getattr(obs, "canonical", None) is not None:
+        record["canonical"] = obs.canonical
+    return record
 
 
 class _Progress:

@@ -36,7 +36,7 @@ from torch.utils.data import DataLoader, Dataset, IterableDataset, get_worker_in
 
 from fcbv.data.collect import CollectConfig
 from fcbv.data.augment import AugmentConfig, sample_pixel_transform, transform_image, transform_pixels, transform_points
-from fcbv.data.shards import read_shards
+from fcbv.data.shards import concatenate_columns, read_shards
 from fcbv.sim.env import SimConfig
 from fcbv.vocabulary import HEADS, PRIMITIVE_HEADS, Primitive
 
@@ -127,9 +127,11 @@ def transition_item(
     augmentation, x and y only, and the subsampling change which points FPS picks)."""
     d, cfg = data, config
     points, colors, pixels = d["points"][i], d["colors"][i].astype(np.float32) / 255.0, d["pixels"][i]
+    canonical = d["canonical"][i].astype(np.float32) if "canonical" in d else None
     if cfg.num_points is not None and cfg.num_points < len(points):
         keep = rng.choice(len(points), cfg.num_points, replace=False)
         points, colors, pixels = points[keep], colors[keep], pixels[keep]
+        canonical = None if canonical is None else canonical[keep]
     p1, p2 = d["p1"][i], d["p2"][i]
     rgb = torch.from_numpy(d["rgb"][i]).permute(2, 0, 1).float() / 255.0
     depth = torch.from_numpy(d["depth"][i].astype(np.float32))[None]
@@ -170,6 +172,8 @@ def transition_item(
         "heatmap_valid": torch.from_numpy(valid),
         "index": torch.tensor(i),
     }
+    if canonical is not None:  # privileged, where the transitions hold it; not augmented, as F_feat's features
+        item["canonical"] = torch.from_numpy(np.ascontiguousarray(canonical))
     if plan is not None:
         item.update(plan.item(item))
     return item
@@ -477,8 +481,7 @@ class GarmentDataModule(L.LightningDataModule):
             self._setup_online()
             self._hand_plan()
             return
-        parts = [read_shards(root)[0] for root in self.roots]
-        data = {k: np.concatenate([p[k] for p in parts]) for k in parts[0]}
+        data = concatenate_columns([read_shards(root)[0] for root in self.roots])
         count = len(data["reward"])
         if count == 0:
             raise ValueError(f"no transitions in {', '.join(map(str, self.roots))}")

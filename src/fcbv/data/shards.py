@@ -59,6 +59,19 @@ FIELDS: dict[str, str] = {
     "episode": "int64",  # (T,) collector episode index
 }
 
+#: Per-transition fields that a shard may hold: written where the transitions have them, read
+#: where every shard of the read has them (a folder collected before they existed lacks them).
+OPTIONAL_FIELDS: dict[str, str] = {
+    "canonical": "float16",  # (T, N, 3) privileged: each point's canonical (u, v, side) on the flat garment
+}
+
+
+def present_fields(parts: Iterable[Mapping[str, np.ndarray]]) -> dict[str, str]:
+    """The fields and dtypes common to every one of ``parts``: :data:`FIELDS` and each
+    :data:`OPTIONAL_FIELDS` entry that all of them hold."""
+    parts = list(parts)
+    return {**FIELDS, **{k: v for k, v in OPTIONAL_FIELDS.items() if parts and all(k in p for p in parts)}}
+
 
 class ShardError(RuntimeError):
     """A shard or manifest is missing, corrupted or inconsistent; the message names the file."""
@@ -207,9 +220,10 @@ def _describe_holder(holder: Mapping) -> str:
 
 
 def validate_transitions(transitions: Mapping[str, np.ndarray]) -> int:
-    """Check the fields, dtypes and a common leading length; returns that length T."""
+    """Check the fields (every one of :data:`FIELDS`, any of :data:`OPTIONAL_FIELDS`) and a
+    common leading length; returns that length T."""
     missing = sorted(set(FIELDS) - set(transitions))
-    extra = sorted(set(transitions) - set(FIELDS))
+    extra = sorted(set(transitions) - set(FIELDS) - set(OPTIONAL_FIELDS))
     if missing or extra:
         raise ValueError(f"transitions: missing fields {missing}, unknown fields {extra}")
     lengths = {k: len(v) for k, v in transitions.items()}
@@ -270,7 +284,8 @@ class ShardWriter:
     def write(self, transitions: Mapping[str, np.ndarray]) -> ShardInfo:
         """Write one shard of whole episodes, then the manifest; returns its entry."""
         count = validate_transitions(transitions)
-        arrays = {k: np.asarray(transitions[k]).astype(FIELDS[k], copy=False) for k in FIELDS}
+        fields = present_fields([transitions])
+        arrays = {k: np.asarray(transitions[k]).astype(fields[k], copy=False) for k in fields}
         path = self.root / self._next_name()
         tmp = write_temporary(path, lambda f: np.savez(f, **arrays), TEMP_PREFIX)
         try:
@@ -430,9 +445,18 @@ def read_shards(root: str | Path, skip_bad: bool = False) -> tuple[dict[str, np.
             errors.append(str(error))
     if not parts:
         return {k: np.zeros((0,), dtype=v) for k, v in FIELDS.items()}, errors
-    return {k: np.concatenate([p[k] for p in parts]) for k in FIELDS}, errors
+    return concatenate_columns(parts), errors
+
+
+def concatenate_columns(parts: Iterable[Mapping[str, np.ndarray]]) -> dict[str, np.ndarray]:
+    """Columnar transitions of several reads joined along T, in the fields they all hold
+    (:func:`present_fields`)."""
+    parts = list(parts)
+    return {k: np.concatenate([p[k] for p in parts]) for k in present_fields(parts)}
 
 
 def concatenate(records: Iterable[Mapping[str, np.ndarray]]) -> dict[str, np.ndarray]:
+    """Per-transition records (:func:`fcbv.data.collect.transition_record`) stacked into columns,
+    in the fields they all hold."""
     records = list(records)
-    return {k: np.stack([np.asarray(r[k]) for r in records]) for k in FIELDS}
+    return {k: np.stack([np.asarray(r[k]) for r in records]) for k in present_fields(records)}

@@ -785,9 +785,29 @@ class CoordinateFeatures(nn.Module):
         return centred_frame(points)
 
 
+class CanonicalFeatures(nn.Module):
+    """The privileged upper bound of F_feat: each point's canonical coordinates ``(u, v, side)``
+    on the flat garment (which the simulator knows and no camera gives) stand where its features
+    would (``D = 3``): a perfect dense correspondence, the same on every garment and in every
+    state. Like F_feat's output they travel with the points through the augmentation (not
+    turned or mirrored). A policy of it runs only where observations carry canonical
+    coordinates (the simulator's), and it does not export.
+
+    Shapes:
+        ``canonical (B, N, 3)`` -> ``(B, N, 3)``.
+    """
+
+    dim = 3
+    use_rgb = False
+
+    def forward(self, canonical: Tensor) -> Tensor:
+        return canonical
+
+
 #: What fills the feature channels of ``X_in``: the export's trained F_feat, the same network
-#: with freshly drawn weights (frozen too), or the points' coordinates.
-INPUT_FEATURES: tuple[str, ...] = ("f_feat", "random", "xyz")
+#: with freshly drawn weights (frozen too), the points' coordinates, or (privileged) the points'
+#: canonical coordinates.
+INPUT_FEATURES: tuple[str, ...] = ("f_feat", "random", "xyz", "canonical")
 #: Which cloud F_feat reads in training: the one the camera gave (its per-point features then
 #: move with the augmented points), or the augmented one.
 FEATURE_FRAMES: tuple[str, ...] = ("observed", "augmented")
@@ -806,8 +826,10 @@ class FCBVNet(BimanualValueTask):
         net: Network sizes.
         input_features: ``"f_feat"`` (the paper), or an ablation that measures what the
             features are worth: ``"random"`` (the export's network with weights drawn afresh
-            from ``features_seed``, frozen) or ``"xyz"`` (centred coordinates in place of
-            features; ``net.decoder.in_channels`` is then 3 + 3).
+            from ``features_seed``, frozen), ``"xyz"`` (centred coordinates in place of
+            features; ``net.decoder.in_channels`` is then 3 + 3) or ``"canonical"`` (the
+            points' canonical coordinates, :class:`CanonicalFeatures`: the upper bound of a
+            perfect F_feat; needs transitions and observations that carry them; 3 + 3).
         features_frame: ``"observed"`` (our choice): F_feat reads the cloud as observed and
             its per-point features travel with the augmented points, so the frozen network,
             trained on clouds as the camera gives them, never sees a turned or mirrored
@@ -841,6 +863,8 @@ class FCBVNet(BimanualValueTask):
             raise ValueError(f"features_frame must be one of {FEATURE_FRAMES}, got {features_frame!r}")
         if input_features == "xyz":
             self.features = CoordinateFeatures()
+        elif input_features == "canonical":
+            self.features = CanonicalFeatures()
         elif features is not None:
             self.features = load_frozen_features(features)
             if input_features == "random":
@@ -871,23 +895,40 @@ class FCBVNet(BimanualValueTask):
         self.check_coverage_head()
 
     # ------------------------------------------------------------------ inference
+    @property
+    def needs_canonical(self) -> bool:
+        """Whether :meth:`forward` reads the points' canonical coordinates (``input_features:
+        canonical``)."""
+        return isinstance(self.features, CanonicalFeatures)
+
     def forward(self, points: Tensor, colors: Tensor, pixels: Tensor, feature_samples: list[Tensor] | None = None,
-                decoder_samples: list[Tensor] | None = None, feature_points: Tensor | None = None) -> dict[str, Tensor]:
+                decoder_samples: list[Tensor] | None = None, feature_points: Tensor | None = None,
+                canonical: Tensor | None = None) -> dict[str, Tensor]:
         """``points``/``colors`` ``(B, N, 3)`` (colors in [0, 1]), ``pixels`` ``(B, N, 2)`` ->
         ``logits (B, 4)``, ``q (B, 4, N)``, ``embedding (B, 4, N, M_e)``, ``descriptors
         (B, 4, N, 11)``; heads in :data:`~fcbv.data.datamodule.HEADS` order. The farthest-point
         samples of F_feat's and the decoder's levels are drawn here unless given (an exported
         graph takes them as inputs). ``feature_points`` ``(B, N, 3)``: the same points in the
-        frame F_feat reads them in (training: before the augmentation); default ``points``."""
+        frame F_feat reads them in (training: before the augmentation); default ``points``.
+        ``canonical`` ``(B, N, 3)``: the points' canonical coordinates, read only (and then
+        required) with ``input_features: canonical``."""
         if points.ndim != 3 or points.shape[-1] != 3 or colors.shape != points.shape or pixels.shape[:2] != points.shape[:2]:
             raise ValueError(f"expected points and colors (B, N, 3) and pixels (B, N, 2), got {tuple(points.shape)}, "
                              f"{tuple(colors.shape)}, {tuple(pixels.shape)}")
         if feature_points is not None and feature_points.shape != points.shape:
             raise ValueError(f"feature_points must match points {tuple(points.shape)}, got {tuple(feature_points.shape)}")
         cfg = self.net_config
-        if feature_points is None or isinstance(self.features, CoordinateFeatures):
-            feature_points = points  # the xyz ablation's coordinates are the decoder's geometry
-        f = self.features(feature_points, colors, feature_samples)
+        if self.needs_canonical:
+            if canonical is None or canonical.shape != points.shape:
+                got = None if canonical is None else tuple(canonical.shape)
+                raise ValueError(f"input_features canonical reads each point's canonical coordinates (B, N, 3) like points "
+                                 f"{tuple(points.shape)}, got {got}: collect the transitions again (they record them), "
+                                 "and act on the simulator's observations")
+            f = self.features(canonical)
+        else:
+            if feature_points is None or isinstance(self.features, CoordinateFeatures):
+                feature_points = points  # the xyz ablation's coordinates are the decoder's geometry
+            f = self.features(feature_points, colors, feature_samples)
         parts = [(colors - cfg.rgb_mean) / cfg.rgb_std, f]
         if cfg.input_xyz:  # where on the garment a point lies, which the set abstractions see only relative to their centres
             parts.append(points - points.mean(dim=1, keepdim=True))
@@ -946,7 +987,8 @@ class FCBVNet(BimanualValueTask):
         (:meth:`batch_samples`)."""
         observed = batch.get("feature_points") if self.hparams.features_frame == "observed" else None
         feature, decoder = self.batch_samples(batch)
-        return self(batch["points"], batch["colors"], batch["pixels"], feature, decoder, feature_points=observed)
+        return self(batch["points"], batch["colors"], batch["pixels"], feature, decoder, feature_points=observed,
+                    canonical=batch.get("canonical"))
 
     def heatmap_images(self, batch: dict[str, Tensor], out: dict[str, Tensor]) -> tuple[Tensor, Tensor]:
         """The per-point Q of every head projected onto the plane (the max where points share a
@@ -980,7 +1022,7 @@ class FCBVNet(BimanualValueTask):
         """A trained FCBVNet from a Lightning checkpoint alone, read with ``weights_only`` (no
         code runs on load) and in eval mode; errors name the file."""
         hparams, state = read_lightning_checkpoint(path, "FCBVNet", map_location)
-        if "net" not in hparams or ("features_network" not in hparams and hparams.get("input_features") != "xyz"):
+        if "net" not in hparams or ("features_network" not in hparams and hparams.get("input_features") not in ("xyz", "canonical")):
             raise ValueError(f"{path}: not an FCBVNet checkpoint (its hyper-parameters lack net/features_network)")
         hparams["features"] = None
         hparams["net"] = FCBVConfig(**hparams["net"])

@@ -407,8 +407,9 @@ class SelectingPolicy:
         every head, ``q`` ``(4, N)`` in :data:`~fcbv.vocabulary.HEADS` order, at
         ``pixels`` ``(N, 2)`` (what a figure of the decision draws)."""
         rngs = [self.rng(obs) for obs in observations]
-        points, colors, pixels = self._inputs(observations, rngs)
-        scores = self.backend.scores(points, colors, pixels)
+        inputs = self._inputs(observations, rngs)
+        points, colors, pixels = inputs[:3]
+        scores = self.backend.scores(*inputs)
         if self.config.draws > 1:
             more = []
             for _ in range(self.config.draws - 1):  # the generators go on: each draw another subset
@@ -439,9 +440,9 @@ class SelectingPolicy:
         if primitive not in PAIR_HEADS:
             return []
         rng = self.rng(observation)
-        points, colors, pixels = self._inputs([observation], [rng])
-        scores = self.backend.scores(points, colors, pixels)
-        p, px = points[0], pixels[0]
+        inputs = self._inputs([observation], [rng])
+        scores = self.backend.scores(*inputs)
+        p, px = inputs[0][0], inputs[2][0]
         first, second = pair_candidates(scores["q"][0], primitive, self.config, rng, None, p)
         i, j = (a.ravel() for a in np.meshgrid(first, second, indexing="ij"))
         if primitive in TWO_GRIPPER_PRIMITIVES:
@@ -475,16 +476,25 @@ class SelectingPolicy:
         """One action per observation, the observations scored as one batch."""
         return [decision_action(d, self.points) for d in self.decide(observations)]
 
-    def _inputs(self, observations: Sequence, rngs: Sequence[np.random.Generator]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def _inputs(self, observations: Sequence, rngs: Sequence[np.random.Generator]) -> tuple[np.ndarray, ...]:
+        """The back end's inputs: ``points``, ``colors``, ``pixels``, each resampled to
+        ``num_points``, and for a back end that reads them (``needs_canonical``) the points'
+        canonical coordinates, resampled alike."""
         n = self.config.num_points
-        points, colors, pixels = [], [], []
+        canonical = bool(getattr(self.backend, "needs_canonical", False))
+        columns: list[list[np.ndarray]] = [[], [], [], []] if canonical else [[], [], []]
         for obs, rng in zip(observations, rngs):
-            p, c, px = (np.asarray(a, np.float32) for a in (obs.points, obs.colors, obs.pixels))
-            p, c, px = resample_points(n, rng, p, c, px)
-            points.append(p), colors.append(c), pixels.append(px)
-        if len({len(p) for p in points}) != 1:
+            arrays = [obs.points, obs.colors, obs.pixels]
+            if canonical:
+                if getattr(obs, "canonical", None) is None:
+                    raise ValueError("this model reads each point's canonical coordinates (input_features canonical, a "
+                                     "privileged ablation): only the simulator's observations carry them")
+                arrays.append(obs.canonical)
+            for column, a in zip(columns, resample_points(n, rng, *(np.asarray(a, np.float32) for a in arrays))):
+                column.append(a)
+        if len({len(p) for p in columns[0]}) != 1:
             raise ValueError("observations of one batch must have equal point counts; set PolicyConfig.num_points")
-        return np.stack(points), np.stack(colors), np.stack(pixels)
+        return tuple(np.stack(column) for column in columns)
 
 
 def average_draws(scores: dict[str, np.ndarray], pixels: np.ndarray,

@@ -27,13 +27,18 @@ class TorchBackend:
         self.model = model.eval().to(device)
         self.device = torch.device(device)
         self.plan = model.sampling_plan() if sampling_plans else None
+        #: the model reads the points' canonical coordinates (privileged): the policy passes them
+        self.needs_canonical = bool(getattr(model, "needs_canonical", False))
 
     @torch.no_grad()
-    def scores(self, points: np.ndarray, colors: np.ndarray, pixels: np.ndarray) -> dict[str, np.ndarray]:
-        """``points``, ``colors`` ``(B, N, 3)``, ``pixels`` ``(B, N, 2)`` -> ``logits`` ``(B, 4)``,
-        ``q`` ``(B, N, H)``, ``descriptors``."""
+    def scores(self, points: np.ndarray, colors: np.ndarray, pixels: np.ndarray,
+               canonical: np.ndarray | None = None) -> dict[str, np.ndarray]:
+        """``points``, ``colors`` ``(B, N, 3)``, ``pixels`` ``(B, N, 2)`` [, ``canonical`` ``(B, N, 3)``
+        for a model that reads them] -> ``logits`` ``(B, 4)``, ``q`` ``(B, N, H)``, ``descriptors``."""
         t = [torch.from_numpy(np.ascontiguousarray(a, dtype=np.float32)) for a in (points, colors, pixels)]
         samples = {} if self.plan is None else self._samples(t[0])
+        if canonical is not None:
+            samples["canonical"] = torch.from_numpy(np.ascontiguousarray(canonical, dtype=np.float32)).to(self.device)
         out = self.model(*(a.to(self.device) for a in t), **samples)
         return {k: out[k].cpu().numpy() for k in (*SCORES, COVERAGE) if k in out}
 
