@@ -238,5 +238,12 @@ def test_canonical_policy_passes_the_observations_canonical_coordinates() -> Non
     assert torch.equal(seen[-1][0], torch.from_numpy(inputs[3][0]))
     with pytest.raises(ValueError, match="canonical coordinates"):
         policy.decide([SimpleNamespace(**{**vars(obs), "canonical": None})])
-    assert len(SelectingPolicy(TorchBackend(FCBVNet(net=tiny_net(feature_dim=3), input_features="xyz")),
-                               PolicyConfig(num_points=32))._inputs([obs], [policy.rng(obs)])) == 3
+    xyz = TorchBackend(FCBVNet(net=tiny_net(feature_dim=3), input_features="xyz"))
+    assert len(SelectingPolicy(xyz, PolicyConfig(num_points=32))._inputs([obs], [policy.rng(obs)])) == 3
+    # an ensemble hands the coordinates to the members that read them, and only to those
+    from fcbv.policy.torch_backend import EnsembleBackend
+
+    ensemble = SelectingPolicy(EnsembleBackend([backend, xyz]), PolicyConfig(num_points=32, min_grasp_width=0.0))
+    before = len(seen)
+    ensemble.decide([obs])
+    assert len(seen) == before + 1 and torch.equal(seen[-1][0], torch.from_numpy(inputs[3][0]))

@@ -76,11 +76,16 @@ class EnsembleBackend:
             raise ValueError("an ensemble needs at least one member")
         self.members = list(members)
         self.widths: list[int] | None = None
+        #: some member reads the points' canonical coordinates: the policy passes them, and they go to those members
+        self.needs_canonical = any(getattr(m, "needs_canonical", False) for m in self.members)
 
-    def scores(self, points: np.ndarray, colors: np.ndarray, pixels: np.ndarray) -> dict[str, np.ndarray]:
+    def scores(self, points: np.ndarray, colors: np.ndarray, pixels: np.ndarray,
+               canonical: np.ndarray | None = None) -> dict[str, np.ndarray]:
         """As one member's (``logits (B, 4)``, ``q (B, 4, N)``, ``coverage (B,)`` where every
-        member has a coverage head), averaged; ``descriptors`` ``(B, 4, N, sum D_m)``."""
-        outs = [m.scores(points, colors, pixels) for m in self.members]
+        member has a coverage head), averaged; ``descriptors`` ``(B, 4, N, sum D_m)``.
+        ``canonical`` goes to the members that read it (``needs_canonical``)."""
+        outs = [m.scores(points, colors, pixels, canonical) if getattr(m, "needs_canonical", False)
+                else m.scores(points, colors, pixels) for m in self.members]
         self.widths = [o["descriptors"].shape[-1] for o in outs]
         out = {"logits": np.mean([o["logits"] for o in outs], axis=0), "q": np.mean([o["q"] for o in outs], axis=0),
                "descriptors": np.concatenate([o["descriptors"] for o in outs], axis=-1)}
