@@ -27,7 +27,6 @@ from __future__ import annotations
 
 import argparse
 import json
-from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -144,6 +143,8 @@ def main() -> None:
     parser.add_argument("--rollouts", type=int, default=6, help="rollouts per pair: as drawn, again, then moved (>= 4)")
     parser.add_argument("--jitter", type=float, default=0.02, help="metres a moved grasp may lie from the drawn one")
     parser.add_argument("--min_width", type=float, default=0.40, help="metres between the two grasps, as v7 flings")
+    parser.add_argument("--sim_config", default="configs/eval/cpu.yaml",
+                        help="the simulator settings: this config's sim block (default: the CPU table's)")
     parser.add_argument("--out", help="JSON file of the rows")
     parser.add_argument("--summary", nargs="+", metavar="JSON", help="print the summary of written files instead")
     args = parser.parse_args()
@@ -154,10 +155,9 @@ def main() -> None:
     if args.rollouts < 4:
         parser.error(f"--rollouts must be >= 4 (as drawn, again, and two moved), got {args.rollouts}")
 
-    from fcbv.sim.env import GarmentEnv, SimConfig
+    from fcbv.sim.env import GarmentEnv, load_sim_config
 
-    sim = SimConfig()
-    sim = replace(sim, garments=replace(sim.garments, edge_length=0.025), camera=replace(sim.camera, num_points=2048))
+    sim = load_sim_config(args.sim_config)
     env, side = GarmentEnv(sim), GarmentEnv(sim)
     unseen = list(env.registry.unseen_ids)[: args.garments or None]
     rows = []

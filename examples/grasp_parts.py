@@ -20,7 +20,6 @@ from __future__ import annotations
 import argparse
 import collections
 import json
-from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -103,6 +102,8 @@ def main() -> None:
     parser.add_argument("--style", default="long_sleeve", help="the unseen garments of this style")
     parser.add_argument("--seeds", type=int, nargs="+", default=[0, 1], help="crumple seeds; every garment with each")
     parser.add_argument("--max_actions", type=int, default=8)
+    parser.add_argument("--sim_config", default="configs/eval/cpu.yaml",
+                        help="the simulator settings: this config's sim block (default: the CPU table's)")
     parser.add_argument("--out", help="JSON file of the rows")
     parser.add_argument("--summary", nargs="+", metavar="JSON", help="print the summary of written files instead")
     args = parser.parse_args()
@@ -114,13 +115,12 @@ def main() -> None:
     from fcbv.policy.factory import make_policy
     from fcbv.policy.oracle import OracleConfig
     from fcbv.policy.select import PolicyConfig
-    from fcbv.sim.env import GarmentEnv, SimConfig
+    from fcbv.sim.env import GarmentEnv, load_sim_config
     from fcbv.sim.garments import sample_params
 
     if args.policy == "fcbv" and not args.checkpoint:
         parser.error("--policy fcbv needs --checkpoint")
-    sim = SimConfig()
-    sim = replace(sim, garments=replace(sim.garments, edge_length=0.025), camera=replace(sim.camera, num_points=2048))
+    sim = load_sim_config(args.sim_config)
     env = GarmentEnv(sim)
     unseen = list(env.registry.unseen_ids)
     garments = [g for g in unseen if sample_params(g, sim.garments)[0] == args.style]

@@ -351,3 +351,31 @@ def test_the_ray_casting_scenes_are_built_once_per_state(coarse_config, monkeypa
     assert builds == [2, 1, 2, 1, 1]  # each environment alone, once in this state
     env.step([Action("done"), Action("done")])  # casts its pixels (no points) but nothing moves
     assert builds == [2, 1, 2, 1, 1]
+
+
+def test_load_sim_config_reads_a_configs_sim_block_over_the_defaults(tmp_path) -> None:
+    """The CPU table's evaluation config gives the settings the grasp and label-noise examples
+    ran with (2.5 cm edges, 2,048 points, every other field the default); a whole-file config
+    reads with ``block=None``; a missing file, a block that is no mapping and an unknown key are
+    errors naming the file."""
+    from dataclasses import replace
+    from pathlib import Path
+
+    from fcbv.sim.env import load_sim_config
+
+    root = Path(__file__).parents[1] / "configs"
+    default = SimConfig()
+    expected = replace(default, garments=replace(default.garments, edge_length=0.025),
+                       camera=replace(default.camera, num_points=2048))
+    assert load_sim_config(root / "eval" / "cpu.yaml") == expected
+    assert load_sim_config(root / "sim" / "demo.yaml", block=None).camera.num_points == 5000
+    (tmp_path / "none.yaml").write_text("trials: 3\n")
+    assert load_sim_config(tmp_path / "none.yaml") == default
+    with pytest.raises(FileNotFoundError, match="missing.yaml"):
+        load_sim_config(tmp_path / "missing.yaml")
+    (tmp_path / "list.yaml").write_text("sim: [1, 2]\n")
+    with pytest.raises(ValueError, match="list.yaml: 'sim' is not a mapping"):
+        load_sim_config(tmp_path / "list.yaml")
+    (tmp_path / "typo.yaml").write_text("sim:\n  camera: {num_pointz: 10}\n")
+    with pytest.raises(ValueError, match="typo.yaml"):
+        load_sim_config(tmp_path / "typo.yaml")

@@ -57,6 +57,33 @@ def default_sim_yaml() -> str:
     return header + dataclass_yaml(SimConfig())
 
 
+def load_sim_config(path: str | Path, block: str | None = "sim") -> SimConfig:
+    """The :class:`SimConfig` a YAML file holds, over the defaults and checked as the CLI checks
+    it: the file's ``block`` mapping (an evaluation or collection config's ``sim:``; none there:
+    the defaults), or with ``block=None`` the whole file (``configs/sim/*.yaml``). So a script
+    runs with the simulator settings of a config, e.g. the CPU table's
+    (``configs/eval/cpu.yaml``), instead of a copy of their numbers."""
+    import yaml
+    from jsonargparse import ArgumentParser
+
+    path = Path(path)
+    if not path.is_file():
+        raise FileNotFoundError(f"{path}: no such simulator config")
+    settings = yaml.safe_load(path.read_text()) or {}
+    if block is not None and isinstance(settings, dict):
+        settings = settings.get(block) or {}
+    if not isinstance(settings, dict):
+        raise ValueError(f"{path}: {'the file' if block is None else repr(block)} is not a mapping of simulator settings")
+    parser = ArgumentParser(exit_on_error=False)
+    parser.add_argument("--sim", type=SimConfig)
+    try:
+        cfg = parser.parse_object({"sim": settings})
+    except Exception as error:  # jsonargparse's parse errors name the bad key
+        raise ValueError(f"{path}: {error}") from None
+    instantiate = getattr(parser, "instantiate", None) or parser.instantiate_classes
+    return instantiate(cfg).sim
+
+
 def write_default_sim_yaml(path: str | Path = REPO_ROOT / "configs" / "sim" / "default.yaml") -> Path:
     """Write :func:`default_sim_yaml` to ``path`` (whole or not at all)."""
     path = Path(path)
